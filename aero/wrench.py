@@ -65,20 +65,20 @@ def aero_wrench(
         mu_x, mu_y, mu_z, lambda_0, p, q, a, b, c, d, d_col, d_lat, d_lon, params
     )
     hub_arm = params.hub_stiffness_nmprad - thrust * params.hub_height_m
-    return AeroOutput(
-        fx_n=-a * thrust + x_fus,
-        fy_n=b * thrust + tail_thrust + y_fus + y_vt,
-        fz_n=-thrust + z_fus + z_ht,
-        mx_nm=hub_arm * b - params.fin_z_m * y_vt,
-        my_nm=hub_arm * a - params.stab_x_m * z_ht,
-        mz_nm=torque + tail_thrust * params.tail_arm_m + params.fin_x_m * y_vt,
-        a_dot=a_dot,
-        b_dot=b_dot,
-        c_dot=c_dot,
-        d_dot=d_dot,
-        thrust_n=thrust,
-        torque_nm=torque,
-        tail_thrust_n=tail_thrust,
-        induced_velocity_mps=v_i,
-        tail_induced_velocity_mps=v_itr,
+    return AeroOutput(  # positional: this runs every physics step
+        -a * thrust + x_fus,
+        b * thrust + tail_thrust + y_fus + y_vt,
+        -thrust + z_fus + z_ht,
+        hub_arm * b - params.fin_z_m * y_vt,
+        hub_arm * a - params.stab_x_m * z_ht,
+        torque + tail_thrust * params.tail_arm_m + params.fin_x_m * y_vt,
+        a_dot,
+        b_dot,
+        c_dot,
+        d_dot,
+        thrust,
+        torque,
+        tail_thrust,
+        v_i,
+        v_itr,
     )

@@ -1,0 +1,168 @@
+"""The MuJoCo host: a dm_control Physics that applies the `aero` wrench at every physics step."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from dm_control.mujoco import engine
+
+import aero
+from heli_mj.frames import FLIP, euler_from_mujoco_quat, mujoco_quat_from_euler
+
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+SCENE_XML = MODELS_DIR / "scene.xml"
+BODY = "heli"
+_FLAP = slice(0, 4)  # userdata: a, b, c, d [rad]
+_WIND = slice(4, 7)  # userdata: NED wind [m/s]
+
+
+class Physics(engine.Physics):
+    """Helicopter physics: MuJoCo integrates the fuselage, `aero` supplies forces, moments and flapping.
+
+    Each physics step (model.opt.timestep, explicit Euler) it reads the state, computes the aero wrench
+    from the controls in data.ctrl and the wind in userdata, applies it at the CG through xfrc_applied,
+    advances the flapping states in userdata, and lets MuJoCo advance the rigid body (with MuJoCo's
+    gravity). All of the state therefore lives in MjData, as dm_control expects.
+    Accessors return NED/FRD quantities in SI units.
+    """
+
+    params: aero.HeliParams = aero.HeliParams()
+
+    @classmethod
+    def from_scene(cls, params: aero.HeliParams | None = None) -> Physics:
+        """The helicopter scene of models/scene.xml, optionally with non-default aero parameters."""
+        physics = cls.from_xml_path(str(SCENE_XML))
+        if params is not None:
+            physics.params = params
+        return physics
+
+    def _reload_from_data(self, data) -> None:
+        super()._reload_from_data(data)
+        if self.model.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
+            raise ValueError("the helicopter host steps MuJoCo's Euler integrator itself; set integrator='Euler'")
+        raw = self.data.ptr
+        self._body_id = mujoco.mj_name2id(self.model.ptr, mujoco.mjtObj.mjOBJ_BODY, BODY)
+        self._qvel = raw.qvel
+        self._xmat = raw.xmat[self._body_id]
+        self._xfrc = raw.xfrc_applied[self._body_id]
+        self._userdata = raw.userdata
+        self._ctrl = raw.ctrl
+        self._opt = self.model.ptr.opt
+        site = mujoco.mj_name2id(self.model.ptr, mujoco.mjtObj.mjOBJ_SITE, "setpoint")
+        self._setpoint_world = self.model.site_pos[site].copy()
+
+    # -- stepping ---------------------------------------------------------------------------------
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance nstep physics steps, recomputing and applying the aero wrench before each."""
+        m, d = self.model.ptr, self.data.ptr
+        with self.check_invalid_state():
+            for _ in range(nstep):
+                self._apply_aero()
+                mujoco.mj_step2(m, d)
+                mujoco.mj_step1(m, d)
+
+    def _apply_aero(self) -> None:
+        """Write the aero wrench (world frame, at the CG) and advance the flapping by one Euler step.
+
+        Plain floats, not numpy: for one helicopter this is about 10x faster (DESIGN.md).
+        Relies on mj_step1 having run for the current qpos/qvel (dm_control's legacy step order).
+        """
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = self._xmat.tolist()
+        vx, vy, vz, wx, wy, wz = self._qvel.tolist()
+        a, b, c, d, wind_n, wind_e, wind_d = self._userdata.tolist()
+        d_col, d_lat, d_lon, d_ped = self._ctrl.tolist()
+        # Air-relative velocity in the MuJoCo world, then in the MuJoCo body (R^T v), then FRD.
+        ax, ay, az = vx - wind_n, vy + wind_e, vz + wind_d
+        u_r = r00 * ax + r10 * ay + r20 * az
+        v_r = -(r01 * ax + r11 * ay + r21 * az)
+        w_r = -(r02 * ax + r12 * ay + r22 * az)
+        out = aero.aero_wrench(u_r, v_r, w_r, wx, -wy, -wz, a, b, c, d, d_col, d_lat, d_lon, d_ped, self.params)
+        # FRD -> MuJoCo body (flip y, z) -> world (R).
+        fx, fy, fz, mx, my, mz, a_dot, b_dot, c_dot, d_dot = out[:10]
+        fy, fz, my, mz = -fy, -fz, -my, -mz
+        self._xfrc[:] = (
+            r00 * fx + r01 * fy + r02 * fz,
+            r10 * fx + r11 * fy + r12 * fz,
+            r20 * fx + r21 * fy + r22 * fz,
+            r00 * mx + r01 * my + r02 * mz,
+            r10 * mx + r11 * my + r12 * mz,
+            r20 * mx + r21 * my + r22 * mz,
+        )
+        dt = self._opt.timestep
+        self._userdata[:4] = (a + dt * a_dot, b + dt * b_dot, c + dt * c_dot, d + dt * d_dot)
+
+    # -- inputs -------------------------------------------------------------------------------------
+
+    def set_controls(self, controls_rad: np.ndarray) -> None:
+        """Set U = (d_col, d_lat, d_lon, d_ped) [rad], clipped to the actuator ranges of heli.xml."""
+        lo, hi = self.model.actuator_ctrlrange.T
+        self._ctrl[:] = np.clip(controls_rad, lo, hi)
+
+    def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
+        """Set the wind velocity in NED [m/s]; it holds until set again."""
+        self._userdata[_WIND] = wind_ned_mps
+
+    def set_state(self, state16: np.ndarray) -> None:  # noqa: D102 - documented below
+        """Set the full 16-state of MODEL.md (u v w p q r phi theta psi x y z a b c d) and recompute."""
+        x = np.asarray(state16, dtype=float)
+        if x.shape != (16,) or not np.all(np.isfinite(x)):
+            raise ValueError(f"state must be 16 finite values, got shape {x.shape}")
+        raw = self.data.ptr
+        quat = mujoco_quat_from_euler(x[6:9])
+        raw.qpos[:3] = self._setpoint_world + FLIP * x[9:12]
+        raw.qpos[3:7] = quat
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        raw.qvel[:3] = rot.reshape(3, 3) @ (FLIP * x[0:3])
+        raw.qvel[3:6] = FLIP * x[3:6]
+        self._userdata[_FLAP] = x[12:16]
+        self.forward()
+
+    # -- NED/FRD accessors ---------------------------------------------------------------------------
+
+    def position_ned(self) -> np.ndarray:
+        """CG position relative to the set-point in NED [m]."""
+        return FLIP * (self.data.ptr.xpos[self._body_id] - self._setpoint_world)
+
+    def euler(self) -> np.ndarray:
+        """ZYX Euler angles (phi, theta, psi) of the body in NED [rad]."""
+        return euler_from_mujoco_quat(self.data.ptr.qpos[3:7])
+
+    def velocity_body(self) -> np.ndarray:
+        """CG velocity in the body frame FRD (u, v, w) [m/s]."""
+        return FLIP * (self._xmat.reshape(3, 3).T @ self._qvel[:3])
+
+    def angular_velocity_body(self) -> np.ndarray:
+        """Body angular rates in FRD (p, q, r) [rad/s]."""
+        return FLIP * self._qvel[3:6]
+
+    def flapping(self) -> np.ndarray:
+        """Flapping (a, b, c, d): main rotor longitudinal, lateral; stabilizer bar longitudinal, lateral [rad]."""
+        return self._userdata[_FLAP].copy()
+
+    def controls(self) -> np.ndarray:
+        """The applied controls U = (d_col, d_lat, d_lon, d_ped) [rad]."""
+        return self._ctrl.copy()
+
+    def wind_ned(self) -> np.ndarray:
+        """The wind velocity in NED [m/s]."""
+        return self._userdata[_WIND].copy()
+
+    def state(self) -> np.ndarray:
+        """The 16-state of MODEL.md: u v w p q r phi theta psi x y z a b c d."""
+        return np.concatenate(
+            [
+                self.velocity_body(),
+                self.angular_velocity_body(),
+                self.euler(),
+                self.position_ned(),
+                self.flapping(),
+            ]
+        )
+
+    def aero_outputs(self) -> aero.AeroOutput:
+        """The aero wrench, flapping rates and rotor quantities (thrust, torque, inflow) right now."""
+        return aero.aero_outputs(self.state(), self.controls(), self.wind_ned(), self.params)

@@ -1,0 +1,24 @@
+<mujoco model="heli scene">
+  <include file="heli.xml"/>
+
+  <statistic center="0 0 4" extent="4"/>
+
+  <visual>
+    <!-- Shadows and multisampling off: software EGL renders 640x480 in ~11 ms instead of ~300 ms. -->
+    <quality shadowsize="0" offsamples="0"/>
+    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+    <global azimuth="120" elevation="-20" offwidth="1280" offheight="960"/>
+  </visual>
+
+  <asset>
+    <texture type="skybox" builtin="gradient" rgb1="0.55 0.72 0.9" rgb2="0.95 0.97 1" width="512" height="3072"/>
+    <texture type="2d" name="groundplane" builtin="checker" mark="edge" rgb1="0.35 0.5 0.3" rgb2="0.3 0.45 0.25"
+      markrgb="0.8 0.8 0.8" width="300" height="300"/>
+    <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="5 5" reflectance="0"/>
+  </asset>
+
+  <worldbody>
+    <light name="sun" pos="0 0 20" dir="0 0 -1" directional="true"/>
+    <geom name="floor" size="0 0 0.05" type="plane" material="groundplane"/>
+  </worldbody>
+</mujoco>

@@ -1,0 +1,138 @@
+"""The MuJoCo host flies the reference model: trajectories, frames, the MJCF and its warnings."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+import aero
+from heli_mj import Physics
+from tests.conftest import fly_host
+
+PERTURBED_CASES = {
+    "forward_speed": ([(0, 0.5), (9, 0.3)], [0.0, 0.0, 0.0, 0.0]),
+    "rates_and_tilt": ([(3, 0.2), (4, -0.15), (6, 0.05), (7, 0.05)], [0.0, 0.0, 0.0, 0.0]),
+    "flapping_and_climb": ([(2, -0.4), (12, 0.01), (13, -0.01), (14, 0.02)], [0.01, 0.0, 0.0, 0.0]),
+    "cyclic_and_pedal": ([(1, 0.3), (8, 0.5)], [0.0, 0.005, -0.005, 0.01]),
+    "wind": ([(0, 0.2)], [0.0, 0.0, 0.0, 0.0]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(PERTURBED_CASES))
+def test_host_matches_rk45_reference(trim, case):
+    x, u = trim
+    changes, du = PERTURBED_CASES[case]
+    x0 = x.copy()
+    for i, v in changes:
+        x0[i] += v
+    wind = np.array([1.0, -0.5, 0.2]) if case == "wind" else None
+    times = np.linspace(0.3, 2.001, 6)  # 2.001 s = 667 physics steps of 3 ms
+    _, xr = aero.simulate_reference(x0, u + du, 2.001, times_s=times, wind_ned=wind)
+    physics = Physics.from_scene()
+    physics.set_state(x0)
+    physics.set_controls(u + du)
+    if wind is not None:
+        physics.set_wind_ned(wind)
+    moved = 0.0
+    for t, ref in zip(times, xr, strict=True):
+        physics.step(round(t / 0.003) - round(physics.data.time / 0.003))
+        xh = physics.state()
+        assert np.max(np.abs(xh[9:12] - ref[9:12])) < 0.01, (case, t)  # 1 cm
+        assert np.max(np.abs(xh[6:9] - ref[6:9])) < 0.01, (case, t)  # 0.01 rad
+        moved = max(moved, np.max(np.abs(ref[9:12] - x0[9:12])))
+    assert moved > 0.05  # the case really manoeuvres
+
+
+def test_state_round_trip_and_frames(trim):
+    rng = np.random.default_rng(3)
+    physics = Physics.from_scene()
+    x = trim[0] + 0.3 * rng.standard_normal(16)
+    physics.set_state(x)
+    np.testing.assert_allclose(physics.state(), x, atol=1e-12)
+    # NED z down is MuJoCo z up: a helicopter 1 m below the set-point (z = +1) sits 1 m lower in MuJoCo.
+    x = trim[0].copy()
+    x[11] = 1.0
+    physics.set_state(x)
+    body = physics.model.name2id("heli", "body")
+    site = physics.model.name2id("setpoint", "site")
+    assert physics.data.xpos[body][2] == pytest.approx(physics.model.site_pos[site][2] - 1.0)
+    # Hovering in wind: the host's air-relative velocity equals the model's.
+    physics.set_wind_ned([2.0, -1.0, 0.5])
+    np.testing.assert_allclose(physics.wind_ned(), [2.0, -1.0, 0.5])
+    out = physics.aero_outputs()
+    ref = aero.aero_outputs(physics.state(), physics.controls(), physics.wind_ned())
+    assert out.thrust_n == pytest.approx(ref.thrust_n)
+
+
+def test_hover_keyframe_is_the_trim(trim):
+    physics = Physics.from_scene()
+    physics.reset(keyframe_id=physics.model.name2id("hover", "key"))
+    np.testing.assert_allclose(physics.state(), trim[0], atol=1e-5)
+    np.testing.assert_allclose(physics.controls(), trim[1], atol=1e-6)
+    physics.step(1000)  # 3 s of trim: drifts less than 1 cm
+    assert np.max(np.abs(physics.position_ned())) < 0.01
+
+
+def test_trim_hover_holds_in_host(trim):
+    _, xh = fly_host(*trim, 2.0)
+    assert np.max(np.abs(xh - trim[0])) < 1e-3
+
+
+def test_xml_mass_and_inertia_equal_aero_params():
+    physics = Physics.from_scene()
+    p = aero.HeliParams()
+    body = physics.model.name2id("heli", "body")
+    assert physics.model.body_mass[body] == pytest.approx(p.mass_kg)
+    np.testing.assert_allclose(physics.model.body_inertia[body], p.inertia_diag_kgm2)
+    np.testing.assert_allclose(physics.model.body_ipos[body], 0.0)  # aero moments are about the CG
+    np.testing.assert_allclose(physics.model.opt.gravity, [0, 0, -p.gravity_mps2])
+    assert physics.model.opt.density == 0 and physics.model.opt.viscosity == 0
+    tail = physics.model.name2id("tail_rotor_hub", "site")
+    hub = physics.model.name2id("main_rotor_hub", "site")
+    np.testing.assert_allclose(physics.model.site_pos[tail], [p.tail_arm_m, 0, 0])
+    np.testing.assert_allclose(physics.model.site_pos[hub], [0, 0, -p.hub_height_m])
+
+
+def test_every_element_is_named():
+    model = Physics.from_scene().model.ptr
+    kinds = {
+        "body": (model.nbody, mujoco.mjtObj.mjOBJ_BODY),
+        "geom": (model.ngeom, mujoco.mjtObj.mjOBJ_GEOM),
+        "site": (model.nsite, mujoco.mjtObj.mjOBJ_SITE),
+        "camera": (model.ncam, mujoco.mjtObj.mjOBJ_CAMERA),
+        "actuator": (model.nu, mujoco.mjtObj.mjOBJ_ACTUATOR),
+    }
+    for kind, (n, obj) in kinds.items():
+        for i in range(1 if kind == "body" else 0, n):  # body 0 is the world
+            assert mujoco.mj_id2name(model, obj, i), f"{kind} {i} has no name"
+    assert {"chase", "fixed"} <= {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)}
+
+
+def test_random_controls_raise_no_warning_and_stay_finite(trim):
+    rng = np.random.default_rng(7)
+    physics = Physics.from_scene()
+    physics.set_state(trim[0])
+    spans = np.array([0.05, 0.05, 0.05, 0.1])
+    for _ in range(200):  # 200 control steps of 10 physics steps: 6 s
+        physics.set_controls(trim[1] + spans * rng.uniform(-1, 1, 4))
+        physics.step(10)  # raises dm_control's PhysicsError on any MuJoCo warning
+        assert np.all(np.isfinite(physics.state()))
+    assert not np.any(physics.data.warning.number)
+    assert physics.data.time == pytest.approx(6.0)
+
+
+def test_non_euler_integrator_is_refused():
+    with pytest.raises(ValueError, match="Euler"):
+        Physics.from_xml_string(
+            '<mujoco><option integrator="RK4"/><size nuserdata="7"/><worldbody><site name="setpoint"/>'
+            '<body name="heli"><freejoint/><geom size="0.1"/></body></worldbody></mujoco>'
+        )
+
+
+def test_set_state_rejects_bad_state():
+    physics = Physics.from_scene()
+    with pytest.raises(ValueError, match="16"):
+        physics.set_state(np.zeros(12))
+    with pytest.raises(ValueError, match="16 finite"):
+        physics.set_state(np.full(16, np.nan))
