@@ -5,7 +5,9 @@ from __future__ import annotations
 from aero.params import HeliParams
 
 
-def flapping_derivative(mu_x, mu_y, mu_z, lambda_0, p, q, a, b, c, d, d_col, d_lat, d_lon, params: HeliParams):
+def flapping_derivative(
+    mu_x, mu_y, mu_z, lambda_0, p, q, a, b, c, d, d_col, d_lat, d_lon, params: HeliParams
+):
     """Time derivatives (a', b', c', d') of the flapping angles [rad/s].
 
     Args:
@@ -20,8 +22,15 @@ def flapping_derivative(mu_x, mu_y, mu_z, lambda_0, p, q, a, b, c, d, d_col, d_l
     tau_s = params.bar_time_constant_s
     k_u = 2.0 * params.k_mu * (4.0 / 3.0 * d_col - lambda_0)
     mu_sq = mu_x * mu_x + mu_y * mu_y
-    k_w = 16.0 * params.k_mu * mu_sq / ((1.0 - 0.5 * mu_sq) * (8.0 + params.lift_slope_per_rad * params.solidity))
-    a_dot = -q + (-a + k_u * mu_x + k_w * mu_z + params.a_lon * (d_lon + params.k_c * c) + params.a_b * b) / tau_f
+    k_w = (
+        16.0
+        * params.k_mu
+        * mu_sq
+        / ((1.0 - 0.5 * mu_sq) * (8.0 + params.lift_slope_per_rad * params.solidity))
+    )
+    a_dot = (
+        -q + (-a + k_u * mu_x + k_w * mu_z + params.a_lon * (d_lon + params.k_c * c) + params.a_b * b) / tau_f
+    )
     b_dot = -p + (-b - k_u * mu_y + params.b_lat * (d_lat + params.k_d * d) + params.b_a * a) / tau_f
     c_dot = -q + (-c + params.c_lon * d_lon) / tau_s
     d_dot = -p + (-d + params.d_lat * d_lat) / tau_s

@@ -151,7 +151,9 @@ class HeliParams:
 
         lam0 = self.hover_induced_velocity_mps * float(inflow_ratio(0.0, self.inflow)) / self.tip_speed_mps
         t_free = self.k_thrust_n * (self.lift_coeff_zero * 2 / 3 - self.lift_slope_per_rad * lam0)
-        return (self.mass_kg * self.gravity_mps2 - t_free) / (self.k_thrust_n * self.lift_slope_per_rad * 2 / 3)
+        return (self.mass_kg * self.gravity_mps2 - t_free) / (
+            self.k_thrust_n * self.lift_slope_per_rad * 2 / 3
+        )
 
     @cached_property
     def hover_torque_nm(self) -> float:
@@ -160,9 +162,10 @@ class HeliParams:
 
         lam0 = self.hover_induced_velocity_mps * float(inflow_ratio(0.0, self.inflow)) / self.tip_speed_mps
         k_q = self.k_torque_nm
-        return k_q * (
-            self.drag_coeff_zero / self.lift_slope_per_rad - 2 * lam0**2
-        ) + k_q * lam0 * 4 / 3 * self.hover_collective_rad
+        return (
+            k_q * (self.drag_coeff_zero / self.lift_slope_per_rad - 2 * lam0**2)
+            + k_q * lam0 * 4 / 3 * self.hover_collective_rad
+        )
 
     @cached_property
     def tail_hover_induced_velocity_mps(self) -> float:

@@ -33,7 +33,9 @@ def simulate_reference(
     """
     x0, u, wind_ned = as_batch(x0, u, wind_ned)
     if x0.shape != (16,) or u.shape != (4,):
-        raise ValueError(f"simulate_reference takes one state (16,) and input (4,), got {x0.shape}, {u.shape}")
+        raise ValueError(
+            f"simulate_reference takes one state (16,) and input (4,), got {x0.shape}, {u.shape}"
+        )
     sol = solve_ivp(
         lambda _t, x: state_derivative(x, u, wind_ned, params),
         (0.0, duration_s),

@@ -65,7 +65,9 @@ def linearize(
         delta = step * np.eye(n)
         xp, xm = (x + delta, x - delta) if perturb_x else (x, x)
         up, um = (u, u) if perturb_x else (u + delta, u - delta)
-        cols = (state_derivative(xp, up, params=params) - state_derivative(xm, um, params=params)) / (2 * step)
+        cols = (state_derivative(xp, up, params=params) - state_derivative(xm, um, params=params)) / (
+            2 * step
+        )
         return np.swapaxes(cols, -1, -2)
 
     return jacobian(True, 16), jacobian(False, 4)

@@ -83,7 +83,9 @@ def bench_sim(repeats: int = 5, min_time_s: float = 0.5, pin_core: bool = True) 
             results["env_control_steps_per_s"].append(_rate(env_fn, min_time_s))
     doc: dict = {key: statistics.median(vals) for key, vals in results.items()}
     doc["host_control_steps_per_s"] = doc["host_physics_steps_per_s"] / substeps
-    doc["bare_over_host_per_physics_step"] = doc["bare_mujoco_physics_steps_per_s"] / doc["host_physics_steps_per_s"]
+    doc["bare_over_host_per_physics_step"] = (
+        doc["bare_mujoco_physics_steps_per_s"] / doc["host_physics_steps_per_s"]
+    )
     env_rate = doc.get("env_control_steps_per_s", doc["host_control_steps_per_s"])
     doc["env_over_rk45_per_control_step"] = env_rate / doc["rk45_reference_control_steps_per_s"]
     doc["physics_steps_per_control_step"] = substeps

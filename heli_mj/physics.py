@@ -41,7 +41,9 @@ class Physics(engine.Physics):
     def _reload_from_data(self, data) -> None:
         super()._reload_from_data(data)
         if self.model.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
-            raise ValueError("the helicopter host steps MuJoCo's Euler integrator itself; set integrator='Euler'")
+            raise ValueError(
+                "the helicopter host steps MuJoCo's Euler integrator itself; set integrator='Euler'"
+            )
         raw = self.data.ptr
         self._body_id = mujoco.mj_name2id(self.model.ptr, mujoco.mjtObj.mjOBJ_BODY, BODY)
         self._qvel = raw.qvel
@@ -79,7 +81,9 @@ class Physics(engine.Physics):
         u_r = r00 * ax + r10 * ay + r20 * az
         v_r = -(r01 * ax + r11 * ay + r21 * az)
         w_r = -(r02 * ax + r12 * ay + r22 * az)
-        out = aero.aero_wrench(u_r, v_r, w_r, wx, -wy, -wz, a, b, c, d, d_col, d_lat, d_lon, d_ped, self.params)
+        out = aero.aero_wrench(
+            u_r, v_r, w_r, wx, -wy, -wz, a, b, c, d, d_col, d_lat, d_lon, d_ped, self.params
+        )
         # FRD -> MuJoCo body (flip y, z) -> world (R).
         fx, fy, fz, mx, my, mz, a_dot, b_dot, c_dot, d_dot = out[:10]
         fy, fz, my, mz = -fy, -fz, -my, -mz
@@ -105,7 +109,7 @@ class Physics(engine.Physics):
         """Set the wind velocity in NED [m/s]; it holds until set again."""
         self._userdata[_WIND] = wind_ned_mps
 
-    def set_state(self, state16: np.ndarray) -> None:  # noqa: D102 - documented below
+    def set_state(self, state16: np.ndarray) -> None:
         """Set the full 16-state of MODEL.md (u v w p q r phi theta psi x y z a b c d) and recompute."""
         x = np.asarray(state16, dtype=float)
         if x.shape != (16,) or not np.all(np.isfinite(x)):

@@ -7,11 +7,11 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+import numpy as np
+import pytest
 
-import aero  # noqa: E402
-from heli_mj import Physics  # noqa: E402
+import aero
+from heli_mj import Physics
 
 
 @pytest.fixture(scope="session")

@@ -64,8 +64,8 @@ def test_linearised_eigenvalues_match_model_md(trim):
 
 def test_linearize_batches_and_is_the_jacobian(trim):
     x, u = trim
-    a, b = aero.linearize(np.stack([x, x]), u)
-    a1, b1 = aero.linearize(x, u)
+    a, _b = aero.linearize(np.stack([x, x]), u)
+    a1, _b1 = aero.linearize(x, u)
     assert a.shape == (2, 16, 16)
     np.testing.assert_allclose(a[1], a1)
     # A small perturbation is predicted by A to first order.
@@ -86,7 +86,10 @@ def test_fit_inflow_makes_hover_heave_unstable():
 def test_exact_inflow_continuous_at_breakpoints():
     # The jump across each breakpoint shrinks to 0 with the gap (at -2 like sqrt(gap): the brake branch).
     for va in (0.0, -2.0):
-        jumps = [abs(aero.inflow_ratio_exact(va - e) - aero.inflow_ratio_exact(va + e)) for e in (1e-4, 1e-8, 1e-12)]
+        jumps = [
+            abs(aero.inflow_ratio_exact(va - e) - aero.inflow_ratio_exact(va + e))
+            for e in (1e-4, 1e-8, 1e-12)
+        ]
         assert jumps[0] > jumps[1] > jumps[2] or jumps[2] < 1e-11
         assert jumps[2] < 1e-5
     np.testing.assert_allclose(aero.inflow_ratio_exact(np.array([0.0, -2.0])), [1.0, 1.0])

@@ -106,7 +106,9 @@ def test_every_element_is_named():
     for kind, (n, obj) in kinds.items():
         for i in range(1 if kind == "body" else 0, n):  # body 0 is the world
             assert mujoco.mj_id2name(model, obj, i), f"{kind} {i} has no name"
-    assert {"chase", "fixed"} <= {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)}
+    assert {"chase", "fixed"} <= {
+        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)
+    }
 
 
 def test_random_controls_raise_no_warning_and_stay_finite(trim):
