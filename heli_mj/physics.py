@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import mujoco
@@ -29,6 +30,7 @@ class Physics(engine.Physics):
     """
 
     params: aero.HeliParams = aero.HeliParams()
+    raise_on_warning: bool = True  # dm_control's PhysicsError on a MuJoCo warning; tasks turn it off
 
     @classmethod
     def from_scene(cls, params: aero.HeliParams | None = None) -> Physics:
@@ -60,7 +62,7 @@ class Physics(engine.Physics):
     def step(self, nstep: int = 1) -> None:
         """Advance nstep physics steps, recomputing and applying the aero wrench before each."""
         m, d = self.model.ptr, self.data.ptr
-        with self.check_invalid_state():
+        with self.check_invalid_state() if self.raise_on_warning else contextlib.nullcontext():
             for _ in range(nstep):
                 self._apply_aero()
                 mujoco.mj_step2(m, d)
