@@ -30,10 +30,38 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_demo(_args: argparse.Namespace) -> int:
+def _cmd_demo(args: argparse.Namespace) -> int:
     from agents.demo import main
 
-    return main()
+    return main(out_dir=args.out)
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    import heli_mj
+    from agents.evaluate import evaluate, format_table
+    from agents.io import write_json
+    from agents.policy import CheckpointError
+
+    if args.task not in heli_mj.TASKS:
+        raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    if args.duration is not None and not args.duration > 0:
+        raise UserError(f"--duration must be positive, got {args.duration}")
+    task_kwargs = {"action_mode": args.action_mode} if args.action_mode else None
+    try:
+        doc, _ = evaluate(
+            args.controller, args.task, seed=args.seed, duration_s=args.duration, task_kwargs=task_kwargs
+        )
+    except CheckpointError as e:
+        raise UserError(str(e)) from None
+    except ValueError as e:
+        if "controller" in str(e) or "action_mode" in str(e):
+            raise UserError(str(e)) from None
+        raise
+    print(format_table(doc))
+    if args.json:
+        write_json(args.json, doc)
+        print(f"wrote {args.json}")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -56,7 +84,32 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--min-time", type=float, default=0.5, help="seconds per measurement (default 0.5)")
     bench.set_defaults(func=_cmd_bench)
 
-    demo = sub.add_parser("demo", help="the README's main job", description="Run the README's main job.")
+    ev = sub.add_parser(
+        "eval",
+        help="score a controller from the 27 starts",
+        description="Fly one episode from each of the thesis's 27 start points and score it: success (no crash, "
+        "and over the last 2 s position error <= 0.1 m and |psi| <= 5 deg), settle time, final error, max yaw "
+        "error, overshoot, control effort, chatter and return. Prints a table; --json writes the document.",
+    )
+    ev.add_argument(
+        "--controller", default="lqr", help="trim, lqr, or sac:PATH to a policy file (default lqr)"
+    )
+    ev.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
+    ev.add_argument("--seed", type=int, default=0, help="base seed for wind and upsets (default 0)")
+    ev.add_argument(
+        "--duration", type=float, metavar="S", help="episode length in seconds (default: the task's)"
+    )
+    ev.add_argument("--action-mode", choices=["direct", "gains"], help="override the task's action mode")
+    ev.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    ev.set_defaults(func=_cmd_eval)
+
+    demo = sub.add_parser(
+        "demo",
+        help="the README's main job",
+        description="Evaluate the best controller available (the shipped SAC policy if present, else LQR) on "
+        "hover and hover_wind from the 27 starts; print the tables and write JSON under --out.",
+    )
+    demo.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
     demo.set_defaults(func=_cmd_demo)
     return parser
 

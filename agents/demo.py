@@ -1,39 +1,29 @@
-"""`heli demo`: the README's main job."""
+"""`heli demo`: the README's main job: the best controller available, scored from the 27 starts."""
 
 from __future__ import annotations
 
-import numpy as np
-from tqdm import tqdm
+from pathlib import Path
 
-import aero
-from heli_mj import Physics
-from heli_mj.starts import START_POINTS_NED
+from agents.evaluate import evaluate, format_table
+from agents.io import write_json
 
-
-def trim_drift(duration_s: float = 8.0) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Fly the hover trim controls from each of the 27 starts; return (start, final NED position) pairs."""
-    x_trim, u_trim = aero.hover_trim()
-    physics = Physics.from_scene()
-    steps = round(duration_s / physics.model.opt.timestep)
-    out = []
-    for start in tqdm(START_POINTS_NED, desc="trim from 27 starts", unit="start", leave=False):
-        x0 = x_trim.copy()
-        x0[9:12] = start
-        physics.set_state(x0)
-        physics.set_controls(u_trim)
-        physics.step(steps)
-        out.append((start, physics.position_ned()))
-    return out
+SHIPPED_POLICY = Path(__file__).resolve().parents[1] / "policies" / "hover_sac.pt"
+"""The trained policy that ships with the project (see policies/README.md)."""
 
 
-def _fmt(v: np.ndarray, decimals: int) -> str:
-    return " ".join(f"{x + 0.0:+.{decimals}f}" for x in v)
+def best_controller() -> str:
+    """The shipped SAC policy if there is one, else LQR."""
+    return f"sac:{SHIPPED_POLICY}" if SHIPPED_POLICY.is_file() else "lqr"
 
 
-def main() -> int:
-    print("Hover trim held open-loop from the 27 starts, 8 s in MuJoCo (NED metres):")
-    print(f"{'start x y z':>14}   {'final x y z':>24}   {'drift':>8}")
-    for start, final in trim_drift():
-        drift = np.linalg.norm(final - start)
-        print(f"{_fmt(start, 0):>14}   {_fmt(final, 3):>24}   {drift:8.5f}")
+def main(out_dir: str = "runs/demo") -> int:
+    controller = best_controller()
+    out = Path(out_dir)
+    for task in ("hover", "hover_wind"):
+        doc, _ = evaluate(controller, task)
+        print(format_table(doc))
+        print()
+        path = out / f"eval_{task}.json"
+        write_json(path, doc)
+        print(f"wrote {path}\n")
     return 0

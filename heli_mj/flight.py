@@ -58,5 +58,61 @@ class FlightRecord:
         return float(self.time_s[-1] - self.time_s[0])
 
 
+AERO_FIELDS = ("thrust_n", "torque_nm", "tail_thrust_n", "induced_velocity_mps", "tail_induced_velocity_mps")
+"""The rotor quantities a FlightRecord keeps per sample."""
+
 Policy = Callable[[object], np.ndarray]
 """A controller: takes a dm_env TimeStep, returns an action for the environment's action spec."""
+
+
+def fly(env, policy: Policy, max_steps: int | None = None) -> FlightRecord:
+    """Run one episode of a `helicopter` environment under policy and record it.
+
+    Args:
+        env: a dm_control environment of the `helicopter` domain (not yet reset, or at any point).
+        policy: called with each dm_env TimeStep; returns an action for env.action_spec().
+        max_steps: stop after this many control steps even if the episode goes on.
+
+    Returns:
+        The FlightRecord of the episode (reset included).
+    """
+    physics, task = env.physics, env.task
+    ts = env.reset()
+    times, states, setpoints, winds, aero_rows = [], [], [], [], []
+    controls, actions, rewards, terms = [], [], [], []
+
+    def sample() -> None:
+        times.append(physics.data.time)
+        states.append(physics.state())
+        setpoints.append(task.setpoint_ned(physics))
+        winds.append(physics.wind_ned())
+        out = physics.aero_outputs()
+        aero_rows.append([float(getattr(out, f)) for f in AERO_FIELDS])
+
+    sample()
+    while not ts.last() and (max_steps is None or len(actions) < max_steps):
+        action = np.asarray(policy(ts), dtype=float)
+        ts = env.step(action)
+        actions.append(action)
+        controls.append(physics.controls())
+        rewards.append(ts.reward)
+        terms.append(dict(task.reward_terms))
+        sample()
+    n_act = env.action_spec().shape[0]
+    aero_arr = np.array(aero_rows)
+    return FlightRecord(
+        task=task.name,
+        start_ned=np.asarray(task.start_ned, dtype=float).copy(),
+        time_s=np.array(times) - times[0],
+        state=np.array(states),
+        setpoint_ned=np.array(setpoints),
+        wind_ned=np.array(winds),
+        controls=np.array(controls).reshape(-1, 4),
+        actions=np.array(actions).reshape(-1, n_act),
+        reward=np.array(rewards, dtype=float),
+        reward_terms={k: np.array([t[k] for t in terms]) for k in (terms[0] if terms else {})},
+        aero={f: aero_arr[:, i] for i, f in enumerate(AERO_FIELDS)},
+        crashed=bool(ts.last() and ts.discount == 0.0),
+        control_step_s=float(env.control_timestep()),
+        trim_controls=np.asarray(task.u_trim, dtype=float).copy(),
+    )

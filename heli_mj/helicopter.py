@@ -79,9 +79,16 @@ def get_model_and_assets() -> tuple[bytes, dict]:
     return (MODELS_DIR / "scene.xml").read_bytes(), {"heli.xml": (MODELS_DIR / "heli.xml").read_bytes()}
 
 
-def _environment(task: base.Task, steps: int, environment_kwargs: dict | None) -> control.Environment:
+def _environment(
+    name: str, task_cls: type, steps: int, time_limit, random, environment_kwargs, task_kwargs
+) -> control.Environment:
+    """A control.Environment of task `name`: 0.03 s control steps, `steps` of them unless time_limit (s)."""
+    task = task_cls(random=random, **task_kwargs)
+    task.name = name
     physics = Physics.from_xml_string(*get_model_and_assets())
     kwargs = dict(environment_kwargs or {})
+    if time_limit is not None:
+        kwargs["time_limit"] = time_limit
     kwargs.setdefault("time_limit", steps * _CONTROL_TIMESTEP)
     kwargs.setdefault("control_timestep", _CONTROL_TIMESTEP)
     return control.Environment(physics, task, **kwargs)
@@ -90,35 +97,30 @@ def _environment(task: base.Task, steps: int, environment_kwargs: dict | None) -
 @SUITE.add("benchmarking")
 def hover(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> control.Environment:
     """Return to and hold the set-point from one of the 27 starts (thesis section 3.3), still air."""
-    env_kwargs = dict(environment_kwargs or {})
-    if time_limit is not None:
-        env_kwargs["time_limit"] = time_limit
-    return _environment(Hover(random=random, **task_kwargs), _EPISODE_STEPS, env_kwargs)
+    return _environment("hover", Hover, _EPISODE_STEPS, time_limit, random, environment_kwargs, task_kwargs)
 
 
 @SUITE.add("benchmarking")
 def hover_wind(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> control.Environment:
     """`hover` in the thesis's random-walk wind (eq. 4.1) unless another `wind` is given."""
     task_kwargs.setdefault("wind", "random_walk")
-    return hover(time_limit, random, environment_kwargs, **task_kwargs)
+    return _environment(
+        "hover_wind", Hover, _EPISODE_STEPS, time_limit, random, environment_kwargs, task_kwargs
+    )
 
 
 @SUITE.add("benchmarking")
 def recover(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> control.Environment:
     """Return to hover at the set-point from an upset: tilt <= 30 deg, rates <= 1 rad/s, speed <= 2 m/s."""
-    env_kwargs = dict(environment_kwargs or {})
-    if time_limit is not None:
-        env_kwargs["time_limit"] = time_limit
-    return _environment(Recover(random=random, **task_kwargs), _EPISODE_STEPS, env_kwargs)
+    return _environment(
+        "recover", Recover, _EPISODE_STEPS, time_limit, random, environment_kwargs, task_kwargs
+    )
 
 
 @SUITE.add("benchmarking")
 def track(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> control.Environment:
     """Follow a set-point moving round a 2 m figure-eight; the reference is observed."""
-    env_kwargs = dict(environment_kwargs or {})
-    if time_limit is not None:
-        env_kwargs["time_limit"] = time_limit
-    return _environment(Track(random=random, **task_kwargs), _TRACK_STEPS, env_kwargs)
+    return _environment("track", Track, _TRACK_STEPS, time_limit, random, environment_kwargs, task_kwargs)
 
 
 class Hover(base.Task):
@@ -149,6 +151,7 @@ class Hover(base.Task):
         self.wind: Wind = make_wind(wind)
         self.x_trim, self.u_trim = aero.hover_trim()
         self.action_span_rad = ACTION_SPAN_RAD.copy()
+        self.name = type(self).__name__.lower()  # the factory sets the suite task name
         self.reward_terms: dict[str, float] = {}
         self.start_ned = np.zeros(3)
         self._previous_controls = self.u_trim.copy()

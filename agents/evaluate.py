@@ -1,0 +1,100 @@
+"""The 27-start evaluation harness behind `heli eval` (DESIGN.md "Evaluation")."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from tqdm import tqdm
+
+import heli_mj
+from agents.controllers import make_controller
+from agents.metrics import episode_metrics, summarize
+from heli_mj.flight import FlightRecord, fly
+from heli_mj.starts import START_POINTS_NED
+
+
+def evaluate(
+    controller: str | Callable,
+    task: str = "hover",
+    seed: int = 0,
+    duration_s: float | None = None,
+    task_kwargs: dict | None = None,
+    progress: bool = True,
+    keep_flights: bool = False,
+) -> tuple[dict, list[FlightRecord]]:
+    """Fly one episode from each of the 27 starts and score it.
+
+    Args:
+        controller: "trim", "lqr", "sac:PATH", or a callable (env -> policy) that builds one per environment.
+        task: a `helicopter` task name.
+        seed: base seed; start i uses seed * 1000 + i (wind, upsets).
+        duration_s: episode length [s] (default: the task's).
+        task_kwargs: extra task arguments (e.g. action_mode, wind).
+        progress: show a progress bar.
+        keep_flights: also return the 27 FlightRecords.
+
+    Returns:
+        (the `heli eval` JSON document, the flights or an empty list).
+
+    Raises:
+        ValueError: unknown task or controller.
+    """
+    if task not in heli_mj.TASKS:
+        raise ValueError(f"unknown task {task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    if isinstance(controller, str):  # fail on a bad controller before any flying
+        make_controller(controller, heli_mj.load(task, task_kwargs=task_kwargs))
+    episodes, flights = [], []
+    env_kwargs = {"time_limit": duration_s} if duration_s is not None else None
+    name = controller if isinstance(controller, str) else getattr(controller, "name", "custom")
+    bar = tqdm(
+        START_POINTS_NED, desc=f"eval {name} on {task}", unit="start", disable=not progress, leave=False
+    )
+    for i, start in enumerate(bar):
+        kwargs = {**(task_kwargs or {}), "random": seed * 1000 + i, "start": start}
+        env = heli_mj.load(task, task_kwargs=kwargs, environment_kwargs=env_kwargs)
+        policy = make_controller(controller, env) if isinstance(controller, str) else controller(env)
+        flight = fly(env, policy)
+        metrics = episode_metrics(flight)
+        episodes.append(metrics)
+        if keep_flights:
+            flights.append(flight)
+        bar.set_postfix(success=sum(e["success"] for e in episodes))
+    doc = {
+        "task": task,
+        "controller": name,
+        "seed": seed,
+        "duration_s": float(flights[0].duration_s) if flights else duration_s,
+        "episodes": episodes,
+        "summary": summarize(episodes),
+    }
+    return doc, flights
+
+
+def _cell(value, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def format_table(doc: dict) -> str:
+    """The evaluation as a readable fixed-width table with a summary line."""
+    head = (
+        f"{'start x y z':>12} {'ok':>3} {'crash':>5} {'settle s':>8} {'final m':>8} {'yaw deg':>7} "
+        f"{'over m':>6} {'effort':>6} {'chatter':>7} {'return':>8}"
+    )
+    lines = [f"{doc['controller']} on {doc['task']} (seed {doc['seed']})", head, "-" * len(head)]
+    for e in doc["episodes"]:
+        start = " ".join(f"{v:+.0f}" for v in e["start"])
+        lines.append(
+            f"{start:>12} {'yes' if e['success'] else 'no':>3} {'yes' if e['crashed'] else '':>5} "
+            f"{_cell(e['settle_time_s'], '.2f'):>8} {_cell(e['final_position_error_m'], '.3f'):>8} "
+            f"{_cell(e['max_yaw_error_deg'], '.1f'):>7} {_cell(e['overshoot_m'], '.3f'):>6} "
+            f"{_cell(e['control_effort'], '.3f'):>6} {_cell(e['chatter'], '.4f'):>7} {_cell(e['return'], '.1f'):>8}"
+        )
+    s = doc["summary"]
+    crashes = sum(e["crashed"] for e in doc["episodes"])
+    lines.append("-" * len(head))
+    lines.append(
+        f"success {s['success']}/{s['total']}, crashes {crashes}, max settle {_cell(s['max_settle_time_s'], '.2f')} s, "
+        f"mean settle {_cell(s['mean_settle_time_s'], '.2f')} s, max yaw {_cell(s['max_yaw_error_deg'], '.1f')} deg, "
+        f"mean chatter {_cell(s['mean_chatter'], '.4f')}"
+    )
+    return "\n".join(lines)

@@ -1,0 +1,111 @@
+"""Saved SAC policies: a small file holding the deterministic actor, loaded without executing code.
+
+Format (torch.save of plain containers and tensors, read back with `torch.load(weights_only=True)`):
+    {"format": POLICY_FORMAT, "config": {...}, "actor": state_dict of the MLP}
+The config names the task, action mode, observation keys (in order), observation scale and the MLP sizes.
+The actor MLP maps the scaled, concatenated observation to (loc, scale) of a TanhNormal; the policy's
+action is tanh(loc), the mode TorchRL's SAC uses for deterministic evaluation.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torchrl.modules import MLP
+
+from agents.io import write_atomic
+
+POLICY_FORMAT = "heli-mj-policy/1"
+
+
+class CheckpointError(ValueError):
+    """A policy or training checkpoint that is missing, unreadable, or of the wrong kind."""
+
+
+def build_actor_net(obs_dim: int, action_dim: int, hidden: tuple[int, ...]) -> torch.nn.Module:
+    """The actor MLP: obs_dim -> hidden (ReLU) -> 2 * action_dim (loc and scale parameters)."""
+    return MLP(
+        in_features=obs_dim,
+        out_features=2 * action_dim,
+        num_cells=list(hidden),
+        activation_class=torch.nn.ReLU,
+    )
+
+
+def flatten_observation(observation: dict, keys: list[str], scale: np.ndarray) -> np.ndarray:
+    """Concatenate the observation's entries in `keys` order and divide by `scale`."""
+    return np.concatenate([np.asarray(observation[k], dtype=float).ravel() for k in keys]) / scale
+
+
+def save_policy(path: str | Path, actor_net: torch.nn.Module, config: dict) -> None:
+    """Write a policy file atomically."""
+    buf = io.BytesIO()
+    state = {k: v.detach().cpu().clone() for k, v in actor_net.state_dict().items()}
+    torch.save({"format": POLICY_FORMAT, "config": config, "actor": state}, buf)
+    write_atomic(path, buf.getvalue())
+
+
+def read_checkpoint(path: str | Path) -> dict:
+    """torch.load(weights_only=True) with one-line errors for a missing or corrupt file."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"no checkpoint at {path}")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:
+        raise CheckpointError(
+            f"cannot read checkpoint {path}: corrupt, truncated or not a torch file ({type(e).__name__})"
+        ) from None
+
+
+@dataclass
+class SACPolicy:
+    """A deterministic SAC actor for a `helicopter` environment: TimeStep in, action out."""
+
+    net: torch.nn.Module
+    keys: list[str]
+    scale: np.ndarray
+    name: str = "sac"
+
+    @torch.no_grad()
+    def __call__(self, time_step) -> np.ndarray:
+        obs = flatten_observation(time_step.observation, self.keys, self.scale)
+        out = self.net(torch.as_tensor(obs, dtype=torch.float32))
+        loc = out[: out.shape[-1] // 2]
+        return torch.tanh(loc).numpy().astype(float)
+
+
+def load_policy(path: str | Path, env=None) -> SACPolicy:
+    """Load a policy file; check it fits env's action mode and observation if env is given.
+
+    Raises:
+        CheckpointError: missing, corrupt, or not a policy file, or a policy for another action space.
+    """
+    doc = read_checkpoint(path)
+    if not isinstance(doc, dict) or doc.get("format") != POLICY_FORMAT:
+        raise CheckpointError(f"{path} is not a heli-mj policy file (expected format {POLICY_FORMAT})")
+    cfg = doc["config"]
+    try:
+        net = build_actor_net(int(cfg["obs_dim"]), int(cfg["action_dim"]), tuple(cfg["hidden"]))
+        net.load_state_dict(doc["actor"])
+    except (KeyError, RuntimeError, TypeError) as e:
+        raise CheckpointError(f"{path}: policy does not match its config: {str(e).splitlines()[0]}") from None
+    net.eval()
+    policy = SACPolicy(
+        net, list(cfg["obs_keys"]), np.asarray(cfg["obs_scale"], dtype=float), name=f"sac:{path}"
+    )
+    if env is not None:
+        n_act = env.action_spec().shape[0]
+        if n_act != int(cfg["action_dim"]):
+            raise CheckpointError(
+                f"{path} was trained for {cfg['action_dim']} actions ({cfg.get('action_mode')}), "
+                f"this environment has {n_act}"
+            )
+        missing = [k for k in policy.keys if k not in env.observation_spec()]
+        if missing:
+            raise CheckpointError(f"{path} needs observations {missing} that task {env.task.name!r} lacks")
+    return policy

@@ -1,0 +1,135 @@
+"""The evaluation harness, the controllers and `heli eval` as a user runs it."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import heli_mj
+from agents.controllers import LQRController, make_controller
+from agents.evaluate import evaluate, format_table
+from agents.policy import CheckpointError, build_actor_net, load_policy, save_policy
+from heli_mj.flight import AERO_FIELDS, fly
+
+HELI = str(Path(sys.executable).with_name("heli"))
+
+
+def run_heli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MUJOCO_GL": "egl", "PYOPENGL_PLATFORM": "egl"}
+    return subprocess.run([HELI, *args], capture_output=True, text=True, timeout=timeout, env=env)
+
+
+@pytest.fixture(scope="module")
+def lqr_hover() -> dict:
+    return evaluate("lqr", "hover", progress=False)[0]
+
+
+def test_lqr_succeeds_from_all_27_starts_settling_near_2_s(lqr_hover):
+    s = lqr_hover["summary"]
+    assert s["success"] == 27 and s["total"] == 27
+    assert 1.5 <= s["max_settle_time_s"] <= 2.5
+    assert not any(e["crashed"] for e in lqr_hover["episodes"])
+
+
+def test_lqr_hover_wind_is_reported():
+    doc, _ = evaluate("lqr", "hover_wind", progress=False)
+    assert len(doc["episodes"]) == 27
+    assert doc["summary"]["success"] >= 20  # DESIGN.md's numpy LQR held 26/27; ours is reported in the README
+
+
+def test_trim_is_the_floor_failing_most_starts_without_crashing():
+    doc, _ = evaluate("trim", "hover", progress=False)
+    assert doc["summary"]["success"] <= 3  # only the centre start is already at the set-point
+    assert not any(e["crashed"] for e in doc["episodes"])
+
+
+def test_lqr_is_stable_in_discrete_time():
+    env = heli_mj.load("hover")
+    lqr = make_controller("lqr", env)
+    assert isinstance(lqr, LQRController)
+    assert lqr.closed_loop_spectral_radius < 1.0
+    assert lqr.gain.shape == (4, 16)
+
+
+def test_fly_records_a_consistent_flight():
+    env = heli_mj.load("hover_wind", task_kwargs={"random": 0, "start": (1.0, -1.0, 0.0)})
+    flight = fly(env, make_controller("lqr", env))
+    n = len(flight.reward)
+    assert n == 266 and flight.state.shape == (n + 1, 16) and flight.controls.shape == (n, 4)
+    assert flight.time_s[-1] == pytest.approx(7.98)
+    np.testing.assert_allclose(flight.state[0, 9:12], [1.0, -1.0, 0.0])
+    total = sum(flight.reward_terms.values())
+    np.testing.assert_allclose(total, flight.reward)
+    assert set(flight.aero) == set(AERO_FIELDS)
+    assert flight.aero["thrust_n"][0] == pytest.approx(117.755, abs=1e-2)
+    assert np.ptp(flight.wind_ned[:, 0]) > 0  # the wind was recorded as it changed
+    assert flight.task == "hover_wind" and not flight.crashed
+
+
+def test_table_lists_every_start(lqr_hover):
+    table = format_table(lqr_hover)
+    assert table.count("\n") >= 27 + 3
+    assert "success 27/27" in table
+
+
+def test_sac_policy_file_round_trip(tmp_path):
+    env = heli_mj.load("hover")
+    keys = list(env.observation_spec())
+    obs_dim = sum(int(np.prod(env.observation_spec()[k].shape)) for k in keys)
+    torch.manual_seed(0)
+    net = build_actor_net(obs_dim, 4, (32, 32))
+    cfg = {"obs_dim": obs_dim, "action_dim": 4, "hidden": [32, 32], "obs_keys": keys,
+           "obs_scale": [1.0] * obs_dim, "action_mode": "direct", "task": "hover"}  # fmt: skip
+    path = tmp_path / "p.pt"
+    save_policy(path, net, cfg)
+    policy = make_controller(f"sac:{path}", env)
+    ts = env.reset()
+    action = policy(ts)
+    assert action.shape == (4,) and np.all(np.abs(action) <= 1)
+    out = net(torch.as_tensor(np.concatenate([ts.observation[k] for k in keys]), dtype=torch.float32))
+    np.testing.assert_allclose(action, torch.tanh(out[:4]).detach().numpy(), rtol=1e-6)
+    gains_env = heli_mj.load("hover", task_kwargs={"action_mode": "gains"})
+    with pytest.raises(CheckpointError, match="12"):
+        load_policy(path, gains_env)
+
+
+def test_eval_cli_writes_the_contract_json(tmp_path):
+    path = tmp_path / "e.json"
+    r = run_heli("eval", "--controller", "trim", "--task", "hover", "--duration", "3", "--json", str(path))
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(path.read_text())
+    assert doc["task"] == "hover" and doc["controller"] == "trim" and len(doc["episodes"]) == 27
+    assert set(doc["episodes"][0]) >= {"start", "crashed", "success", "settle_time_s", "final_position_error_m",
+                                       "max_yaw_error_deg", "overshoot_m", "control_effort", "chatter", "return"}  # fmt: skip
+    assert set(doc["summary"]) >= {"success", "total", "success_rate", "max_settle_time_s",
+                                   "mean_settle_time_s", "max_yaw_error_deg", "mean_chatter"}  # fmt: skip
+    assert doc["duration_s"] == pytest.approx(3.0, abs=0.03)
+    assert "success" in r.stdout and "+1 +1 +1" in r.stdout
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--controller", "pid"], "unknown controller"),
+        (["--task", "loop"], "unknown task"),
+        (["--controller", "sac:/no/such/file.pt"], "no checkpoint"),
+        (["--controller", "sac:CORRUPT"], "cannot read checkpoint"),
+        (["--duration", "-1"], "--duration"),
+    ],
+)
+def test_eval_cli_bad_input_is_one_line_no_traceback(tmp_path, args, message):
+    corrupt = tmp_path / "c.pt"
+    corrupt.write_bytes(b"\x80\x02not a checkpoint")
+    args = [a.replace("CORRUPT", str(corrupt)) for a in args]
+    r = run_heli("eval", *args)
+    assert r.returncode != 0
+    assert "Traceback" not in r.stderr
+    lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip() and "%|" not in ln]
+    assert len(lines) == 1 and message in lines[0], r.stderr
