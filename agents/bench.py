@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import os
 import statistics
 import time
@@ -113,3 +114,136 @@ def _env_stepper(controls: np.ndarray) -> Callable[[], int] | None:
         return 64
 
     return stepper
+
+
+def _plain_sac_update(obs_dim: int, act_dim: int, cfg, batch_size: int):
+    """A plain-PyTorch SAC update with the same networks, batch and optimiser as the TorchRL one."""
+    import torch
+    from torch import nn
+    from torchrl.modules import MLP
+
+    from agents.policy import build_actor_net
+
+    actor = build_actor_net(obs_dim, act_dim, cfg.actor_hidden)
+    critics = nn.ModuleList(
+        [MLP(in_features=obs_dim + act_dim, out_features=1, num_cells=list(cfg.critic_hidden),
+             activation_class=nn.ReLU) for _ in range(2)]
+    )  # fmt: skip
+    targets = [copy.deepcopy(c).requires_grad_(False) for c in critics]
+    log_alpha = torch.zeros((), requires_grad=True)
+    opt_actor = torch.optim.Adam(actor.parameters(), lr=cfg.lr)
+    opt_critic = torch.optim.Adam(critics.parameters(), lr=cfg.lr)
+    opt_alpha = torch.optim.Adam([log_alpha], lr=cfg.lr)
+    target_entropy = -float(act_dim)
+    g = torch.Generator().manual_seed(0)
+    data = {
+        "obs": torch.randn(10_000, obs_dim, generator=g),
+        "act": torch.rand(10_000, act_dim, generator=g) * 2 - 1,
+        "rew": torch.randn(10_000, 1, generator=g),
+        "next_obs": torch.randn(10_000, obs_dim, generator=g),
+        "done": torch.zeros(10_000, 1),
+    }
+
+    def sample_action(obs):
+        loc, log_std = actor(obs).chunk(2, -1)
+        std = log_std.clamp(cfg.log_std_min, cfg.log_std_max).exp()
+        pre = loc + std * torch.randn_like(loc)
+        act = torch.tanh(pre)
+        logp = (torch.distributions.Normal(loc, std).log_prob(pre) - torch.log1p(-act.pow(2) + 1e-6)).sum(
+            -1, True
+        )
+        return act, logp
+
+    def update() -> int:
+        idx = torch.randint(0, 10_000, (batch_size,))
+        obs, act, rew = data["obs"][idx], data["act"][idx], data["rew"][idx]
+        next_obs, done = data["next_obs"][idx], data["done"][idx]
+        alpha = log_alpha.exp().detach()
+        with torch.no_grad():
+            next_act, next_logp = sample_action(next_obs)
+            x = torch.cat([next_obs, next_act], -1)
+            q_next = torch.min(targets[0](x), targets[1](x)) - alpha * next_logp
+            target = rew + cfg.gamma * (1 - done) * q_next
+        x = torch.cat([obs, act], -1)
+        critic_loss = sum(((c(x) - target) ** 2).mean() for c in critics)
+        opt_critic.zero_grad()
+        critic_loss.backward()
+        opt_critic.step()
+        new_act, logp = sample_action(obs)
+        x = torch.cat([obs, new_act], -1)
+        actor_loss = (alpha * logp - torch.min(critics[0](x), critics[1](x))).mean()
+        opt_actor.zero_grad()
+        actor_loss.backward()
+        opt_actor.step()
+        alpha_loss = -(log_alpha * (logp.detach() + target_entropy)).mean()
+        opt_alpha.zero_grad()
+        alpha_loss.backward()
+        opt_alpha.step()
+        with torch.no_grad():
+            for c, t in zip(critics, targets, strict=True):
+                for p, tp in zip(c.parameters(), t.parameters(), strict=True):
+                    tp.lerp_(p, cfg.tau)
+        return 1
+
+    return update
+
+
+def bench_train(repeats: int = 5, min_time_s: float = 2.0, compile_update: bool = False) -> dict:
+    """SAC updates per second: TorchRL's SACLoss update (as `heli train` runs it) beside plain PyTorch.
+
+    Same networks (the `fast` preset's), batch and Adam; medians of interleaved rounds.
+    """
+    import torch
+
+    from agents.sac import (
+        make_agent,
+        make_environment,
+        make_loss,
+        make_optimizer,
+        make_replay_buffer,
+        preset_config,
+    )
+
+    cfg = preset_config("fast")
+    env = make_environment(cfg, seed=0)
+    actor, qvalue, _ = make_agent(cfg, env)
+    loss, target_updater = make_loss(cfg, actor, qvalue)
+    optimizer = make_optimizer(cfg, loss)
+    rb = make_replay_buffer(cfg)
+    rb.extend(env.rollout(2000, break_when_any_done=False).reshape(-1))
+
+    def torchrl_update_step(batch):
+        loss_td = loss(batch)
+        (loss_td["loss_actor"] + loss_td["loss_qvalue"] + loss_td["loss_alpha"]).backward()
+        optimizer.step()
+        optimizer.zero_grad(set_to_none=True)
+        target_updater.step()
+        return loss_td.detach()
+
+    step = torch.compile(torchrl_update_step) if compile_update else torchrl_update_step
+
+    def torchrl_update() -> int:
+        step(rb.sample())
+        return 1
+
+    obs_dim = env.observation_spec["observation"].shape[-1]
+    plain_update = _plain_sac_update(obs_dim, env.action_spec_unbatched.shape[-1], cfg, cfg.batch_size)
+    for _ in range(5):  # warm up (and compile)
+        torchrl_update()
+        plain_update()
+    samples: dict[str, list[float]] = {"torchrl_updates_per_s": [], "plain_torch_updates_per_s": []}
+    for _ in range(repeats):
+        samples["torchrl_updates_per_s"].append(_rate(torchrl_update, min_time_s))
+        samples["plain_torch_updates_per_s"].append(_rate(plain_update, min_time_s))
+    doc: dict = {k: statistics.median(v) for k, v in samples.items()}
+    doc["ratio"] = doc["torchrl_updates_per_s"] / doc["plain_torch_updates_per_s"]
+    doc.update(
+        batch_size=cfg.batch_size,
+        actor_hidden=list(cfg.actor_hidden),
+        critic_hidden=list(cfg.critic_hidden),
+        torch_threads=torch.get_num_threads(),
+        compiled=compile_update,
+        repeats=repeats,
+        samples=samples,
+    )
+    return doc

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 
@@ -15,12 +16,15 @@ class UserError(Exception):
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from agents.bench import bench_sim
+    from agents.bench import bench_sim, bench_train
     from agents.io import write_json
 
-    if args.what != "sim":
-        raise UserError(f"heli bench {args.what}: not available yet (only 'sim')")
-    doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time)
+    if args.what == "sim":
+        doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time)
+    else:
+        doc = bench_train(
+            repeats=args.repeats, min_time_s=max(args.min_time, 1.0), compile_update=args.compile
+        )
     for key, value in doc.items():
         if key != "samples":
             print(f"{key:>38}: {value:,.2f}" if isinstance(value, float) else f"{key:>38}: {value}")
@@ -64,6 +68,72 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from agents.policy import CheckpointError
+    from agents.sac import TrainConfig, preset_config
+    from agents.train import load_run, train
+
+    overrides = {
+        f.name: getattr(args, f.name, None) for f in dataclasses.fields(TrainConfig) if f.name != "preset"
+    }
+    for name in ("actor_hidden", "critic_hidden"):
+        if overrides[name] is not None:
+            overrides[name] = tuple(overrides[name])
+    if args.resume:
+        run = Path(args.resume)
+        try:
+            cfg, state = load_run(run)
+        except CheckpointError as e:
+            raise UserError(str(e)) from None
+        if args.frames is not None:
+            cfg.frames = args.frames
+        out = run
+    else:
+        try:
+            cfg = preset_config(args.preset, **overrides)
+        except ValueError as e:
+            raise UserError(str(e)) from None
+        state = None
+        out = Path(args.out or f"runs/sac_{cfg.task}_{cfg.preset}_seed{cfg.seed}")
+        if (out / "checkpoint.pt").exists():
+            raise UserError(
+                f"{out} already holds a run; continue it with --resume {out} or pick another --out"
+            )
+    try:
+        summary = train(cfg, out, resume=state)
+    except KeyboardInterrupt:
+        print(
+            f"heli train: interrupted; checkpoint saved in {out} (continue with --resume {out})",
+            file=sys.stderr,
+        )
+        return 130
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    best = summary["best"]["summary"] or {}
+    first = summary["first_27_of_27"]
+    print(
+        f"trained {summary['frames']} frames, {summary['updates']} updates in {summary['wall_s']:.0f} s; "
+        f"best eval {best.get('success')}/{best.get('total')} (max settle {best.get('max_settle_time_s')} s); "
+        + (f"first 27/27 at {first['frames']} frames, {first['wall_s']:.0f} s" if first else "never 27/27")
+    )
+    print(f"run folder: {out} (policy: {out / 'policy_best.pt'})")
+    return 0
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        values = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated integers like 128,128, got {text!r}"
+        ) from None
+    if not values or min(values) <= 0:
+        raise argparse.ArgumentTypeError(f"layer sizes must be positive, got {text!r}")
+    return values
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="heli",
@@ -75,10 +145,13 @@ def build_parser() -> argparse.ArgumentParser:
         "bench",
         help="measure simulator speed",
         description="sim: control steps per second of the RK45 reference (the thesis's way), physics steps "
-        "per second of the MuJoCo host with aero and of a bare MuJoCo loop, and their ratios; medians of "
-        "interleaved repeats on one core.",
+        "per second of the MuJoCo host with aero and of a bare MuJoCo loop, the dm_control environment's control "
+        "steps per second, and their ratios; medians of interleaved repeats on one core. train: SAC updates per "
+        "second of the TorchRL update `heli train` uses beside a plain-PyTorch update with identical networks, "
+        "batch and optimiser, and their ratio.",
     )
-    bench.add_argument("what", choices=["sim"], help="what to benchmark")
+    bench.add_argument("what", choices=["sim", "train"], help="what to benchmark")
+    bench.add_argument("--compile", action="store_true", help="train: torch.compile the TorchRL update")
     bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     bench.add_argument("--repeats", type=int, default=5, help="interleaved rounds (default 5)")
     bench.add_argument("--min-time", type=float, default=0.5, help="seconds per measurement (default 0.5)")
@@ -102,6 +175,58 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--action-mode", choices=["direct", "gains"], help="override the task's action mode")
     ev.add_argument("--json", metavar="FILE", help="write the results as JSON")
     ev.set_defaults(func=_cmd_eval)
+
+    tr = sub.add_parser(
+        "train",
+        help="train SAC (TorchRL) to hover",
+        description="Soft Actor-Critic with TorchRL on the helicopter domain. Presets: 'fast' (tuned for a 2-core "
+        "CPU) and 'paper' (the thesis's table 4.1: actor 128x128, critic 256x256, batch 2048, lr 3e-3, gamma 0.99, "
+        "tau 5e-3, temperature 3 e^(-0.009 i), log-std in [-20, 1], gains action mode). Every preset value can be "
+        "overridden by its flag. The run folder gets config.json, log/, returns.csv, evals.jsonl, curve.png, "
+        "policy_best.pt, policy_last.pt, checkpoint.pt, replay/ and summary.json. Ctrl-C saves and exits; "
+        "--resume DIR continues.",
+    )
+    tr.add_argument(
+        "--preset", default="fast", choices=["fast", "paper"], help="base configuration (default fast)"
+    )
+    tr.add_argument("--task", help="helicopter task to train on (default hover)")
+    tr.add_argument("--action-mode", dest="action_mode", choices=["direct", "gains"], help="action mode")
+    tr.add_argument("--reward", choices=["thesis", "shaped", "tolerance"], help="training reward (see README)")
+    tr.add_argument("--frames", type=int, help="total environment frames (on --resume: the new total)")
+    tr.add_argument("--seed", type=int, help="seed of networks, environment and evaluation (default 0)")
+    tr.add_argument("--out", help="run folder (default runs/sac_TASK_PRESET_seedN)")
+    tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
+    tr.add_argument(
+        "--init-random-frames", dest="init_random_frames", type=int, help="random frames before learning"
+    )
+    tr.add_argument("--frames-per-batch", dest="frames_per_batch", type=int, help="frames per collection")
+    tr.add_argument("--utd-ratio", dest="utd_ratio", type=float, help="gradient updates per frame")
+    tr.add_argument("--batch-size", dest="batch_size", type=int, help="replay batch size")
+    tr.add_argument("--buffer-size", dest="buffer_size", type=int, help="replay buffer capacity (frames)")
+    tr.add_argument(
+        "--actor-hidden", dest="actor_hidden", type=_int_list, help="actor layer sizes, e.g. 128,128"
+    )
+    tr.add_argument(
+        "--critic-hidden", dest="critic_hidden", type=_int_list, help="critic layer sizes, e.g. 256,256"
+    )
+    tr.add_argument("--lr", type=float, help="Adam learning rate of actor, critics and temperature")
+    tr.add_argument("--gamma", type=float, help="discount factor")
+    tr.add_argument("--tau", type=float, help="target network soft-update rate")
+    tr.add_argument("--alpha-init", dest="alpha_init", type=float, help="initial temperature")
+    tr.add_argument("--alpha-schedule", dest="alpha_schedule", choices=["auto", "thesis"],
+                    help="learned temperature (auto) or the thesis's 3 e^(-0.009 i)")  # fmt: skip
+    tr.add_argument("--log-std-min", dest="log_std_min", type=float, help="lower clamp of the policy log-std")
+    tr.add_argument("--log-std-max", dest="log_std_max", type=float, help="upper clamp of the policy log-std")
+    tr.add_argument(
+        "--reward-scale", dest="reward_scale", type=float, help="multiplier on the reward for learning"
+    )
+    tr.add_argument("--eval-every", dest="eval_every", type=int, help="frames between 27-start evaluations")
+    tr.add_argument("--stop-on-success", dest="stop_on_success", action="store_const", const=True,
+                    help="stop at the first 27/27 evaluation")  # fmt: skip
+    tr.add_argument("--logger", choices=["csv", "tensorboard"], help="TorchRL logger backend (default csv)")
+    tr.add_argument("--compile", action="store_const", const=True, help="torch.compile the SAC update")
+    tr.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
+    tr.set_defaults(func=_cmd_train)
 
     demo = sub.add_parser(
         "demo",

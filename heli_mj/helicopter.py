@@ -34,7 +34,7 @@ _CRASH_SPEED = 100.0  # (m/s, rad/s) any velocity or rate beyond this is a crash
 # thrust needed against the main-rotor torque over the whole collective span.
 ACTION_SPAN_RAD = np.array([0.15, 0.2, 0.2, 0.3])
 # Action mode "gains" (thesis eqs. 3.63-3.66, appendix A): 12 actions in [-1, 1] scale GAIN_MAX into
-# feedback gains on the normalised states; the control is U_trim + span * tanh(feedback).
+# feedback gains on the normalised deviations from trim; the control is U_trim + span * tanh(feedback).
 GAIN_MAX = 5.0  # appendix A multiplies the normalised observation by 5.
 GAIN_STATE_SCALE = {  # normalisation of each fed-back state (its unit)
     "x": 1.0, "y": 1.0, "z": 1.0,  # m
@@ -58,6 +58,13 @@ _POSITION_WEIGHT = 10.0  # per m
 _HEADING_WEIGHT = 0.25  # per rad
 _CONTROL_WEIGHT = 0.015  # per rad of |U|_2
 _CONTROL_RATE_WEIGHT = 0.08  # per rad of |U - U_prev|_1
+# Reward "shaped" (for learning; not the thesis's): the thesis terms with heading weighted 2 per rad
+# instead of 0.25 (the success test asks |psi| <= 5 deg, which 0.25 barely rewards, DESIGN.md), plus light
+# damping terms on body speed and rates that give a dense signal against oscillation.
+_SHAPED_HEADING_WEIGHT = 2.0  # per rad
+_SHAPED_SPEED_WEIGHT = 0.2  # per m/s of |V_body|_2
+_SHAPED_RATE_WEIGHT = 0.1  # per rad/s of |omega|_2
+REWARDS = ("thesis", "shaped", "tolerance")
 
 # `recover` upsets.
 _UPSET_TILT_RAD = math.radians(30.0)
@@ -131,7 +138,8 @@ class Hover(base.Task):
         start: fixed NED start offset (x, y, z) [m]; default: one of the 27 starts drawn per episode.
         action_mode: "direct" (4 actions about the trim) or "gains" (the thesis's 12 feedback gains).
         wind: None, a wind model name ("none", "constant", "random_walk", "dryden") or a Wind instance.
-        reward: "thesis" (3.67-3.70) or "tolerance" (dm_control style, in [0, 1]).
+        reward: "thesis" (3.67-3.70), "shaped" (thesis terms, heading weighted 2/rad, speed and rate
+            damping; for learning) or "tolerance" (dm_control style, in [0, 1]).
     """
 
     def __init__(
@@ -139,8 +147,8 @@ class Hover(base.Task):
     ):
         if action_mode not in ("direct", "gains"):
             raise ValueError(f"action_mode must be 'direct' or 'gains', got {action_mode!r}")
-        if reward not in ("thesis", "tolerance"):
-            raise ValueError(f"reward must be 'thesis' or 'tolerance', got {reward!r}")
+        if reward not in REWARDS:
+            raise ValueError(f"reward must be one of {', '.join(REWARDS)}, got {reward!r}")
         if start is not None:
             start = np.asarray(start, dtype=float)
             if start.shape != (3,) or not np.all(np.isfinite(start)):
@@ -199,7 +207,7 @@ class Hover(base.Task):
         """The controls U [rad] an action in [-1, 1] commands in the current state."""
         if self.action_mode == "direct":
             return self.u_trim + self.action_span_rad * action
-        state = physics.state()
+        state = physics.state() - self.x_trim  # deviations from hover trim (roll trim is -2.8 deg)
         state[9:12] -= self.setpoint_ned(physics)
         feedback = np.empty(4)
         offset = 0
@@ -249,6 +257,16 @@ class Hover(base.Task):
                 "control": -_CONTROL_WEIGHT * float(np.linalg.norm(controls)),
                 "control_rate": -_CONTROL_RATE_WEIGHT * rate,
             }
+        if self.reward_kind == "shaped":
+            return {
+                "flying": _FLYING_REWARD,
+                "position": -_POSITION_WEIGHT * error,
+                "heading": -_SHAPED_HEADING_WEIGHT * heading,
+                "control": -_CONTROL_WEIGHT * float(np.linalg.norm(controls)),
+                "control_rate": -_CONTROL_RATE_WEIGHT * rate,
+                "speed": -_SHAPED_SPEED_WEIGHT * float(np.linalg.norm(physics.velocity_body())),
+                "rates": -_SHAPED_RATE_WEIGHT * float(np.linalg.norm(physics.angular_velocity_body())),
+            }
         return {  # factors in [0, 1]; the reward is their product
             "position": float(rewards.tolerance(error, bounds=(0, 0.1), margin=2.0, sigmoid="long_tail")),
             "heading": float(rewards.tolerance(heading, bounds=(0, math.radians(5)), margin=math.pi, sigmoid="long_tail")),
@@ -257,7 +275,7 @@ class Hover(base.Task):
 
     def get_reward(self, physics: Physics) -> float:
         self.reward_terms = self._reward_terms(physics)
-        if self.reward_kind == "thesis":
+        if self.reward_kind != "tolerance":
             return float(sum(self.reward_terms.values()))
         return float(np.prod(list(self.reward_terms.values())))
 

@@ -1,0 +1,102 @@
+"""`heli train` through the real command line: a smoke run, evaluation of its policy, interrupt and resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+import torch
+
+from agents.sac import PRESETS, preset_config, thesis_alpha
+from tests.test_eval import HELI, run_heli
+
+TINY = ["--actor-hidden", "16,16", "--critic-hidden", "16,16", "--batch-size", "32", "--frames-per-batch", "100",
+        "--init-random-frames", "200", "--utd-ratio", "0.5", "--threads", "1"]  # fmt: skip
+
+
+def test_smoke_train_then_eval(tmp_path):
+    out = tmp_path / "run"
+    r = run_heli("train", "--frames", "600", "--eval-every", "300", "--out", str(out), *TINY)
+    assert r.returncode == 0, r.stderr[-2000:]
+    for name in ("config.json", "returns.csv", "evals.jsonl", "curve.png", "policy_best.pt", "policy_last.pt",
+                 "checkpoint.pt", "summary.json"):  # fmt: skip
+        assert (out / name).is_file(), name
+    assert any((out / "log").rglob("*.csv"))  # TorchRL's CSV logger
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["frames"] == 600 and summary["updates"] > 0
+    evals = [json.loads(line) for line in (out / "evals.jsonl").read_text().splitlines()]
+    assert [e["frames"] for e in evals] == [300, 600]
+    assert all(e["summary"]["total"] == 27 for e in evals)
+    # The checkpoint loads without executing code, and the policy is a heli eval controller.
+    state = torch.load(out / "checkpoint.pt", weights_only=True)
+    assert state["counters"]["frames"] == 600
+    r = run_heli("eval", "--controller", f"sac:{out / 'policy_best.pt'}", "--duration", "1")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "success" in r.stdout
+    # The same folder again is refused rather than overwritten.
+    r = run_heli("train", "--frames", "600", "--out", str(out), *TINY)
+    assert r.returncode == 2 and "--resume" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_interrupted_run_resumes_from_saved_counters(tmp_path):
+    out = tmp_path / "run"
+    args = [HELI, "train", "--frames", "3000", "--eval-every", "300", "--out", str(out), *TINY]
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "MUJOCO_GL": "egl"})  # fmt: skip
+    deadline = time.time() + 300
+    while not (out / "checkpoint.pt").exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)  # Ctrl-C
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err[-2000:]
+    assert "--resume" in err and "Traceback" not in err
+    saved = torch.load(out / "checkpoint.pt", weights_only=True)["counters"]
+    assert 0 < saved["frames"] < 3000
+    iterations_before = (out / "returns.csv").read_text().splitlines()
+    r = run_heli("train", "--resume", str(out))
+    assert r.returncode == 0, r.stderr[-2000:]
+    final = torch.load(out / "checkpoint.pt", weights_only=True)["counters"]
+    assert final["frames"] == 3000
+    assert final["iteration"] == saved["iteration"] + (3000 - saved["frames"]) // 100
+    assert final["updates"] > saved["updates"]
+    rows = (out / "returns.csv").read_text().splitlines()
+    assert rows[: len(iterations_before)] == iterations_before  # history kept, appended to
+    resumed_iters = [int(r.split(",")[0]) for r in rows[len(iterations_before) :]]
+    assert resumed_iters and min(resumed_iters) > saved["iteration"] - 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["frames"] == 3000
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--resume", "/no/such/run"], "not a heli train run folder"),
+        (["--preset", "slow"], "invalid choice"),
+        (["--actor-hidden", "12,x"], "comma-separated integers"),
+    ],
+)
+def test_train_bad_input_is_one_line(args, message):
+    r = run_heli("train", *args)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert message in r.stderr
+
+
+def test_corrupt_checkpoint_resume_is_one_line(tmp_path):
+    (tmp_path / "config.json").write_text(json.dumps(preset_config("fast").to_json()))
+    (tmp_path / "checkpoint.pt").write_bytes(b"truncated")
+    r = run_heli("train", "--resume", str(tmp_path))
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "cannot read checkpoint" in r.stderr
+
+
+def test_paper_preset_is_the_thesis_table():
+    cfg = preset_config("paper")
+    assert cfg.actor_hidden == (128, 128) and cfg.critic_hidden == (256, 256)
+    assert cfg.batch_size == 2048 and cfg.lr == 3e-3 and cfg.gamma == 0.99 and cfg.tau == 5e-3
+    assert (cfg.log_std_min, cfg.log_std_max) == (-20.0, 1.0) and cfg.action_mode == "gains"
+    assert thesis_alpha(0) == 3.0 and thesis_alpha(100) == pytest.approx(3.0 * 2.718281828**-0.9)
+    assert set(PRESETS) == {"fast", "paper"}

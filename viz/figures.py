@@ -1,0 +1,85 @@
+"""Matplotlib figures of the thesis: states and controls of a flight (4.6, 4.7), return per iteration (4.5)."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from aero import INPUT_NAMES, STATE_NAMES
+
+
+def _save(fig, path: str | Path) -> Path:
+    """Save a figure as PNG atomically (temporary name, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(buf.getvalue())
+    tmp.replace(path)
+    return path
+
+
+def plot_training_curve(returns_csv: str | Path, out_png: str | Path, window: int = 10) -> Path:
+    """Episode return per training iteration: mean with a +-1 std band (thesis figure 4.5).
+
+    Args:
+        returns_csv: a run's returns.csv (iteration, frames, episodes, mean_return, std_return, ...).
+        out_png: where to write the PNG.
+        window: iterations in the running mean drawn over the raw points.
+    """
+    with open(returns_csv) as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise ValueError(f"{returns_csv} has no finished episodes to plot")
+    frames = np.array([float(r["frames"]) for r in rows])
+    mean = np.array([float(r["mean_return"]) for r in rows])
+    std = np.array([float(r["std_return"]) for r in rows])
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.fill_between(frames, mean - std, mean + std, alpha=0.25, label="+-1 std of episodes")
+    ax.plot(frames, mean, lw=0.8, alpha=0.6, label="mean episode return")
+    if len(mean) >= window:
+        smooth = np.convolve(mean, np.ones(window) / window, mode="valid")
+        ax.plot(frames[window - 1 :], smooth, lw=2, label=f"running mean ({window} iterations)")
+    ax.set_xlabel("environment frames")
+    ax.set_ylabel("episode return (thesis reward)")
+    ax.set_title("SAC training: return per iteration")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right")
+    return _save(fig, out_png)
+
+
+def plot_states(time_s: np.ndarray, state: np.ndarray, out_png: str | Path, title: str = "") -> Path:
+    """The 16 states against time, one panel each (thesis figure 4.6)."""
+    units = ["m/s"] * 3 + ["rad/s"] * 3 + ["rad"] * 3 + ["m"] * 3 + ["rad"] * 4
+    fig, axes = plt.subplots(4, 4, figsize=(14, 9), sharex=True)
+    for i, ax in enumerate(axes.flat):
+        ax.plot(time_s, state[:, i], lw=1.2)
+        ax.set_title(f"{STATE_NAMES[i]} [{units[i]}]", fontsize=9)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title or "states")
+    fig.tight_layout()
+    return _save(fig, out_png)
+
+
+def plot_controls(time_s: np.ndarray, controls: np.ndarray, out_png: str | Path, title: str = "") -> Path:
+    """The 4 control inputs against time (thesis figure 4.7); time_s has one more sample than controls."""
+    fig, axes = plt.subplots(4, 1, figsize=(9, 8), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.step(time_s[:-1], controls[:, i], where="post", lw=1.2)
+        ax.set_ylabel(f"{INPUT_NAMES[i]} [rad]")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title or "controls")
+    fig.tight_layout()
+    return _save(fig, out_png)
