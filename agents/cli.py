@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import os
 import sys
 
@@ -101,6 +102,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
             raise UserError(
                 f"{out} already holds a run; continue it with --resume {out} or pick another --out"
             )
+    if cfg.logger == "tensorboard" and importlib.util.find_spec("tensorboard") is None:
+        raise UserError(
+            "--logger tensorboard needs the tensorboard package: .venv/bin/pip install tensorboard"
+        )
     try:
         summary = train(cfg, out, resume=state)
     except KeyboardInterrupt:
@@ -120,6 +125,108 @@ def _cmd_train(args: argparse.Namespace) -> int:
     )
     print(f"run folder: {out} (policy: {out / 'policy_best.pt'})")
     return 0
+
+
+def _start(text: str):
+    import numpy as np
+
+    try:
+        values = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected x,y,z in metres like 0,0,1, got {text!r}") from None
+    if values.shape != (3,) or not np.all(np.isfinite(values)):
+        raise argparse.ArgumentTypeError(f"expected three finite numbers x,y,z, got {text!r}")
+    return values
+
+
+def _flights(args: argparse.Namespace) -> list:
+    """Fly the controller on the task from --start (or all 27 starts); one-line errors for bad input."""
+    import heli_mj
+    from agents.evaluate import evaluate
+    from agents.policy import CheckpointError
+
+    if args.task not in heli_mj.TASKS:
+        raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    if args.duration is not None and not args.duration > 0:
+        raise UserError(f"--duration must be positive, got {args.duration}")
+    starts = None if args.start is None else [args.start]
+    try:
+        _, flights = evaluate(args.controller, args.task, seed=args.seed, duration_s=args.duration,
+                              keep_flights=True, starts=starts)  # fmt: skip
+    except CheckpointError as e:
+        raise UserError(str(e)) from None
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    return flights
+
+
+def _cmd_record(args: argparse.Namespace) -> int:
+    from viz.rerun_log import record_flights
+
+    if not args.out.endswith(".rrd"):
+        raise UserError(f"--out must be a .rrd file, got {args.out!r}")
+    flights = _flights(args)
+    path = record_flights(flights, args.out, spawn=args.spawn)
+    print(f"recorded {len(flights)} flight(s) to {path}; open it with: .venv/bin/rerun {path}")
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from viz.render import RenderError, check_size, render_flight, render_flights_tiled
+
+    if not args.out.endswith(".mp4"):
+        raise UserError(f"--out must be an .mp4 file, got {args.out!r}")
+    try:
+        check_size(args.width or 640, args.height or 480)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    flights = _flights(args)
+    try:
+        if len(flights) == 1:
+            info = render_flight(flights[0], args.out, camera=args.camera, width=args.width or 640,
+                                 height=args.height or 480, fps=args.fps)  # fmt: skip
+        else:
+            info = render_flights_tiled(flights, args.out, tile_width=args.width or 320,
+                                        tile_height=args.height or 240, camera=args.camera, fps=args.fps)  # fmt: skip
+    except (RenderError, ValueError) as e:
+        raise UserError(str(e)) from None
+    print(f"wrote {info['path']}: {info['frames']} frames {info['width']}x{info['height']} at {info['fps']:.2f} fps; "
+          f"rendered at {info['frames_per_s']:.1f} frames/s")  # fmt: skip
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from viz.figures import plot_controls, plot_states, plot_training_curve
+
+    out = Path(args.out)
+    if args.run:
+        csv = Path(args.run) / "returns.csv"
+        if not csv.is_file():
+            raise UserError(f"{args.run} has no returns.csv: not a heli train run folder")
+        try:
+            print(f"wrote {plot_training_curve(csv, out / 'training_curve.png')}")
+        except ValueError as e:
+            raise UserError(str(e)) from None
+        return 0
+    if args.start is None:
+        args.start = _start("0,0,1")  # the thesis's figures 4.6 and 4.7
+    flight = _flights(args)[0]
+    title = f"{args.controller} on {args.task} from {args.start.tolist()}"
+    print(f"wrote {plot_states(flight.time_s, flight.state, out / 'states.png', title)}")
+    print(f"wrote {plot_controls(flight.time_s, flight.controls, out / 'controls.png', title)}")
+    return 0
+
+
+def _flight_args(p: argparse.ArgumentParser, start_help: str) -> None:
+    p.add_argument("--controller", default="lqr", help="trim, lqr, or sac:PATH (default lqr)")
+    p.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
+    p.add_argument("--start", type=_start, metavar="X,Y,Z", help=start_help)
+    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument(
+        "--duration", type=float, metavar="S", help="episode length in seconds (default: the task's)"
+    )
 
 
 def _int_list(text: str) -> list[int]:
@@ -191,7 +298,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tr.add_argument("--task", help="helicopter task to train on (default hover)")
     tr.add_argument("--action-mode", dest="action_mode", choices=["direct", "gains"], help="action mode")
-    tr.add_argument("--reward", choices=["thesis", "shaped", "tolerance"], help="training reward (see README)")
+    tr.add_argument(
+        "--reward", choices=["thesis", "shaped", "tolerance"], help="training reward (see README)"
+    )
     tr.add_argument("--frames", type=int, help="total environment frames (on --resume: the new total)")
     tr.add_argument("--seed", type=int, help="seed of networks, environment and evaluation (default 0)")
     tr.add_argument("--out", help="run folder (default runs/sac_TASK_PRESET_seedN)")
@@ -217,6 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="learned temperature (auto) or the thesis's 3 e^(-0.009 i)")  # fmt: skip
     tr.add_argument("--log-std-min", dest="log_std_min", type=float, help="lower clamp of the policy log-std")
     tr.add_argument("--log-std-max", dest="log_std_max", type=float, help="upper clamp of the policy log-std")
+    tr.add_argument("--init-log-std", dest="init_log_std", type=float,
+                    help="start the policy with this log-std and its mean near trim")  # fmt: skip
     tr.add_argument(
         "--reward-scale", dest="reward_scale", type=float, help="multiplier on the reward for learning"
     )
@@ -227,6 +338,46 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--compile", action="store_const", const=True, help="torch.compile the SAC update")
     tr.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
     tr.set_defaults(func=_cmd_train)
+
+    rec = sub.add_parser(
+        "record",
+        help="log flights to a Rerun recording",
+        description="Fly a controller and log the flight(s) to a .rrd file with the Rerun SDK: the helicopter "
+        "in 3-D (fuselage, spinning rotors, tail), its path, the set-point, the wind; all 16 states, the "
+        "controls, each reward term and the rotor quantities over simulation time. Open with `rerun FILE.rrd`.",
+    )
+    _flight_args(rec, "NED start offset in m (default: all 27 starts, one entity each)")
+    rec.add_argument("--out", required=True, metavar="FILE.rrd", help="recording to write")
+    rec.add_argument("--spawn", action="store_true", help="also stream to a live viewer (needs a display)")
+    rec.set_defaults(func=_cmd_record)
+
+    ren = sub.add_parser(
+        "render",
+        help="render flights to MP4 off-screen (EGL)",
+        description="Fly a controller and render the flight with MuJoCo off-screen through EGL to MP4, with a "
+        "time and state overlay. One --start gives one video; without it the 27 starts are tiled 9 x 3 "
+        "(--width/--height are then the tile size).",
+    )
+    _flight_args(ren, "NED start offset in m (default: all 27 starts, tiled)")
+    ren.add_argument("--out", required=True, metavar="FILE.mp4", help="video to write")
+    ren.add_argument("--camera", default="chase", choices=["chase", "fixed"], help="camera (default chase)")
+    ren.add_argument("--width", type=int, help="frame width in pixels, even (default 640; tiles 320)")
+    ren.add_argument("--height", type=int, help="frame height in pixels, even (default 480; tiles 240)")
+    ren.add_argument(
+        "--fps", type=float, default=None, help="frame rate (default: one frame per 0.03 s step)"
+    )
+    ren.set_defaults(func=_cmd_render)
+
+    plot = sub.add_parser(
+        "plot",
+        help="PNG figures of a flight or a training run",
+        description="States and controls against time for one flight (the thesis's figures 4.6 and 4.7; "
+        "default start 0,0,1), or with --run the return per training iteration (figure 4.5).",
+    )
+    _flight_args(plot, "NED start offset in m (default 0,0,1)")
+    plot.add_argument("--run", metavar="DIR", help="plot the training curve of this heli train run instead")
+    plot.add_argument("--out", default="runs/figures", help="output folder (default runs/figures)")
+    plot.set_defaults(func=_cmd_plot)
 
     demo = sub.add_parser(
         "demo",

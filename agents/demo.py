@@ -16,14 +16,37 @@ def best_controller() -> str:
     return f"sac:{SHIPPED_POLICY}" if SHIPPED_POLICY.is_file() else "lqr"
 
 
+THESIS_START_NED = (0.0, 0.0, 1.0)
+"""The start of the thesis's figures 4.6 and 4.7 (1 m below the set-point)."""
+
+
 def main(out_dir: str = "runs/demo") -> int:
+    """Evaluate, then leave a Rerun recording, a video and the thesis's figures of the flights."""
+    from viz.figures import plot_controls, plot_states
+    from viz.render import RenderError, render_flight
+    from viz.rerun_log import record_flights
+
     controller = best_controller()
     out = Path(out_dir)
+    written = []
     for task in ("hover", "hover_wind"):
-        doc, _ = evaluate(controller, task)
+        doc, flights = evaluate(controller, task, keep_flights=True)
         print(format_table(doc))
         print()
-        path = out / f"eval_{task}.json"
-        write_json(path, doc)
-        print(f"wrote {path}\n")
+        write_json(out / f"eval_{task}.json", doc)
+        written += [out / f"eval_{task}.json", record_flights(flights, out / f"{task}_27_starts.rrd")]
+    thesis_flight = evaluate(
+        controller, "hover", keep_flights=True, starts=[THESIS_START_NED], progress=False
+    )[1][0]
+    title = f"{controller} on hover from {list(THESIS_START_NED)}"
+    written.append(plot_states(thesis_flight.time_s, thesis_flight.state, out / "states_0_0_1.png", title))
+    written.append(
+        plot_controls(thesis_flight.time_s, thesis_flight.controls, out / "controls_0_0_1.png", title)
+    )
+    try:
+        written.append(render_flight(thesis_flight, out / "hover_0_0_1.mp4")["path"])
+    except RenderError as e:
+        print(f"no video: {e}")
+    print("wrote:\n  " + "\n  ".join(str(p) for p in written))
+    print(f"open a recording with: .venv/bin/rerun {out / 'hover_27_starts.rrd'}")
     return 0

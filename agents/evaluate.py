@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
 from tqdm import tqdm
 
 import heli_mj
@@ -21,8 +22,9 @@ def evaluate(
     task_kwargs: dict | None = None,
     progress: bool = True,
     keep_flights: bool = False,
+    starts=None,
 ) -> tuple[dict, list[FlightRecord]]:
-    """Fly one episode from each of the 27 starts and score it.
+    """Fly one episode from each of the 27 starts (or the given ones) and score it.
 
     Args:
         controller: "trim", "lqr", "sac:PATH", or a callable (env -> policy) that builds one per environment.
@@ -31,7 +33,8 @@ def evaluate(
         duration_s: episode length [s] (default: the task's).
         task_kwargs: extra task arguments (e.g. action_mode, wind).
         progress: show a progress bar.
-        keep_flights: also return the 27 FlightRecords.
+        keep_flights: also return the FlightRecords.
+        starts: NED start offsets (k, 3) [m] to fly instead of the 27; start i still seeds seed * 1000 + i.
 
     Returns:
         (the `heli eval` JSON document, the flights or an empty list).
@@ -47,7 +50,11 @@ def evaluate(
     env_kwargs = {"time_limit": duration_s} if duration_s is not None else None
     name = controller if isinstance(controller, str) else getattr(controller, "name", "custom")
     bar = tqdm(
-        START_POINTS_NED, desc=f"eval {name} on {task}", unit="start", disable=not progress, leave=False
+        START_POINTS_NED if starts is None else np.asarray(starts, dtype=float).reshape(-1, 3),
+        desc=f"eval {name} on {task}",
+        unit="start",
+        disable=not progress,
+        leave=False,
     )
     for i, start in enumerate(bar):
         kwargs = {**(task_kwargs or {}), "random": seed * 1000 + i, "start": start}

@@ -72,6 +72,7 @@ class TrainConfig:
     target_entropy: str | float = "auto"
     log_std_min: float = -20.0
     log_std_max: float = 1.0
+    init_log_std: float | None = None  # start the policy at this log-std, mean near 0 (trim); None: as built
     reward_scale: float = 0.05  # the thesis reward (~19 per step at best) times this
     eval_every: int = 10_000  # frames between 27-start evaluations
     stop_on_success: bool = False  # stop once an evaluation reaches 27/27
@@ -174,6 +175,12 @@ def make_agent(cfg: TrainConfig, env: TransformedEnv) -> tuple[ProbabilisticActo
     action_spec = env.action_spec_unbatched
     obs_dim = env.observation_spec["observation"].shape[-1]
     actor_net = build_actor_net(obs_dim, action_spec.shape[-1], cfg.actor_hidden)
+    if cfg.init_log_std is not None:  # a quiet first policy: mean about 0 (hover trim), small noise
+        last = [m for m in actor_net.modules() if isinstance(m, nn.Linear)][-1]
+        with torch.no_grad():
+            last.weight.mul_(0.1)
+            last.bias[: action_spec.shape[-1]] = 0.0
+            last.bias[action_spec.shape[-1] :] = cfg.init_log_std
     module = TensorDictModule(
         nn.Sequential(actor_net, ClampedLogStd(cfg.log_std_min, cfg.log_std_max)),
         in_keys=["observation"],

@@ -268,8 +268,8 @@ class Hover(base.Task):
                 "rates": -_SHAPED_RATE_WEIGHT * float(np.linalg.norm(physics.angular_velocity_body())),
             }
         return {  # factors in [0, 1]; the reward is their product
-            "position": float(rewards.tolerance(error, bounds=(0, 0.1), margin=2.0, sigmoid="long_tail")),
-            "heading": float(rewards.tolerance(heading, bounds=(0, math.radians(5)), margin=math.pi, sigmoid="long_tail")),
+            "position": float(rewards.tolerance(error, bounds=(0, 0.02), margin=1.0, sigmoid="long_tail")),
+            "heading": float(rewards.tolerance(heading, bounds=(0, math.radians(2)), margin=math.pi / 2, sigmoid="long_tail")),
             "smoothness": float((1 + rewards.tolerance(rate, bounds=(0, 0.01), margin=0.2, value_at_margin=0.1)) / 2),
         }  # fmt: skip
 

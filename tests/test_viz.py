@@ -7,6 +7,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
+import dataclasses
 import re
 import subprocess
 import sys
@@ -181,8 +182,9 @@ def test_setpoint_marker_follows_the_reference(flights):
     assert np.linalg.norm(flight.setpoint_ned[k] - flight.setpoint_ned[0]) > 0.01
     with render.FlightScene(64, 48) as scene:
         scene.render(flight, k)
-        site = scene.physics.named.data.site_xpos["setpoint"]
-        np.testing.assert_allclose(site, scene._site_pos0 + FLIP * flight.setpoint_ned[k], atol=1e-9)
+        site = scene.physics.named.data.site_xpos["setpoint"].copy()
+    site0 = Physics.from_scene().named.model.site_pos["setpoint"]
+    np.testing.assert_allclose(site, site0 + FLIP * flight.setpoint_ned[k], atol=1e-9)
 
 
 @pytest.mark.parametrize(("width", "height"), [(161, 120), (160, 121), (0, 120)])
@@ -228,3 +230,11 @@ def test_failed_render_leaves_no_partial_file(flights, tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         render.render_flight(flights[0], out, width=64, height=48)
     assert _leftovers(tmp_path) == ["flight.mp4"] and out.read_bytes() == b"previous"
+
+
+def test_non_finite_samples_repeat_the_last_good_state(flights):
+    state = flights[0].state.copy()
+    state[-2:] = np.nan  # a crash can end a flight in a non-finite state
+    flight = dataclasses.replace(flights[0], state=state)
+    n = len(state)
+    np.testing.assert_array_equal(render.last_finite_indices(flight), [*range(n - 2), n - 3, n - 3])

@@ -1,0 +1,421 @@
+"""Rerun recordings of flights: the helicopter in 3-D, its path, set-point and wind, and every logged signal.
+
+World frame: MuJoCo's z-up world (NED -> world is x, -y, -z about the set-point site "setpoint" of
+models/scene.xml), so a recording lines up with the rendered video. Each flight lives under its own prefix
+`flight_00`, `flight_01`, ... (in the order given); a static `flight_NN/info` text names its start.
+
+Entities of one flight (prefix `p`), all on the timeline "sim_time" (a duration, seconds):
+
+- `p/heli`: Transform3D per sample (position and body attitude); static child geometry read from the
+  MJCF (`p/heli/fuselage`, `canopy`, `tail_boom`, `fin`, `mast`, `skids`).
+- `p/heli/main_rotor`, `p/heli/tail_rotor`: Transform3D per sample spinning the rotor about its shaft, with
+  static children `disc` and `blades` (and `flybar`). The spin is slowed for the eye: rotor speed times
+  VISUAL_SPIN_FACTOR (main rotor 1.5 rev/s, tail rotor 3 rev/s), counter-clockwise seen from above for the
+  main rotor, as the +z_B (FRD) reaction torque of `aero` implies.
+- `p/path`: LineStrips3D of the path so far; `p/setpoint`: Points3D (moves for `track`);
+  `p/wind`: Arrows3D from the helicopter, 1 m per m/s of NED wind.
+- `p/states/<name>` for aero.STATE_NAMES (SI: m/s, rad/s, rad, m), `p/controls/<name>` for
+  aero.INPUT_NAMES [rad] (at the start of the step they act over), `p/reward/total` and
+  `p/reward/terms/<term>` (at the end of the step that earned them), `p/aero/<field>` for
+  heli_mj.flight.AERO_FIELDS (N, N m, m/s), and `p/error/position_m`.
+"""
+
+from __future__ import annotations
+
+import os
+
+# Recording needs no OpenGL, but mujoco picks its GL backend once, at import: choose EGL here too so that a
+# later viz.render in the same process can still render off-screen (see viz/render.py).
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from aero import INPUT_NAMES, STATE_NAMES, HeliParams
+from heli_mj.flight import AERO_FIELDS, FlightRecord
+from heli_mj.frames import FLIP, mujoco_quat_from_euler
+from heli_mj.physics import SCENE_XML
+
+TIMELINE = "sim_time"
+"""The Rerun timeline every temporal value is logged on (a duration in seconds)."""
+
+VISUAL_SPIN_FACTOR = {"main_rotor": 1.0 / 12.0, "tail_rotor": 1.0 / 36.0}
+"""Displayed / real rotor speed. At the 33 Hz sampling the real 18 rev/s (main) and 110 rev/s (tail) would
+alias; slowed, the main rotor turns 1.5 rev/s and the tail rotor 3 rev/s (a sixth of a turn per 0.03 s
+sample at most, so its two blades never seem to turn backwards)."""
+
+STATE_UNITS = ("m/s",) * 3 + ("rad/s",) * 3 + ("rad",) * 3 + ("m",) * 3 + ("rad",) * 4
+AERO_UNITS = {
+    "thrust_n": "N",
+    "torque_nm": "N m",
+    "tail_thrust_n": "N",
+    "induced_velocity_mps": "m/s",
+    "tail_induced_velocity_mps": "m/s",
+}
+STATE_GROUPS = {
+    "position": ("x", "y", "z"),
+    "attitude": ("phi", "theta", "psi"),
+    "velocity": ("u", "v", "w"),
+    "rates": ("p", "q", "r"),
+    "flapping": ("a", "b", "c", "d"),
+}
+
+_BODY = "heli"
+_ROTORS = {"main_rotor": ("main_rotor_hub", 2), "tail_rotor": ("tail_rotor_hub", 1)}  # hub site, spin axis
+
+
+def flight_prefix(index: int) -> str:
+    """The entity prefix of the index-th flight of a recording: flight_00, flight_01, ..."""
+    return f"flight_{index:02d}"
+
+
+def record_flights(
+    flights: Sequence[FlightRecord],
+    path: str | Path | None,
+    spawn: bool = False,
+    application_id: str = "heli-mj",
+) -> Path | None:
+    """Log flights into one Rerun recording: an .rrd file (written atomically), a spawned viewer, or both.
+
+    Args:
+        flights: the flights, each logged under flight_prefix(i).
+        path: the .rrd to write; None for none. The data goes to a temporary file in the same folder first
+            and replaces path only once it is complete, so a failure leaves no half-written .rrd.
+        spawn: also spawn a Rerun viewer and stream to it (needs a display).
+        application_id: the Rerun application id.
+
+    Returns:
+        The written path, or None when path is None.
+
+    Raises:
+        ValueError: no flights, or neither a path nor spawn.
+        RuntimeError: with spawn, the viewer did not take the data (no display?); no file is left either.
+    """
+    if path is None and not spawn:
+        raise ValueError("record_flights needs a path to write or spawn=True")
+    if not flights:
+        raise ValueError("record_flights needs at least one flight")
+    prefixes = [flight_prefix(i) for i in range(len(flights))]
+    blueprint = make_blueprint(prefixes)
+    rec = rr.RecordingStream(application_id)
+    out = Path(path) if path is not None else None
+    tmp = _temp_path(out) if out is not None else None
+    try:
+        _connect(rec, tmp, spawn)
+        rec.send_blueprint(blueprint)
+        _log_world(rec)
+        for prefix, flight in zip(prefixes, flights, strict=True):
+            log_flight(rec, flight, prefix, label=len(flights) > 1)
+        _flush(rec, spawn)
+        rec.disconnect()
+        if tmp is not None:
+            os.chmod(tmp, 0o644)  # mkstemp made it private
+            os.replace(tmp, out)
+    finally:
+        if tmp is not None and tmp.exists():
+            rec.disconnect()
+            tmp.unlink()
+    return out
+
+
+def _temp_path(path: Path) -> Path:
+    """A fresh temporary file beside path (same file system, so os.replace is atomic)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    return Path(name)
+
+
+def _flush(rec: rr.RecordingStream, spawn: bool, timeout_s: float = 30.0) -> None:
+    """Wait until every message reached its sink; a viewer that never listened fails with a clear error."""
+    try:
+        rec.flush(timeout_sec=timeout_s)
+    except RuntimeError as err:
+        if not spawn:
+            raise
+        raise RuntimeError(
+            f"the spawned Rerun viewer did not take the data within {timeout_s:.0f} s: {err}"
+        ) from err
+
+
+def _connect(rec: rr.RecordingStream, file: Path | None, spawn: bool) -> None:
+    """Attach the sinks: a file, a freshly spawned viewer, or both."""
+    sinks = []
+    if spawn:
+        rec.spawn(connect=False)
+        sinks.append(rr.GrpcSink())
+    if file is not None:
+        sinks.append(rr.FileSink(str(file)))
+    rec.set_sinks(*sinks)
+
+
+# -- blueprint ----------------------------------------------------------------------------------------------
+
+
+def make_blueprint(prefixes: Sequence[str]) -> rrb.Blueprint:
+    """The layout: the 3-D view on the left; states, controls, reward and aero time series on the right.
+
+    Every time-series view shows its signal for all flights of the recording.
+
+    Args:
+        prefixes: the entity prefix of each flight.
+    """
+
+    def series(name: str, entities: Sequence[str]) -> rrb.TimeSeriesView:
+        contents = [f"+ /{p}/{e}" for p in prefixes for e in entities]
+        return rrb.TimeSeriesView(name=name, origin="/", contents=contents)
+
+    states = rrb.Tabs(
+        *(series(group, [f"states/{s}" for s in names]) for group, names in STATE_GROUPS.items()),
+        series("position error", ["error/position_m"]),
+        name="states",
+    )
+    controls = series("controls [rad]", [f"controls/{c}" for c in INPUT_NAMES])
+    reward = rrb.Tabs(series("reward", ["reward/total"]), series("reward terms", ["reward/terms/**"]))
+    aero = rrb.Tabs(
+        series("rotor loads", ["aero/thrust_n", "aero/tail_thrust_n", "aero/torque_nm"]),
+        series("inflow", ["aero/induced_velocity_mps", "aero/tail_induced_velocity_mps"]),
+    )
+    scene = rrb.Spatial3DView(name="3-D (z up)", origin="/")
+    right = rrb.Vertical(states, rrb.Horizontal(controls, reward), aero, row_shares=[2, 1, 1])
+    return rrb.Blueprint(rrb.Horizontal(scene, right, column_shares=[3, 2]), collapse_panels=False)
+
+
+# -- one flight ---------------------------------------------------------------------------------------------
+
+
+def _log_world(rec: rr.RecordingStream) -> None:
+    """Static world: z-up axes and a ground grid at z = 0."""
+    rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    ticks = np.arange(-5.0, 5.01, 1.0)
+    lines = [[(t, -5.0, 0.0), (t, 5.0, 0.0)] for t in ticks] + [
+        [(-5.0, t, 0.0), (5.0, t, 0.0)] for t in ticks
+    ]
+    rec.log("ground", rr.LineStrips3D(lines, colors=(90, 120, 80), radii=0.005), static=True)
+
+
+def log_flight(rec: rr.RecordingStream, flight: FlightRecord, prefix: str, label: bool = False) -> None:
+    """Log one flight under prefix (see the module docstring for the entities).
+
+    Args:
+        rec: the recording.
+        flight: the flight.
+        prefix: its entity prefix, e.g. "flight_00".
+        label: name each series with the flight's start too (for recordings of several flights).
+    """
+    tag = _start_text(flight.start_ned)
+    info = (
+        f"task {flight.task}, start NED {tag} m, crashed {flight.crashed}, return {flight.reward.sum():.1f}"
+    )
+    rec.log(f"{prefix}/info", rr.TextDocument(info), static=True)
+    _log_body(rec, flight, prefix)
+    _log_scene(rec, flight, prefix)
+    _log_series(rec, flight, prefix, tag if label else "")
+
+
+def _start_text(start_ned: np.ndarray) -> str:
+    """A start offset as '+1 -1 +1' (m; one decimal where needed)."""
+    return " ".join(f"{v:+.0f}" if float(v).is_integer() else f"{v:+.1f}" for v in start_ned)
+
+
+def _times(time_s: np.ndarray) -> list[rr.TimeColumn]:
+    return [rr.TimeColumn(TIMELINE, duration=np.asarray(time_s, dtype=float))]
+
+
+def world_positions(flight: FlightRecord) -> np.ndarray:
+    """(n + 1, 3) the CG in the z-up world [m] (as MuJoCo places it)."""
+    return heli_geometry().setpoint_world + FLIP * flight.state[:, 9:12]
+
+
+def body_quaternions_xyzw(flight: FlightRecord) -> np.ndarray:
+    """(n + 1, 4) body attitude in the z-up world as Rerun quaternions (x, y, z, w)."""
+    wxyz = np.array([mujoco_quat_from_euler(e) for e in flight.state[:, 6:9]])
+    return wxyz[:, [1, 2, 3, 0]]
+
+
+def _log_body(rec: rr.RecordingStream, flight: FlightRecord, prefix: str) -> None:
+    """The helicopter body: pose per sample, static geometry, and the two spinning rotors."""
+    geo = heli_geometry()
+    heli = f"{prefix}/heli"
+    times = _times(flight.time_s)
+    cols = rr.Transform3D.columns(
+        translation=world_positions(flight), quaternion=body_quaternions_xyzw(flight)
+    )
+    rec.send_columns(heli, indexes=times, columns=cols)
+    for entity, archetypes in geo.parts.items():
+        rec.log(f"{heli}/{entity}", *archetypes, static=True)
+    params = HeliParams()
+    speeds = {"main_rotor": params.rotor_speed_radps, "tail_rotor": params.tail_speed_radps}
+    for rotor, (hub, axis) in geo.rotors.items():
+        angle = speeds[rotor] * VISUAL_SPIN_FACTOR[rotor] * flight.time_s
+        quat = np.zeros((len(angle), 4))
+        quat[:, axis] = np.sin(angle / 2)
+        quat[:, 3] = np.cos(angle / 2)
+        hub_col = np.broadcast_to(hub, (len(angle), 3))
+        cols = rr.Transform3D.columns(translation=hub_col, quaternion=quat)
+        rec.send_columns(f"{heli}/{rotor}", indexes=times, columns=cols)
+
+
+def _log_scene(rec: rr.RecordingStream, flight: FlightRecord, prefix: str) -> None:
+    """The path so far, the set-point and the wind arrow, per sample."""
+    times = _times(flight.time_s)
+    pos = world_positions(flight).astype(np.float32)
+    strips = [pos[: k + 1] for k in range(len(pos))]
+    rec.log(f"{prefix}/path", rr.LineStrips3D([], colors=(30, 90, 200), radii=0.01), static=True)
+    rec.send_columns(f"{prefix}/path", indexes=times, columns=rr.LineStrips3D.columns(strips=strips))
+    setpoint = heli_geometry().setpoint_world + FLIP * flight.setpoint_ned
+    rec.log(f"{prefix}/setpoint", rr.Points3D([], colors=(30, 220, 60), radii=0.05), static=True)
+    rec.send_columns(f"{prefix}/setpoint", indexes=times, columns=rr.Points3D.columns(positions=setpoint))
+    rec.log(f"{prefix}/wind", rr.Arrows3D(vectors=[], colors=(120, 200, 255), radii=0.01), static=True)
+    cols = rr.Arrows3D.columns(vectors=FLIP * flight.wind_ned, origins=pos)
+    rec.send_columns(f"{prefix}/wind", indexes=times, columns=cols)
+
+
+def _log_series(rec: rr.RecordingStream, flight: FlightRecord, prefix: str, tag: str) -> None:
+    """Every scalar signal as one Scalars column each."""
+    n = len(flight.controls)
+    at_state, at_control, at_reward = flight.time_s, flight.time_s[:n], flight.time_s[1 : n + 1]
+    signals: list[tuple[str, str, np.ndarray, np.ndarray]] = []
+    for i, (name, unit) in enumerate(zip(STATE_NAMES, STATE_UNITS, strict=True)):
+        signals.append((f"states/{name}", f"{name} [{unit}]", at_state, flight.state[:, i]))
+    for i, name in enumerate(INPUT_NAMES):
+        signals.append((f"controls/{name}", f"{name} [rad]", at_control, flight.controls[:, i]))
+    signals.append(("reward/total", "reward", at_reward, flight.reward))
+    for term, values in flight.reward_terms.items():
+        signals.append((f"reward/terms/{term}", term, at_reward, values))
+    for field in AERO_FIELDS:
+        if field in flight.aero:
+            signals.append((f"aero/{field}", f"{field} [{AERO_UNITS[field]}]", at_state, flight.aero[field]))
+    error = np.linalg.norm(flight.position_error_ned, axis=1)
+    signals.append(("error/position_m", "|position error| [m]", at_state, error))
+    for entity, name, times, values in signals:
+        path = f"{prefix}/{entity}"
+        rec.log(path, rr.SeriesLines(names=f"{name} {tag}".strip()), static=True)
+        rec.send_columns(path, indexes=_times(times), columns=rr.Scalars.columns(scalars=values))
+
+
+# -- geometry from the MJCF ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class HeliGeometry:
+    """The helicopter's geoms as Rerun archetypes, in the body frame (x forward, y left, z up) [m].
+
+    Attributes:
+        parts: entity (relative to .../heli) -> archetypes, rotor parts relative to their hub.
+        rotors: rotor entity -> (hub position in the body (3,) [m], spin axis index in the body).
+        setpoint_world: the set-point site in the world (3,) [m].
+    """
+
+    parts: dict[str, list]
+    rotors: dict[str, tuple[np.ndarray, int]]
+    setpoint_world: np.ndarray
+
+
+def _entity_of(geom: str) -> str:
+    """Which entity (relative to .../heli) draws a geom of heli.xml."""
+    if geom.startswith(("skid", "strut")):
+        return "skids"
+    if geom == "main_rotor_disc" or geom == "tail_rotor_disc":
+        return geom.replace("_disc", "/disc")
+    if geom.startswith(("main_blade", "flybar_paddle")):
+        return "main_rotor/blades"
+    if geom == "flybar":
+        return "main_rotor/flybar"
+    return geom
+
+
+@lru_cache(maxsize=1)
+def heli_geometry() -> HeliGeometry:
+    """Read the helicopter's geoms, rotor hubs and the set-point from models/scene.xml (cached)."""
+    model = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, _BODY)
+    rotors = {}
+    for rotor, (site, axis) in _ROTORS.items():
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+        rotors[rotor] = (model.site_pos[sid].copy(), axis)
+    groups: dict[str, list[dict]] = {}
+    for g in np.flatnonzero(model.geom_bodyid == body):
+        entity = _entity_of(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(g)))
+        rotor = entity.split("/")[0]
+        offset = rotors[rotor][0] if rotor in rotors else np.zeros(3)
+        groups.setdefault(entity, []).append(_geom_fields(model, int(g), offset))
+    tail_disc = next(f for f in groups["tail_rotor/disc"])
+    groups["tail_rotor/blades"] = [_tail_blade(tail_disc)]
+    parts = {entity: _archetypes(fields) for entity, fields in groups.items()}
+    sp = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "setpoint")
+    return HeliGeometry(parts=parts, rotors=rotors, setpoint_world=model.site_pos[sp].copy())
+
+
+def _geom_fields(model: mujoco.MjModel, g: int, offset: np.ndarray) -> dict:
+    """One geom: type, size, position (minus offset), Rerun quaternion (x, y, z, w) and colour (RGBA 0-255)."""
+    mat = model.geom_matid[g]
+    rgba = model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g]
+    return {
+        "type": int(model.geom_type[g]),
+        "size": model.geom_size[g].copy(),
+        "pos": model.geom_pos[g] - offset,
+        "quat": model.geom_quat[g][[1, 2, 3, 0]].copy(),
+        "rgba": np.round(255 * np.asarray(rgba)).astype(np.uint8),
+    }
+
+
+def _tail_blade(disc: dict) -> dict:
+    """A tail rotor blade pair (Rerun only: heli.xml draws the tail rotor as a blurred disc)."""
+    radius = disc["size"][0]
+    return {
+        "type": int(mujoco.mjtGeom.mjGEOM_BOX),
+        "size": np.array([0.95 * radius, 0.003, 0.02]),
+        "pos": disc["pos"],
+        "quat": np.array([0.0, 0.0, 0.0, 1.0]),
+        "rgba": np.array([38, 38, 43, 255], dtype=np.uint8),
+    }
+
+
+def _archetypes(fields: list[dict]) -> list:
+    """Rerun archetypes (one per geom type) drawing a group of geoms, solid."""
+    by_type: dict[int, list[dict]] = {}
+    for f in fields:
+        by_type.setdefault(f["type"], []).append(f)
+    out = []
+    for gtype, fs in by_type.items():
+        arrays = {key: np.array([f[key] for f in fs]) for key in ("size", "pos", "quat", "rgba")}
+        archetype = _archetype(gtype, **arrays)
+        if archetype is not None:
+            out.append(archetype)
+    return out
+
+
+def _archetype(gtype: int, size: np.ndarray, pos: np.ndarray, quat: np.ndarray, rgba: np.ndarray):
+    """One Rerun archetype for k geoms of one MuJoCo type (None for types it does not draw: planes, meshes)."""
+    common = {"quaternions": quat, "colors": rgba, "fill_mode": rr.components.FillMode.Solid}
+    if gtype == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+        return rr.Ellipsoids3D(half_sizes=size, centers=pos, **common)
+    if gtype == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return rr.Ellipsoids3D(half_sizes=np.repeat(size[:, :1], 3, axis=1), centers=pos, **common)
+    if gtype == mujoco.mjtGeom.mjGEOM_BOX:
+        return rr.Boxes3D(half_sizes=size, centers=pos, **common)
+    if gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        return rr.Cylinders3D(lengths=2 * size[:, 1], radii=size[:, 0], centers=pos, **common)
+    if gtype == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        # MuJoCo: centred on pos along the local z; Rerun: from the translation along +z.
+        axes = np.array([_rotate_xyzw(q, (0.0, 0.0, 1.0)) for q in quat])
+        start = pos - axes * size[:, 1:2]
+        return rr.Capsules3D(lengths=2 * size[:, 1], radii=size[:, 0], translations=start, **common)
+    return None
+
+
+def _rotate_xyzw(q: np.ndarray, v: tuple[float, float, float]) -> np.ndarray:
+    """Rotate v by the unit quaternion q = (x, y, z, w)."""
+    mat = np.empty(9)
+    mujoco.mju_quat2Mat(mat, np.array([q[3], q[0], q[1], q[2]]))
+    return mat.reshape(3, 3) @ np.asarray(v)
