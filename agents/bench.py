@@ -201,6 +201,7 @@ def bench_train(repeats: int = 5, min_time_s: float = 2.0, compile_update: bool 
         make_loss,
         make_optimizer,
         make_replay_buffer,
+        make_update,
         preset_config,
     )
 
@@ -212,14 +213,7 @@ def bench_train(repeats: int = 5, min_time_s: float = 2.0, compile_update: bool 
     rb = make_replay_buffer(cfg)
     rb.extend(env.rollout(2000, break_when_any_done=False).reshape(-1))
 
-    def torchrl_update_step(batch):
-        loss_td = loss(batch)
-        (loss_td["loss_actor"] + loss_td["loss_qvalue"] + loss_td["loss_alpha"]).backward()
-        optimizer.step()
-        optimizer.zero_grad(set_to_none=True)
-        target_updater.step()
-        return loss_td.detach()
-
+    torchrl_update_step = make_update(loss, optimizer, target_updater)
     step = torch.compile(torchrl_update_step) if compile_update else torchrl_update_step
 
     def torchrl_update() -> int:

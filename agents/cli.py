@@ -326,6 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="learned temperature (auto) or the thesis's 3 e^(-0.009 i)")  # fmt: skip
     tr.add_argument("--log-std-min", dest="log_std_min", type=float, help="lower clamp of the policy log-std")
     tr.add_argument("--log-std-max", dest="log_std_max", type=float, help="upper clamp of the policy log-std")
+    tr.add_argument("--target-entropy", dest="target_entropy", type=float,
+                    help="SAC target entropy (default: minus the action dimension)")  # fmt: skip
     tr.add_argument("--init-log-std", dest="init_log_std", type=float,
                     help="start the policy with this log-std and its mean near trim")  # fmt: skip
     tr.add_argument(

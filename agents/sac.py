@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 import torch
+from tensordict import TensorDict
 from tensordict.nn import InteractionType, TensorDictModule
 from torch import nn
 from torchrl.collectors import Collector
@@ -240,6 +241,20 @@ def make_optimizer(cfg: TrainConfig, loss: SACLoss) -> torch.optim.Optimizer:
     if cfg.alpha_schedule != "thesis":
         optimizers.append(torch.optim.Adam([loss.log_alpha], lr=cfg.lr))
     return group_optimizers(*optimizers)
+
+
+def make_update(loss: SACLoss, optimizer: torch.optim.Optimizer, target_updater: SoftUpdate):
+    """One SAC gradient step on a sampled batch (actor, critics, temperature, then the target networks)."""
+
+    def update(batch: TensorDict) -> TensorDict:
+        loss_td = loss(batch)
+        (loss_td["loss_actor"] + loss_td["loss_qvalue"] + loss_td["loss_alpha"]).backward()
+        optimizer.step()
+        optimizer.zero_grad(set_to_none=True)
+        target_updater.step()
+        return loss_td.detach()
+
+    return update
 
 
 def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:

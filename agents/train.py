@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 import torch
 import tqdm
-from tensordict import TensorDict
 from torchrl.record.loggers import get_logger
 
 from agents.evaluate import evaluate
@@ -33,6 +32,7 @@ from agents.sac import (
     make_loss,
     make_optimizer,
     make_replay_buffer,
+    make_update,
     observation_keys,
     observation_scale,
     thesis_alpha,
@@ -160,14 +160,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     collector = make_collector(cfg, env, actor, remaining, random_frames)
     logger = get_logger(cfg.logger, logger_name=str(out / "log"), experiment_name="sac")
 
-    def update(batch: TensorDict) -> TensorDict:
-        loss_td = loss(batch)
-        (loss_td["loss_actor"] + loss_td["loss_qvalue"] + loss_td["loss_alpha"]).backward()
-        optimizer.step()
-        optimizer.zero_grad(set_to_none=True)
-        target_updater.step()
-        return loss_td.detach()
-
+    update = make_update(loss, optimizer, target_updater)
     if cfg.compile:
         update = torch.compile(update)
 

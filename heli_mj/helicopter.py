@@ -52,18 +52,25 @@ GAIN_LAYOUT = (
 )
 _STATE_INDEX = {name: i for i, name in enumerate(aero.STATE_NAMES)}
 
-# Thesis reward (3.67)-(3.70).
+# Rewards "thesis" (3.67-3.70) and "shaped": 18.8 per step minus weighted terms (weights per unit:
+# position per m of |X - X_set|_2, heading per rad of |psi|, control per rad of |U|_2, control_rate per
+# rad of |U - U_prev|_1, speed per m/s of |V_body|_2, rates per rad/s of |omega|_2).
+# "shaped" is for learning, not the thesis's: heading weighted 2 per rad instead of 0.25 (the success test
+# asks |psi| <= 5 deg, which 0.25 barely rewards, DESIGN.md); control changes 1 per rad instead of 0.08
+# (SAC otherwise learns a chattering bang-bang hover whose rectified effects leave a steady offset); light
+# damping on body speed and rates.
 _FLYING_REWARD = 18.8
-_POSITION_WEIGHT = 10.0  # per m
-_HEADING_WEIGHT = 0.25  # per rad
-_CONTROL_WEIGHT = 0.015  # per rad of |U|_2
-_CONTROL_RATE_WEIGHT = 0.08  # per rad of |U - U_prev|_1
-# Reward "shaped" (for learning; not the thesis's): the thesis terms with heading weighted 2 per rad
-# instead of 0.25 (the success test asks |psi| <= 5 deg, which 0.25 barely rewards, DESIGN.md), plus light
-# damping terms on body speed and rates that give a dense signal against oscillation.
-_SHAPED_HEADING_WEIGHT = 2.0  # per rad
-_SHAPED_SPEED_WEIGHT = 0.2  # per m/s of |V_body|_2
-_SHAPED_RATE_WEIGHT = 0.1  # per rad/s of |omega|_2
+_PENALTY_WEIGHTS = {
+    "thesis": {"position": 10.0, "heading": 0.25, "control": 0.015, "control_rate": 0.08},
+    "shaped": {
+        "position": 10.0,
+        "heading": 2.0,
+        "control": 0.015,
+        "control_rate": 1.0,
+        "speed": 0.2,
+        "rates": 0.1,
+    },
+}
 REWARDS = ("thesis", "shaped", "tolerance")
 
 # `recover` upsets.
@@ -249,24 +256,18 @@ class Hover(base.Task):
         heading = abs(float(physics.euler()[2]))
         controls = physics.controls()
         rate = float(np.abs(controls - self._previous_controls).sum())
-        if self.reward_kind == "thesis":
-            return {
-                "flying": _FLYING_REWARD,
-                "position": -_POSITION_WEIGHT * error,
-                "heading": -_HEADING_WEIGHT * heading,
-                "control": -_CONTROL_WEIGHT * float(np.linalg.norm(controls)),
-                "control_rate": -_CONTROL_RATE_WEIGHT * rate,
+        if self.reward_kind in _PENALTY_WEIGHTS:
+            values = {
+                "position": error,
+                "heading": heading,
+                "control": float(np.linalg.norm(controls)),
+                "control_rate": rate,
+                "speed": float(np.linalg.norm(physics.velocity_body())),
+                "rates": float(np.linalg.norm(physics.angular_velocity_body())),
             }
-        if self.reward_kind == "shaped":
-            return {
-                "flying": _FLYING_REWARD,
-                "position": -_POSITION_WEIGHT * error,
-                "heading": -_SHAPED_HEADING_WEIGHT * heading,
-                "control": -_CONTROL_WEIGHT * float(np.linalg.norm(controls)),
-                "control_rate": -_CONTROL_RATE_WEIGHT * rate,
-                "speed": -_SHAPED_SPEED_WEIGHT * float(np.linalg.norm(physics.velocity_body())),
-                "rates": -_SHAPED_RATE_WEIGHT * float(np.linalg.norm(physics.angular_velocity_body())),
-            }
+            terms = {"flying": _FLYING_REWARD}
+            terms.update({k: -w * values[k] for k, w in _PENALTY_WEIGHTS[self.reward_kind].items()})
+            return terms
         return {  # factors in [0, 1]; the reward is their product
             "position": float(rewards.tolerance(error, bounds=(0, 0.02), margin=1.0, sigmoid="long_tail")),
             "heading": float(rewards.tolerance(heading, bounds=(0, math.radians(2)), margin=math.pi / 2, sigmoid="long_tail")),
