@@ -328,6 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--log-std-max", dest="log_std_max", type=float, help="upper clamp of the policy log-std")
     tr.add_argument("--target-entropy", dest="target_entropy", type=float,
                     help="SAC target entropy (default: minus the action dimension)")  # fmt: skip
+    tr.add_argument("--workers", type=int, help="environment processes for collection (default 1)")
     tr.add_argument("--init-log-std", dest="init_log_std", type=float,
                     help="start the policy with this log-std and its mean near trim")  # fmt: skip
     tr.add_argument(

@@ -7,6 +7,7 @@ The builders follow sota-implementations/sac/utils.py: `make_environment`, `make
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -14,13 +15,14 @@ import torch
 from tensordict import TensorDict
 from tensordict.nn import InteractionType, TensorDictModule
 from torch import nn
-from torchrl.collectors import Collector
+from torchrl.collectors import Collector, MultiSyncCollector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import (
     CatTensors,
     Compose,
     DMControlEnv,
     DoubleToFloat,
+    EnvCreator,
     ObservationNorm,
     RewardScaling,
     RewardSum,
@@ -80,6 +82,7 @@ class TrainConfig:
     logger: str = "csv"  # "csv" or "tensorboard"
     compile: bool = False  # torch.compile the update
     threads: int = 0  # torch threads (0: torch's default)
+    workers: int = 1  # environment processes collecting frames (TorchRL MultiSyncCollector when > 1)
     extra: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
@@ -114,8 +117,20 @@ PRESETS = {
         utd_ratio=1.0,
         frames_per_batch=1000,
     ),
-    # Tuned for a 2-core CPU (README "Training").
-    "fast": dict(),
+    # Tuned for a 2-core CPU (README "Training"): the dm_control-style tolerance reward (1 inside 2 cm and
+    # 2 deg, long tails outside), a quiet first policy (mean at trim, log-std -1.5), a small initial
+    # temperature, lr 1e-3, half an update per frame.
+    "fast": dict(
+        reward="tolerance",
+        reward_scale=1.0,
+        lr=1e-3,
+        alpha_init=0.05,
+        init_random_frames=1000,
+        init_log_std=-1.5,
+        utd_ratio=0.5,
+        frames=60_000,
+        eval_every=5_000,
+    ),
 }
 
 
@@ -262,13 +277,22 @@ def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
     return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size)
 
 
-def make_collector(cfg: TrainConfig, env: TransformedEnv, policy, frames: int, random_frames: int):
-    """A synchronous collector of frames_per_batch frames, random actions for the first random_frames."""
-    return Collector(
-        env,
-        policy,
-        frames_per_batch=cfg.frames_per_batch,
-        total_frames=frames,
-        init_random_frames=random_frames,
-        device="cpu",
-    )
+def make_collector(
+    cfg: TrainConfig, env: TransformedEnv, policy, frames: int, random_frames: int, seed: int = 0
+):
+    """A synchronous collector of frames_per_batch frames, random actions for the first random_frames.
+
+    With cfg.workers > 1, TorchRL's MultiSyncCollector steps that many environment processes (seeded
+    seed, seed + 1, ...) and gathers their frames into each batch; the policy weights are sent to the
+    workers after every update phase (`update_policy_weights_`).
+    """
+    if cfg.workers <= 1:
+        return Collector(
+            env, policy, frames_per_batch=cfg.frames_per_batch, total_frames=frames,
+            init_random_frames=random_frames, device="cpu",
+        )  # fmt: skip
+    makers = [EnvCreator(functools.partial(make_environment, cfg, seed + i)) for i in range(cfg.workers)]
+    return MultiSyncCollector(
+        makers, policy, frames_per_batch=cfg.frames_per_batch, total_frames=frames,
+        init_random_frames=random_frames, device="cpu",
+    )  # fmt: skip

@@ -157,7 +157,9 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     if remaining <= 0:
         raise ValueError(f"the run already has {counters['frames']} frames; ask for more with --frames")
     random_frames = max(0, cfg.init_random_frames - len(replay_buffer))
-    collector = make_collector(cfg, env, actor, remaining, random_frames)
+    collector = make_collector(
+        cfg, env, actor, remaining, random_frames, seed=cfg.seed + counters["iteration"]
+    )
     logger = get_logger(cfg.logger, logger_name=str(out / "log"), experiment_name="sac")
 
     update = make_update(loss, optimizer, target_updater)
@@ -189,6 +191,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     interrupt = _GracefulInterrupt()
     try:
         for batch in collector:
+            collector.update_policy_weights_()
             counters["iteration"] += 1
             frames = batch.numel()
             counters["frames"] += frames

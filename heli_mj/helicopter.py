@@ -170,6 +170,12 @@ class Hover(base.Task):
         self.reward_terms: dict[str, float] = {}
         self.start_ned = np.zeros(3)
         self._previous_controls = self.u_trim.copy()
+        n = 4 if action_mode == "direct" else 12
+        self._action_spec = specs.BoundedArray(
+            (n,), np.float64, -np.ones(n), np.ones(n), name=f"{action_mode}_action"
+        )
+        self._state = self.x_trim.copy()  # the snapshot a step's observation, reward and termination read
+        self._setpoint = np.zeros(3)
         self._gain_index = [[_STATE_INDEX[s] for s in states] for _, states in GAIN_LAYOUT]
         self._gain_scale = [np.array([GAIN_STATE_SCALE[s] for s in states]) for _, states in GAIN_LAYOUT]
         super().__init__(random=random)
@@ -194,7 +200,13 @@ class Hover(base.Task):
         physics.set_wind_ned(self.wind.reset(self.random))
         self._previous_controls = self.u_trim.copy()
         self.reward_terms = {}
-        super().initialize_episode(physics)
+        super().initialize_episode(physics)  # calls after_step, which takes the first snapshot
+
+    def after_step(self, physics: Physics) -> None:
+        """Snapshot the state once; the step's observation, reward and termination all read it."""
+        self._state = physics.state()
+        self._setpoint = self.setpoint_ned(physics)
+        super().after_step(physics)
 
     def setpoint_ned(self, physics: Physics) -> np.ndarray:
         """The set-point at the current time (NED) [m]."""
@@ -205,17 +217,14 @@ class Hover(base.Task):
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
         del physics
-        n = 4 if self.action_mode == "direct" else 12
-        return specs.BoundedArray(
-            (n,), np.float64, -np.ones(n), np.ones(n), name=f"{self.action_mode}_action"
-        )
+        return self._action_spec
 
     def controls_from_action(self, action: np.ndarray, physics: Physics) -> np.ndarray:
         """The controls U [rad] an action in [-1, 1] commands in the current state."""
         if self.action_mode == "direct":
             return self.u_trim + self.action_span_rad * action
-        state = physics.state() - self.x_trim  # deviations from hover trim (roll trim is -2.8 deg)
-        state[9:12] -= self.setpoint_ned(physics)
+        state = self._state - self.x_trim  # deviations from hover trim (roll trim is -2.8 deg)
+        state[9:12] -= self._setpoint
         feedback = np.empty(4)
         offset = 0
         for channel, (idx, scale) in enumerate(zip(self._gain_index, self._gain_scale, strict=True)):
@@ -225,7 +234,7 @@ class Hover(base.Task):
         return self.u_trim + self.action_span_rad * np.tanh(feedback)
 
     def before_step(self, action, physics: Physics) -> None:
-        spec = self.action_spec(physics)
+        spec = self._action_spec
         action = np.asarray(action, dtype=float)
         if action.shape != spec.shape:
             raise ValueError(
@@ -242,28 +251,30 @@ class Hover(base.Task):
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         """Position error (NED, m), body velocity (m/s), body rates (rad/s), Euler angles (rad), flapping
         (rad) and the last applied controls (rad)."""
+        x = self._state
         obs = collections.OrderedDict()
-        obs["position_error"] = physics.position_ned() - self.setpoint_ned(physics)
-        obs["velocity_body"] = physics.velocity_body()
-        obs["angular_velocity"] = physics.angular_velocity_body()
-        obs["euler"] = physics.euler()
-        obs["flapping"] = physics.flapping()
+        obs["position_error"] = x[9:12] - self._setpoint
+        obs["velocity_body"] = x[0:3].copy()
+        obs["angular_velocity"] = x[3:6].copy()
+        obs["euler"] = x[6:9].copy()
+        obs["flapping"] = x[12:16].copy()
         obs["controls"] = physics.controls()
         return obs
 
     def _reward_terms(self, physics: Physics) -> dict[str, float]:
-        error = float(np.linalg.norm(physics.position_ned() - self.setpoint_ned(physics)))
-        heading = abs(float(physics.euler()[2]))
+        x = self._state
+        error = _norm(x[9:12] - self._setpoint)
+        heading = abs(float(x[8]))
         controls = physics.controls()
         rate = float(np.abs(controls - self._previous_controls).sum())
         if self.reward_kind in _PENALTY_WEIGHTS:
             values = {
                 "position": error,
                 "heading": heading,
-                "control": float(np.linalg.norm(controls)),
+                "control": _norm(controls),
                 "control_rate": rate,
-                "speed": float(np.linalg.norm(physics.velocity_body())),
-                "rates": float(np.linalg.norm(physics.angular_velocity_body())),
+                "speed": _norm(x[0:3]),
+                "rates": _norm(x[3:6]),
             }
             terms = {"flying": _FLYING_REWARD}
             terms.update({k: -w * values[k] for k, w in _PENALTY_WEIGHTS[self.reward_kind].items()})
@@ -282,10 +293,10 @@ class Hover(base.Task):
 
     def crashed(self, physics: Physics) -> bool:
         """The crash rules of DESIGN.md: out of the box, tilted past 90 deg, too fast, non-finite, or a warning."""
-        state = physics.state()
+        state = self._state
         if not np.all(np.isfinite(state)) or np.any(physics.data.warning.number):
             return True
-        error = state[9:12] - self.setpoint_ned(physics)
+        error = state[9:12] - self._setpoint
         return bool(
             np.any(np.abs(error) > _CRASH_POSITION_M)
             or np.any(np.abs(state[6:8]) > _CRASH_TILT_RAD)
@@ -343,6 +354,11 @@ class Track(Hover):
         obs = super().get_observation(physics)
         obs["reference_position"], obs["reference_velocity"] = self.reference(physics.data.time)
         return obs
+
+
+def _norm(v: np.ndarray) -> float:
+    """Euclidean norm as a float (cheaper than np.linalg.norm on 3-4 elements)."""
+    return math.sqrt(float(v @ v))
 
 
 def _random_ball(random: np.random.RandomState, radius: float) -> np.ndarray:

@@ -29,28 +29,33 @@ def _save(fig, path: str | Path) -> Path:
 
 
 def plot_training_curve(returns_csv: str | Path, out_png: str | Path, window: int = 10) -> Path:
-    """Episode return per training iteration: mean with a +-1 std band (thesis figure 4.5).
+    """Episode return during training: mean and +-1 std per group of iterations (thesis figure 4.5).
 
     Args:
-        returns_csv: a run's returns.csv (iteration, frames, episodes, mean_return, std_return, ...).
+        returns_csv: a run's returns.csv (iteration, frames, episodes, mean_return, std_return, ...), one row
+            per collection iteration that finished episodes.
         out_png: where to write the PNG.
-        window: iterations in the running mean drawn over the raw points.
+        window: rows pooled into each plotted point (with short collections an iteration finishes at most
+            one episode, so the spread is taken over the episodes of `window` consecutive iterations).
     """
     with open(returns_csv) as f:
         rows = list(csv.DictReader(f))
     if not rows:
         raise ValueError(f"{returns_csv} has no finished episodes to plot")
     frames = np.array([float(r["frames"]) for r in rows])
+    n = np.array([float(r["episodes"]) for r in rows])
     mean = np.array([float(r["mean_return"]) for r in rows])
-    std = np.array([float(r["std_return"]) for r in rows])
+    second = np.array([float(r["std_return"]) ** 2 for r in rows]) + mean**2  # E[R^2] per row
+    groups = [slice(i, i + window) for i in range(0, len(rows), window)]
+    g_frames = np.array([frames[g][-1] for g in groups])
+    g_mean = np.array([np.average(mean[g], weights=n[g]) for g in groups])
+    g_std = np.sqrt(np.maximum([np.average(second[g], weights=n[g]) for g in groups] - g_mean**2, 0.0))
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.fill_between(frames, mean - std, mean + std, alpha=0.25, label="+-1 std of episodes")
-    ax.plot(frames, mean, lw=0.8, alpha=0.6, label="mean episode return")
-    if len(mean) >= window:
-        smooth = np.convolve(mean, np.ones(window) / window, mode="valid")
-        ax.plot(frames[window - 1 :], smooth, lw=2, label=f"running mean ({window} iterations)")
+    ax.plot(frames, mean, lw=0.6, alpha=0.4, color="tab:blue", label="episode return")
+    ax.fill_between(g_frames, g_mean - g_std, g_mean + g_std, alpha=0.3, color="tab:orange", label="+-1 std")
+    ax.plot(g_frames, g_mean, lw=2, color="tab:orange", label=f"mean over {window} iterations")
     ax.set_xlabel("environment frames")
-    ax.set_ylabel("episode return (thesis reward)")
+    ax.set_ylabel("episode return (training reward)")
     ax.set_title("SAC training: return per iteration")
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right")
