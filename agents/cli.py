@@ -127,6 +127,34 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from agents.sac import preset_config
+    from agents.tune import parse_fixed, tune
+
+    try:
+        fixed = parse_fixed(args.fixed or [])
+        base = preset_config(
+            args.preset, task=args.task, frames=args.frames, eval_every=args.eval_every or args.frames
+        )
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    out = args.out or f"runs/tune/{args.study}"
+    try:
+        study = tune(args.study, args.storage, args.trials, out, base, fixed, seed=args.seed)
+    except KeyboardInterrupt:
+        print("heli tune: interrupted; finished trials are in the study", file=sys.stderr)
+        return 130
+    except Exception as e:  # storage errors (bad URL, unreachable database) are user-facing
+        if type(e).__module__.startswith(("optuna", "sqlalchemy")) or isinstance(e, ValueError):
+            raise UserError(f"{type(e).__name__}: {str(e).splitlines()[0]}") from None
+        raise
+    done = [t for t in study.trials if t.state.name == "COMPLETE"]
+    print(f"study {args.study!r} in {args.storage}: {len(done)} complete trials")
+    for t in study.best_trials:
+        print(f"  trial {t.number}: success {t.values[0]:.0f}/27, max settle {t.values[1]:.2f} s, {t.params}")
+    return 0
+
+
 def _start(text: str):
     import numpy as np
 
@@ -381,6 +409,28 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--run", metavar="DIR", help="plot the training curve of this heli train run instead")
     plot.add_argument("--out", default="runs/figures", help="output folder (default runs/figures)")
     plot.set_defaults(func=_cmd_plot)
+
+    tu = sub.add_parser(
+        "tune",
+        help="Optuna hyperparameter search for SAC",
+        description="Tune the SAC hyperparameters (lr, initial temperature, updates per frame, initial log-std, "
+        "gamma, batch size, reward) with Optuna, two objectives from the 27-start evaluation: maximise "
+        "successes, minimise the max settle time. Each process is one worker; start several with the same "
+        "--study and --storage (a journal file, or a database URL that several machines reach) to share a study.",
+    )
+    tu.add_argument("--study", default="sac_hover", help="study name (default sac_hover)")
+    tu.add_argument("--storage", default="journal:runs/tune/journal.log",
+                    help="journal:PATH, sqlite:///PATH, or a database URL (default journal:runs/tune/journal.log)")  # fmt: skip
+    tu.add_argument("--trials", type=int, default=10, help="trials this worker runs (default 10)")
+    tu.add_argument("--frames", type=int, default=60_000, help="frames per trial (default 60000)")
+    tu.add_argument("--eval-every", type=int, help="frames between evaluations in a trial (default 5000)")
+    tu.add_argument("--preset", default="fast", choices=["fast", "paper"], help="base configuration")
+    tu.add_argument("--task", default="hover", help="task to train on (default hover)")
+    tu.add_argument("--fixed", action="append", metavar="FIELD=VALUE",
+                    help="fix a heli train option instead of searching it, e.g. --fixed batch_size=256")  # fmt: skip
+    tu.add_argument("--seed", type=int, help="sampler seed")
+    tu.add_argument("--out", help="folder for the trials' runs (default runs/tune/STUDY)")
+    tu.set_defaults(func=_cmd_tune)
 
     demo = sub.add_parser(
         "demo",

@@ -1,0 +1,53 @@
+"""`heli tune`: two worker processes on one Optuna journal storage fill one study."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+
+import optuna
+import pytest
+
+from agents.tune import make_storage, objective_values, parse_fixed
+from tests.test_eval import HELI, run_heli
+
+TINY = ["--fixed", "actor_hidden=16,16", "--fixed", "critic_hidden=16,16", "--fixed", "batch_size=32",
+        "--fixed", "frames_per_batch=100", "--fixed", "init_random_frames=200", "--fixed", "threads=1"]  # fmt: skip
+
+
+def test_two_workers_share_one_study(tmp_path):
+    storage = f"journal:{tmp_path / 'journal.log'}"
+    args = [HELI, "tune", "--study", "smoke", "--storage", storage, "--trials", "1", "--frames", "300",
+            "--eval-every", "300", "--out", str(tmp_path / "runs"), *TINY]  # fmt: skip
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    workers = [subprocess.Popen([*args, "--seed", str(i)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, env=env) for i in range(2)]  # fmt: skip
+    for w in workers:
+        _, err = w.communicate(timeout=600)
+        assert w.returncode == 0, err[-2000:]
+    study = optuna.load_study(study_name="smoke", storage=make_storage(storage))
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    assert len(complete) == 2
+    assert len({t.user_attrs["run_dir"] for t in complete}) == 2
+    for t in complete:
+        assert 0 <= t.values[0] <= 27 and t.values[1] > 0
+        assert t.params["lr"] > 0 and "actor_hidden" not in t.params  # fixed fields are not searched
+
+
+def test_objectives_and_fixed_parsing():
+    assert objective_values({"best": {"summary": {"success": 27, "max_settle_time_s": 1.5}}}) == (27.0, 1.5)
+    assert objective_values({"best": {"summary": None}}) == (0.0, 10.0)
+    assert parse_fixed(["actor_hidden=8,8", "lr=0.001", "reward=shaped"]) == {
+        "actor_hidden": (8, 8), "lr": 0.001, "reward": "shaped"}  # fmt: skip
+    with pytest.raises(ValueError, match="FIELD=VALUE"):
+        parse_fixed(["nonsense"])
+    with pytest.raises(ValueError, match="cannot read"):
+        parse_fixed(["batch_size=big"])
+
+
+def test_tune_bad_input_is_one_line(tmp_path):
+    r = run_heli("tune", "--fixed", "warp=9", "--trials", "1")
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "FIELD=VALUE" in r.stderr
+    r = run_heli("tune", "--storage", "nosuchdb://x", "--trials", "1", "--out", str(tmp_path))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert subprocess.run([HELI, "tune", "--help"], capture_output=True, text=True).returncode == 0
