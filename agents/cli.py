@@ -23,9 +23,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.what == "sim":
         doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time)
     else:
+        from agents.bench_collect import bench_collection
+
         doc = bench_train(
             repeats=args.repeats, min_time_s=max(args.min_time, 1.0), compile_update=args.compile
         )
+        doc.update(bench_collection(repeats=min(args.repeats, 3)))
     for key, value in doc.items():
         if key != "samples":
             print(f"{key:>38}: {value:,.2f}" if isinstance(value, float) else f"{key:>38}: {value}")
@@ -283,7 +286,8 @@ def build_parser() -> argparse.ArgumentParser:
         "per second of the MuJoCo host with aero and of a bare MuJoCo loop, the dm_control environment's control "
         "steps per second, and their ratios; medians of interleaved repeats on one core. train: SAC updates per "
         "second of the TorchRL update `heli train` uses beside a plain-PyTorch update with identical networks, "
-        "batch and optimiser, and their ratio.",
+        "batch and optimiser, and their ratio; and frames per second of collection with one and two environment "
+        "processes.",
     )
     bench.add_argument("what", choices=["sim", "train"], help="what to benchmark")
     bench.add_argument("--compile", action="store_true", help="train: torch.compile the TorchRL update")
