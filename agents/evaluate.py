@@ -47,6 +47,7 @@ def evaluate(
     if isinstance(controller, str):  # fail on a bad controller before any flying
         make_controller(controller, heli_mj.load(task, task_kwargs=task_kwargs))
     episodes, flights = [], []
+    longest_s = 0.0
     env_kwargs = {"time_limit": duration_s} if duration_s is not None else None
     name = controller if isinstance(controller, str) else getattr(controller, "name", "custom")
     bar = tqdm(
@@ -63,6 +64,7 @@ def evaluate(
         flight = fly(env, policy)
         metrics = episode_metrics(flight)
         episodes.append(metrics)
+        longest_s = max(longest_s, flight.duration_s)
         if keep_flights:
             flights.append(flight)
         bar.set_postfix(success=sum(e["success"] for e in episodes))
@@ -70,7 +72,7 @@ def evaluate(
         "task": task,
         "controller": name,
         "seed": seed,
-        "duration_s": float(flights[0].duration_s) if flights else duration_s,
+        "duration_s": longest_s,  # the longest episode flown [s]; crashed ones end earlier
         "episodes": episodes,
         "summary": summarize(episodes),
     }
