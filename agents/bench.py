@@ -241,3 +241,78 @@ def bench_train(repeats: int = 5, min_time_s: float = 2.0, compile_update: bool 
         samples=samples,
     )
     return doc
+
+
+def bench_batched(
+    ns: tuple[int, ...] = (1, 64, 512), repeats: int = 3, min_time_s: float = 0.5, pin_core: bool = True
+) -> dict:
+    """Helicopter control steps per second (N x batch steps per second) of the batched simulator at each N.
+
+    `batched_control_steps_per_s`: `heli_mj.batched.BatchedHelicopter` alone, controls set every control
+    step (0.03 s = 10 physics steps of 3 ms), from a 16-state set every 64 control steps (as bench_sim's
+    host loop). `batched_env_control_steps_per_s`: the TorchRL `BatchedHoverEnv("hover")`, `env.step` with
+    the same controls as actions, reset every 64 steps. Interleaved over `repeats` rounds, medians reported;
+    with pin_core the process runs on one core (like bench_sim).
+
+    Returns:
+        {"batched_control_steps_per_s": {N: value}, "batched_env_control_steps_per_s": {N: value}}.
+    """
+    if pin_core and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    sim = {n: _batched_sim_stepper(n) for n in ns}
+    env = {n: _batched_env_stepper(n) for n in ns}
+    samples: dict[str, dict[int, list[float]]] = {
+        "batched_control_steps_per_s": {n: [] for n in ns},
+        "batched_env_control_steps_per_s": {n: [] for n in ns},
+    }
+    for _ in range(repeats):
+        for n in ns:
+            samples["batched_control_steps_per_s"][n].append(_rate(sim[n], min_time_s))
+            samples["batched_env_control_steps_per_s"][n].append(_rate(env[n], min_time_s))
+    return {key: {n: statistics.median(v) for n, v in per_n.items()} for key, per_n in samples.items()}
+
+
+def _batched_controls(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(64, n, 4) controls near the hover trim [rad] and the (n, 16) start states (offset (1, -1, 1) m)."""
+    x_trim, u_trim = aero.hover_trim()
+    x0 = np.tile(x_trim, (n, 1))
+    x0[:, 9:12] = (1.0, -1.0, 1.0)
+    return u_trim + 0.01 * np.random.default_rng(0).uniform(-1, 1, (64, n, 4)), x0
+
+
+def _batched_sim_stepper(n: int) -> Callable[[], int]:
+    """A function flying n batched helicopters 64 control steps; returns the helicopter control steps done."""
+    from heli_mj.batched import BatchedHelicopter
+
+    controls, x0 = _batched_controls(n)
+    heli = BatchedHelicopter(n)
+    substeps = round(CONTROL_STEP_S / heli.timestep)
+
+    def stepper() -> int:
+        heli.set_state(None, x0)
+        for k in range(64):
+            heli.set_controls(controls[k])
+            heli.step(substeps)
+        return 64 * n
+
+    return stepper
+
+
+def _batched_env_stepper(n: int) -> Callable[[], int]:
+    """A function stepping `BatchedHoverEnv("hover")` of n envs 64 times; returns n * 64."""
+    import torch
+
+    from heli_mj.batched import BatchedHoverEnv
+
+    controls, _ = _batched_controls(n)
+    env = BatchedHoverEnv("hover", seeds=0, n=n)
+    actions = torch.from_numpy(np.clip((controls - env.u_trim) / env.action_span_rad, -1, 1))
+
+    def stepper() -> int:
+        td = env.reset()
+        for k in range(64):
+            td["action"] = actions[k]
+            env.step(td)
+        return 64 * n
+
+    return stepper
