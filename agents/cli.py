@@ -21,7 +21,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from agents.io import write_json
 
     if args.what == "sim":
+        from agents.bench import bench_batched
+
         doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time)
+        doc.update(bench_batched(repeats=min(args.repeats, 3), min_time_s=args.min_time))
     else:
         from agents.bench_collect import bench_collection
 
@@ -284,7 +287,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="measure simulator speed",
         description="sim: control steps per second of the RK45 reference (the thesis's way), physics steps "
         "per second of the MuJoCo host with aero and of a bare MuJoCo loop, the dm_control environment's control "
-        "steps per second, and their ratios; medians of interleaved repeats on one core. train: SAC updates per "
+        "steps per second, and their ratios, and the batched simulator's helicopter control steps per second at "
+        "N = 1, 64, 512; medians of interleaved repeats on one core. train: SAC updates per "
         "second of the TorchRL update `heli train` uses beside a plain-PyTorch update with identical networks, "
         "batch and optimiser, and their ratio; and frames per second of collection with one and two environment "
         "processes.",

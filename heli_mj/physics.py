@@ -19,6 +19,46 @@ _FLAP = slice(0, 4)  # userdata: a, b, c, d [rad]
 _WIND = slice(4, 7)  # userdata: NED wind [m/s]
 
 
+def world_wrench(xmat, qvel, flapping, wind_ned, controls, params: aero.HeliParams):
+    """The aero wrench in the MuJoCo world frame at the CG, and the flapping rates, from MuJoCo's state.
+
+    Written with plain operators so that it takes one helicopter as Python floats (the single host) or N
+    helicopters as (N,) arrays per component (the batched host), with the same operations in the same order.
+
+    Args:
+        xmat: the 9 entries of the body rotation (MuJoCo body -> world), row-major.
+        qvel: the free joint's 6 velocities (world linear [m/s], body angular [rad/s]).
+        flapping: (a, b, c, d) [rad]. wind_ned: NED wind (3) [m/s]. controls: U (4) [rad].
+        params: aero parameters.
+
+    Returns:
+        ((fx, fy, fz, mx, my, mz) world frame [N, N m], (a', b', c', d') [rad/s]).
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat
+    vx, vy, vz, wx, wy, wz = qvel
+    a, b, c, d = flapping
+    wind_n, wind_e, wind_d = wind_ned
+    d_col, d_lat, d_lon, d_ped = controls
+    # Air-relative velocity in the MuJoCo world, then in the MuJoCo body (R^T v), then FRD.
+    ax, ay, az = vx - wind_n, vy + wind_e, vz + wind_d
+    u_r = r00 * ax + r10 * ay + r20 * az
+    v_r = -(r01 * ax + r11 * ay + r21 * az)
+    w_r = -(r02 * ax + r12 * ay + r22 * az)
+    out = aero.aero_wrench(u_r, v_r, w_r, wx, -wy, -wz, a, b, c, d, d_col, d_lat, d_lon, d_ped, params)
+    # FRD -> MuJoCo body (flip y, z) -> world (R).
+    fx, fy, fz, mx, my, mz, a_dot, b_dot, c_dot, d_dot = out[:10]
+    fy, fz, my, mz = -fy, -fz, -my, -mz
+    wrench = (
+        r00 * fx + r01 * fy + r02 * fz,
+        r10 * fx + r11 * fy + r12 * fz,
+        r20 * fx + r21 * fy + r22 * fz,
+        r00 * mx + r01 * my + r02 * mz,
+        r10 * mx + r11 * my + r12 * mz,
+        r20 * mx + r21 * my + r22 * mz,
+    )
+    return wrench, (a_dot, b_dot, c_dot, d_dot)
+
+
 class Physics(engine.Physics):
     """Helicopter physics: MuJoCo integrates the fuselage, `aero` supplies forces, moments and flapping.
 
@@ -74,30 +114,14 @@ class Physics(engine.Physics):
         Plain floats, not numpy: for one helicopter this is about 10x faster (DESIGN.md).
         Relies on mj_step1 having run for the current qpos/qvel (dm_control's legacy step order).
         """
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = self._xmat.tolist()
-        vx, vy, vz, wx, wy, wz = self._qvel.tolist()
-        a, b, c, d, wind_n, wind_e, wind_d = self._userdata.tolist()
-        d_col, d_lat, d_lon, d_ped = self._ctrl.tolist()
-        # Air-relative velocity in the MuJoCo world, then in the MuJoCo body (R^T v), then FRD.
-        ax, ay, az = vx - wind_n, vy + wind_e, vz + wind_d
-        u_r = r00 * ax + r10 * ay + r20 * az
-        v_r = -(r01 * ax + r11 * ay + r21 * az)
-        w_r = -(r02 * ax + r12 * ay + r22 * az)
-        out = aero.aero_wrench(
-            u_r, v_r, w_r, wx, -wy, -wz, a, b, c, d, d_col, d_lat, d_lon, d_ped, self.params
+        ud = self._userdata.tolist()
+        wrench, flap_dot = world_wrench(
+            self._xmat.tolist(), self._qvel.tolist(), ud[0:4], ud[4:7], self._ctrl.tolist(), self.params
         )
-        # FRD -> MuJoCo body (flip y, z) -> world (R).
-        fx, fy, fz, mx, my, mz, a_dot, b_dot, c_dot, d_dot = out[:10]
-        fy, fz, my, mz = -fy, -fz, -my, -mz
-        self._xfrc[:] = (
-            r00 * fx + r01 * fy + r02 * fz,
-            r10 * fx + r11 * fy + r12 * fz,
-            r20 * fx + r21 * fy + r22 * fz,
-            r00 * mx + r01 * my + r02 * mz,
-            r10 * mx + r11 * my + r12 * mz,
-            r20 * mx + r21 * my + r22 * mz,
-        )
+        self._xfrc[:] = wrench
         dt = self._opt.timestep
+        a, b, c, d = ud[0:4]
+        a_dot, b_dot, c_dot, d_dot = flap_dot
         self._userdata[:4] = (a + dt * a_dot, b + dt * b_dot, c + dt * c_dot, d + dt * d_dot)
 
     # -- inputs -------------------------------------------------------------------------------------
