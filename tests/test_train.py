@@ -100,3 +100,15 @@ def test_paper_preset_is_the_thesis_table():
     assert (cfg.log_std_min, cfg.log_std_max) == (-20.0, 1.0) and cfg.action_mode == "gains"
     assert thesis_alpha(0) == 3.0 and thesis_alpha(100) == pytest.approx(3.0 * 2.718281828**-0.9)
     assert set(PRESETS) == {"fast", "paper"}
+
+
+def test_two_collection_workers(tmp_path):
+    """`--workers 2`: TorchRL's MultiSyncCollector steps two environment processes."""
+    out = tmp_path / "run"
+    r = run_heli(
+        "train", "--frames", "400", "--eval-every", "400", "--workers", "2", "--out", str(out), *TINY
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["frames"] == 400 and summary["updates"] > 0
+    assert json.loads((out / "config.json").read_text())["workers"] == 2
