@@ -112,3 +112,18 @@ def test_two_collection_workers(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["frames"] == 400 and summary["updates"] > 0
     assert json.loads((out / "config.json").read_text())["workers"] == 2
+
+
+def test_paper_preset_runs_with_the_thesis_temperature(tmp_path):
+    """`--preset paper`: gains actions and alpha = 3 e^(-0.009 i) set every iteration i (logged by TorchRL)."""
+    out = tmp_path / "run"
+    r = run_heli("train", "--preset", "paper", "--frames", "500", "--eval-every", "500", "--out", str(out),
+                 "--batch-size", "32", "--actor-hidden", "16,16", "--critic-hidden", "16,16",
+                 "--frames-per-batch", "100", "--init-random-frames", "200", "--threads", "1")  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["action_mode"] == "gains" and cfg["alpha_schedule"] == "thesis" and cfg["lr"] == 3e-3
+    rows = [line.split(",") for line in next((out / "log").rglob("alpha.csv")).read_text().split()]
+    assert rows
+    for frames, alpha in rows:
+        assert float(alpha) == pytest.approx(thesis_alpha(int(frames) // 100), rel=1e-5)
