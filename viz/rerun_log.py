@@ -73,6 +73,10 @@ _BODY = "heli"
 _ROTORS = {"main_rotor": ("main_rotor_hub", 2), "tail_rotor": ("tail_rotor_hub", 1)}  # hub site, spin axis
 
 
+PATH_STRIDE = 5
+"""Samples between the points of the logged path (0.15 s at the 0.03 s control step)."""
+
+
 def flight_prefix(index: int) -> str:
     """The entity prefix of the index-th flight of a recording: flight_00, flight_01, ..."""
     return f"flight_{index:02d}"
@@ -269,7 +273,9 @@ def _log_scene(rec: rr.RecordingStream, flight: FlightRecord, prefix: str) -> No
     """The path so far, the set-point and the wind arrow, per sample."""
     times = _times(flight.time_s)
     pos = world_positions(flight).astype(np.float32)
-    strips = [pos[: k + 1] for k in range(len(pos))]
+    # The path so far, thinned to every PATH_STRIDE-th sample plus the current one: a full strip per sample
+    # would grow with the square of the flight length.
+    strips = [np.vstack([pos[:k:PATH_STRIDE], pos[k : k + 1]]) for k in range(len(pos))]
     rec.log(f"{prefix}/path", rr.LineStrips3D([], colors=(30, 90, 200), radii=0.01), static=True)
     rec.send_columns(f"{prefix}/path", indexes=times, columns=rr.LineStrips3D.columns(strips=strips))
     setpoint = heli_geometry().setpoint_world + FLIP * flight.setpoint_ned
