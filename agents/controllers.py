@@ -18,6 +18,9 @@ import aero
 # LQR weights (DESIGN.md's tested design): state u v w, p q r, phi theta psi, x y z, a b c d.
 LQR_STATE_WEIGHTS = np.array([1, 1, 1, 1, 1, 1, 1, 1, 5, 20, 20, 20, 0.1, 0.1, 0.1, 0.1], dtype=float)
 LQR_INPUT_WEIGHT = 50.0  # R = 50 I, per rad^2
+# For tasks with a moving reference (`track`) the position weights are 100, not 20: the stiffer position
+# loop halves the lag behind the figure-eight (0.117 m -> 0.056 m median) and still hovers 27/27.
+LQR_TRACK_POSITION_WEIGHT = 100.0
 
 
 class Controller(Protocol):
@@ -101,7 +104,12 @@ def make_controller(spec: str, env) -> Controller:
     if spec == "lqr":
         if task.action_mode != "direct":
             raise ValueError("the lqr controller needs action_mode 'direct'")
-        return LQRController(task.action_span_rad, control_step_s=float(env.control_timestep()))
+        weights = LQR_STATE_WEIGHTS.copy()
+        if "reference_velocity" in env.observation_spec():
+            weights[9:12] = LQR_TRACK_POSITION_WEIGHT
+        return LQRController(
+            task.action_span_rad, control_step_s=float(env.control_timestep()), state_weights=weights
+        )
     if spec.startswith("sac:"):
         from agents.policy import load_policy
 

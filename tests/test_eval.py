@@ -133,3 +133,13 @@ def test_eval_cli_bad_input_is_one_line_no_traceback(tmp_path, args, message):
     assert "Traceback" not in r.stderr
     lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip() and "%|" not in ln]
     assert len(lines) == 1 and message in lines[0], r.stderr
+
+
+def test_lqr_tracks_the_figure_eight():
+    """On `track` the LQR feeds back the error to the moving reference, with stiffer position weights."""
+    env = heli_mj.load("track")
+    lqr = make_controller("lqr", env)
+    assert lqr.state_weights[9] > 20 and lqr.closed_loop_spectral_radius < 1
+    doc, _ = evaluate("lqr", "track", progress=False)
+    assert doc["summary"]["success"] >= 25
+    assert doc["summary"]["median_final_position_error_m"] < 0.1
