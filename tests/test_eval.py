@@ -143,3 +143,15 @@ def test_lqr_tracks_the_figure_eight():
     doc, _ = evaluate("lqr", "track", progress=False)
     assert doc["summary"]["success"] >= 25
     assert doc["summary"]["median_final_position_error_m"] < 0.1
+
+
+def test_shipped_policy_hovers_from_27_starts_and_holds_in_wind(lqr_hover):
+    """The shipped SAC policy: 27/27 on hover within 1.5x LQR's max settle time, >= 25/27 in the thesis wind."""
+    from agents.demo import SHIPPED_POLICY, best_controller
+
+    assert SHIPPED_POLICY.is_file() and best_controller() == f"sac:{SHIPPED_POLICY}"
+    hover, _ = evaluate(f"sac:{SHIPPED_POLICY}", "hover", progress=False)
+    assert hover["summary"]["success"] == 27
+    assert hover["summary"]["max_settle_time_s"] <= 1.5 * lqr_hover["summary"]["max_settle_time_s"]
+    wind, _ = evaluate(f"sac:{SHIPPED_POLICY}", "hover_wind", progress=False)
+    assert wind["summary"]["success"] >= 25
