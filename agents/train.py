@@ -88,6 +88,18 @@ def _save_checkpoint(out: Path, state: dict, replay_buffer) -> None:
     write_atomic(out / "checkpoint.pt", buf.getvalue())
 
 
+def _truncate_logs(out: Path, frames: int) -> None:
+    """Keep the rows of returns.csv and evals.jsonl up to `frames` (the checkpoint's frame count)."""
+    returns_csv = out / "returns.csv"
+    head, *rows = returns_csv.read_text().splitlines()
+    kept = [r for r in rows if int(r.split(",")[1]) <= frames]
+    write_atomic(returns_csv, ("\n".join([head, *kept]) + "\n").encode())
+    evals = out / "evals.jsonl"
+    if evals.exists():
+        lines = [ln for ln in evals.read_text().splitlines() if json.loads(ln)["frames"] <= frames]
+        write_atomic(evals, "".join(f"{ln}\n" for ln in lines).encode())
+
+
 def load_run(run_dir: Path) -> tuple[TrainConfig, dict]:
     """The config and training checkpoint of a run folder (for --resume)."""
     try:
@@ -183,6 +195,8 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     returns_csv = out / "returns.csv"
     if resume is None or not returns_csv.exists():
         returns_csv.write_text("iteration,frames,episodes,mean_return,std_return,min_return,max_return\n")
+    else:  # drop what a run killed after its last checkpoint logged, so the logs continue from the checkpoint
+        _truncate_logs(out, counters["frames"])
     pbar = tqdm.tqdm(total=cfg.frames, initial=counters["frames"], unit="frame", disable=not progress)
     num_updates = max(1, round(cfg.frames_per_batch * cfg.utd_ratio))
     next_eval = (counters["frames"] // cfg.eval_every + 1) * cfg.eval_every

@@ -127,3 +127,20 @@ def test_paper_preset_runs_with_the_thesis_temperature(tmp_path):
     assert rows
     for frames, alpha in rows:
         assert float(alpha) == pytest.approx(thesis_alpha(int(frames) // 100), rel=1e-5)
+
+
+def test_resume_drops_logs_written_after_the_checkpoint(tmp_path):
+    """A run killed (not Ctrl-C) after its last checkpoint leaves log rows the resumed run must not repeat."""
+    out = tmp_path / "run"
+    r = run_heli("train", "--frames", "400", "--eval-every", "400", "--out", str(out), *TINY)
+    assert r.returncode == 0, r.stderr[-2000:]
+    with (out / "returns.csv").open("a") as f:
+        f.write("99,9900,1,1.0,0.0,1.0,1.0\n")  # as if logged after the checkpoint, then killed
+    with (out / "evals.jsonl").open("a") as f:
+        f.write(json.dumps({"frames": 9900, "wall_s": 1.0, "summary": {}}) + "\n")
+    r = run_heli("train", "--resume", str(out), "--frames", "600")
+    assert r.returncode == 0, r.stderr[-2000:]
+    frames = [int(row.split(",")[1]) for row in (out / "returns.csv").read_text().splitlines()[1:]]
+    assert 9900 not in frames and frames == sorted(frames) and max(frames) == 600
+    evals = [json.loads(line)["frames"] for line in (out / "evals.jsonl").read_text().splitlines()]
+    assert evals == [400, 600]
