@@ -284,7 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser(
         "bench",
-        help="measure simulator speed",
+        help="measure simulator and training speed",
         description="sim: control steps per second of the RK45 reference (the thesis's way), physics steps "
         "per second of the MuJoCo host with aero and of a bare MuJoCo loop, the dm_control environment's control "
         "steps per second, and their ratios, and the batched simulator's helicopter control steps per second at "
