@@ -120,18 +120,25 @@ def test_record_needs_a_sink_and_flights(flights):
         rerun_log.record_flights([], "unused.rrd")
 
 
-def test_failed_recording_leaves_no_partial_file(flights, tmp_path, monkeypatch):
-    out = tmp_path / "flights.rrd"
-    out.write_bytes(b"previous")
-    real, calls = rerun_log.log_flight, []
+def _fail_on_call(real, n: int, error: BaseException):
+    """A wrapper of `real` that raises `error` on its n-th call (an interruption mid-write)."""
+    calls = []
 
     def failing(*args, **kwargs):
         calls.append(1)
-        if len(calls) == 2:
-            raise RuntimeError("interrupted")
+        if len(calls) == n:
+            raise error
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(rerun_log, "log_flight", failing)
+    return failing
+
+
+def test_failed_recording_leaves_no_partial_file(flights, tmp_path, monkeypatch):
+    out = tmp_path / "flights.rrd"
+    out.write_bytes(b"previous")
+    monkeypatch.setattr(
+        rerun_log, "log_flight", _fail_on_call(rerun_log.log_flight, 2, RuntimeError("interrupted"))
+    )
     with pytest.raises(RuntimeError, match="interrupted"):
         rerun_log.record_flights(flights, out)
     assert _leftovers(tmp_path) == ["flights.rrd"] and out.read_bytes() == b"previous"
@@ -218,15 +225,7 @@ def test_egl_failure_raises_render_error_with_the_fix(flights, tmp_path, monkeyp
 def test_failed_render_leaves_no_partial_file(flights, tmp_path, monkeypatch):
     out = tmp_path / "flight.mp4"
     out.write_bytes(b"previous")
-    real, calls = render.draw_text, []
-
-    def failing(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 5:
-            raise KeyboardInterrupt
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(render, "draw_text", failing)
+    monkeypatch.setattr(render, "draw_text", _fail_on_call(render.draw_text, 5, KeyboardInterrupt()))
     with pytest.raises(KeyboardInterrupt):
         render.render_flight(flights[0], out, width=64, height=48)
     assert _leftovers(tmp_path) == ["flight.mp4"] and out.read_bytes() == b"previous"
