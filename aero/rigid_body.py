@@ -5,13 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from aero.params import HeliParams
+from aero.state import EULER, FLAPPING, RATES_B, VELOCITY_B
 from aero.validation import as_batch
 from aero.wrench import AeroOutput, aero_wrench
-
-STATE_NAMES = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "x", "y", "z", "a", "b", "c", "d")
-"""State order: body velocity [m/s], body rates [rad/s], ZYX Euler [rad], NED position [m], flapping [rad]."""
-INPUT_NAMES = ("d_col", "d_lat", "d_lon", "d_ped")
-"""Input order: collective, lateral cyclic, longitudinal cyclic, pedal [rad]."""
 
 
 def rotation_body_to_ned(euler: np.ndarray) -> np.ndarray:
@@ -30,8 +26,8 @@ def rotation_body_to_ned(euler: np.ndarray) -> np.ndarray:
 
 def _air_velocity_body(x: np.ndarray, wind_ned: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """Body-frame air-relative velocity (..., 3) and R_bI (..., 3, 3)."""
-    rot = rotation_body_to_ned(x[..., 6:9])
-    vel_b = x[..., 0:3]
+    rot = rotation_body_to_ned(x[..., EULER])
+    vel_b = x[..., VELOCITY_B]
     if wind_ned is None:
         return vel_b, rot
     wind_b = np.einsum("...ji,...j->...i", rot, wind_ned)  # R_bI^T W_I
@@ -46,7 +42,8 @@ def aero_outputs(
     vel_air_b, _ = _air_velocity_body(x, wind_ned)
     return aero_wrench(
         vel_air_b[..., 0], vel_air_b[..., 1], vel_air_b[..., 2],
-        *(x[..., i] for i in (3, 4, 5, 12, 13, 14, 15)),
+        *np.moveaxis(x[..., RATES_B], -1, 0),
+        *np.moveaxis(x[..., FLAPPING], -1, 0),
         *(u[..., i] for i in range(4)),
         params,
     )  # fmt: skip
@@ -71,12 +68,12 @@ def state_derivative(
     """
     x, u, wind_ned = as_batch(x, u, wind_ned)
     vel_air_b, rot = _air_velocity_body(x, wind_ned)
-    uu, vv, ww = x[..., 0], x[..., 1], x[..., 2]
-    p, q, r = x[..., 3], x[..., 4], x[..., 5]
-    phi, theta = x[..., 6], x[..., 7]
+    uu, vv, ww = np.moveaxis(x[..., VELOCITY_B], -1, 0)
+    p, q, r = np.moveaxis(x[..., RATES_B], -1, 0)
+    phi, theta, _ = np.moveaxis(x[..., EULER], -1, 0)
     out = aero_wrench(
         vel_air_b[..., 0], vel_air_b[..., 1], vel_air_b[..., 2],
-        p, q, r, x[..., 12], x[..., 13], x[..., 14], x[..., 15],
+        p, q, r, *np.moveaxis(x[..., FLAPPING], -1, 0),
         u[..., 0], u[..., 1], u[..., 2], u[..., 3], params,
     )  # fmt: skip
     m = params.mass_kg
@@ -97,7 +94,7 @@ def state_derivative(
     phi_dot = p + yaw_rate_term * st / ct
     theta_dot = q * cf - r * sf
     psi_dot = yaw_rate_term / ct
-    pos_dot = np.einsum("...ij,...j->...i", rot, x[..., 0:3])
+    pos_dot = np.einsum("...ij,...j->...i", rot, x[..., VELOCITY_B])
     shape = np.broadcast_shapes(np.shape(u_dot), np.shape(out.a_dot))
     cols = [u_dot, v_dot, w_dot, p_dot, q_dot, r_dot, phi_dot, theta_dot, psi_dot,
             pos_dot[..., 0], pos_dot[..., 1], pos_dot[..., 2], out.a_dot, out.b_dot, out.c_dot, out.d_dot]  # fmt: skip

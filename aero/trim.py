@@ -7,12 +7,13 @@ from scipy.optimize import root
 
 from aero.params import HeliParams
 from aero.rigid_body import state_derivative
+from aero.state import FLAPPING, STATE_SIZE, TILT, VELOCITIES_B
 from aero.validation import as_batch
 
 # Unknowns of the hover trim: the 4 inputs, roll and pitch, and the 4 flapping angles.
-_TRIM_STATE_IDX = (6, 7, 12, 13, 14, 15)
+_TRIM_STATE_IDX = (*range(STATE_SIZE)[TILT], *range(STATE_SIZE)[FLAPPING])
 # Residuals: translational and rotational accelerations and flapping rates.
-_TRIM_RESIDUAL_IDX = (0, 1, 2, 3, 4, 5, 12, 13, 14, 15)
+_TRIM_RESIDUAL_IDX = (*range(STATE_SIZE)[VELOCITIES_B], *range(STATE_SIZE)[FLAPPING])
 
 
 def hover_trim(params: HeliParams = HeliParams()) -> tuple[np.ndarray, np.ndarray]:
@@ -29,7 +30,7 @@ def hover_trim(params: HeliParams = HeliParams()) -> tuple[np.ndarray, np.ndarra
     """
 
     def unpack(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        x = np.zeros(16)
+        x = np.zeros(STATE_SIZE)
         x[list(_TRIM_STATE_IDX)] = z[4:]
         return x, z[:4]
 

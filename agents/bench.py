@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 
 import aero
+from aero.state import POSITION_NED
 from heli_mj import Physics
 
 CONTROL_STEP_S = 0.03
@@ -35,7 +36,7 @@ def bench_sim(repeats: int = 5, min_time_s: float = 0.5, pin_core: bool = True) 
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     x_trim, u_trim = aero.hover_trim()
     x0 = x_trim.copy()
-    x0[9:12] = (1.0, -1.0, 1.0)
+    x0[POSITION_NED] = (1.0, -1.0, 1.0)
     rng = np.random.default_rng(0)
     controls = u_trim + 0.01 * rng.uniform(-1, 1, (64, 4))
 
@@ -246,38 +247,93 @@ def bench_train(repeats: int = 5, min_time_s: float = 2.0, compile_update: bool 
 def bench_batched(
     ns: tuple[int, ...] = (1, 64, 512), repeats: int = 3, min_time_s: float = 0.5, pin_core: bool = True
 ) -> dict:
-    """Helicopter control steps per second (N x batch steps per second) of the batched simulator at each N.
+    """Helicopter control steps per second (N x batch steps per second) of the batched stack at each N,
+    beside the single dm_control env and MuJoCo's own floor, interleaved in the same rounds.
 
-    `batched_control_steps_per_s`: `heli_mj.batched.BatchedHelicopter` alone, controls set every control
-    step (0.03 s = 10 physics steps of 3 ms), from a 16-state set every 64 control steps (as bench_sim's
-    host loop). `batched_env_control_steps_per_s`: the TorchRL `BatchedHoverEnv("hover")`, `env.step` with
-    the same controls as actions, reset every 64 steps. Interleaved over `repeats` rounds, medians reported;
-    with pin_core the process runs on one core (like bench_sim).
+    Per N: `batched_sim_...` is `BatchedHelicopter` alone (aero + MuJoCo, controls set every control step),
+    `batched_env_...` the numpy `BatchedEnvironment("hover")` (plus the task rules), `batched_torchrl_env_...`
+    the TorchRL `BatchedHelicopterEnv("hover")` (plus TensorDicts), and `bare_mujoco_batched_...` a bare
+    `mj_step` loop on the same N-helicopter model with no aero at all (the floor). `single_env_...` is the
+    dm_control `hover` env, one helicopter. Every loop resets every 64 control steps. Medians over
+    `repeats` rounds; with pin_core the process runs on one core (like bench_sim).
 
     Returns:
-        {"batched_control_steps_per_s": {N: value}, "batched_env_control_steps_per_s": {N: value}}.
+        {key: {N: value}} for the batched keys, the single env's figure, the ratios
+        `batched_env_over_single_env` {N: ratio}, and `cost_split_us_per_helicopter_step` at the largest N.
     """
     if pin_core and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
-    sim = {n: _batched_sim_stepper(n) for n in ns}
-    env = {n: _batched_env_stepper(n) for n in ns}
-    samples: dict[str, dict[int, list[float]]] = {
-        "batched_control_steps_per_s": {n: [] for n in ns},
-        "batched_env_control_steps_per_s": {n: [] for n in ns},
+    steppers = {
+        "bare_mujoco_batched_control_steps_per_s": {n: _bare_batched_stepper(n) for n in ns},
+        "batched_sim_control_steps_per_s": {n: _batched_sim_stepper(n) for n in ns},
+        "batched_env_control_steps_per_s": {n: _batched_env_stepper(n, torchrl=False) for n in ns},
+        "batched_torchrl_env_control_steps_per_s": {n: _batched_env_stepper(n, torchrl=True) for n in ns},
     }
+    controls, _ = _batched_controls(1)
+    single = _env_stepper(controls[:, 0])
+    samples = {key: {n: [] for n in ns} for key in steppers}
+    single_samples: list[float] = []
     for _ in range(repeats):
-        for n in ns:
-            samples["batched_control_steps_per_s"][n].append(_rate(sim[n], min_time_s))
-            samples["batched_env_control_steps_per_s"][n].append(_rate(env[n], min_time_s))
-    return {key: {n: statistics.median(v) for n, v in per_n.items()} for key, per_n in samples.items()}
+        single_samples.append(_rate(single, min_time_s))
+        for key, per_n in steppers.items():
+            for n, fn in per_n.items():
+                samples[key][n].append(_rate(fn, min_time_s))
+    doc: dict = {key: {n: statistics.median(v) for n, v in per_n.items()} for key, per_n in samples.items()}
+    doc["single_env_control_steps_per_s"] = statistics.median(single_samples)
+    doc["batched_env_over_single_env"] = {
+        n: v / doc["single_env_control_steps_per_s"]
+        for n, v in doc["batched_env_control_steps_per_s"].items()
+    }
+    n = max(ns)
+    us = {key: 1e6 / doc[key][n] for key in steppers}
+    doc["cost_split_us_per_helicopter_step"] = {
+        "n": n,
+        "mujoco": us["bare_mujoco_batched_control_steps_per_s"],
+        "aero": us["batched_sim_control_steps_per_s"] - us["bare_mujoco_batched_control_steps_per_s"],
+        "task_rules": us["batched_env_control_steps_per_s"] - us["batched_sim_control_steps_per_s"],
+        "torchrl": us["batched_torchrl_env_control_steps_per_s"] - us["batched_env_control_steps_per_s"],
+    }
+    return doc
+
+
+def bench_eval(task: str = "hover", repeats: int = 3) -> dict:
+    """Wall-clock [s] of the 27-start `heli eval --controller lqr`, batched vs sequential, interleaved."""
+    from agents.evaluate import evaluate
+
+    times: dict[str, list[float]] = {"eval_batched_s": [], "eval_sequential_s": []}
+    for _ in range(repeats):
+        for key, batched in (("eval_batched_s", True), ("eval_sequential_s", False)):
+            start = time.perf_counter()
+            evaluate("lqr", task, progress=False, batched=batched)
+            times[key].append(time.perf_counter() - start)
+    doc: dict = {key: statistics.median(v) for key, v in times.items()}
+    doc["eval_sequential_over_batched"] = doc["eval_sequential_s"] / doc["eval_batched_s"]
+    return doc
 
 
 def _batched_controls(n: int) -> tuple[np.ndarray, np.ndarray]:
     """(64, n, 4) controls near the hover trim [rad] and the (n, 16) start states (offset (1, -1, 1) m)."""
     x_trim, u_trim = aero.hover_trim()
     x0 = np.tile(x_trim, (n, 1))
-    x0[:, 9:12] = (1.0, -1.0, 1.0)
+    x0[:, POSITION_NED] = (1.0, -1.0, 1.0)
     return u_trim + 0.01 * np.random.default_rng(0).uniform(-1, 1, (64, n, 4)), x0
+
+
+def _bare_batched_stepper(n: int) -> Callable[[], int]:
+    """A function running bare mj_step on the n-helicopter model (no aero) for 64 control steps."""
+    from heli_mj.batched import BatchedHelicopter
+
+    heli = BatchedHelicopter(n)
+    m, d = heli.model, heli.data
+    substeps = round(CONTROL_STEP_S / heli.timestep)
+
+    def stepper() -> int:
+        mujoco.mj_resetData(m, d)
+        for _ in range(64 * substeps):
+            mujoco.mj_step(m, d)
+        return 64 * n
+
+    return stepper
 
 
 def _batched_sim_stepper(n: int) -> Callable[[], int]:
@@ -298,21 +354,35 @@ def _batched_sim_stepper(n: int) -> Callable[[], int]:
     return stepper
 
 
-def _batched_env_stepper(n: int) -> Callable[[], int]:
-    """A function stepping `BatchedHoverEnv("hover")` of n envs 64 times; returns n * 64."""
-    import torch
-
-    from heli_mj.batched import BatchedHoverEnv
+def _batched_env_stepper(n: int, torchrl: bool) -> Callable[[], int]:
+    """A function stepping the batched `hover` env of n envs 64 times (numpy or TorchRL); returns n * 64."""
+    from heli_mj.batched_env import BatchedEnvironment
+    from heli_mj.rules import ACTION_SPAN_RAD
 
     controls, _ = _batched_controls(n)
-    env = BatchedHoverEnv("hover", seeds=0, n=n)
-    actions = torch.from_numpy(np.clip((controls - env.u_trim) / env.action_span_rad, -1, 1))
+    benv = BatchedEnvironment("hover", seeds=0, n=n)
+    actions = np.clip((controls - benv.u_trim) / ACTION_SPAN_RAD, -1, 1)
+    if not torchrl:
 
-    def stepper() -> int:
+        def stepper() -> int:
+            benv.reset()
+            for k in range(64):
+                benv.step(actions[k])
+            return 64 * n
+
+        return stepper
+    import torch
+
+    from agents.torchrl_env import BatchedHelicopterEnv
+
+    env = BatchedHelicopterEnv("hover", seeds=0, n=n)
+    torch_actions = torch.from_numpy(actions)
+
+    def torch_stepper() -> int:
         td = env.reset()
         for k in range(64):
-            td["action"] = actions[k]
+            td["action"] = torch_actions[k]
             env.step(td)
         return 64 * n
 
-    return stepper
+    return torch_stepper

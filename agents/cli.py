@@ -21,10 +21,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from agents.io import write_json
 
     if args.what == "sim":
-        from agents.bench import bench_batched
+        from agents.bench import bench_batched, bench_eval
 
         doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time)
         doc.update(bench_batched(repeats=min(args.repeats, 3), min_time_s=args.min_time))
+        doc.update(bench_eval(repeats=min(args.repeats, 3)))
     else:
         from agents.bench_collect import bench_collection
 
@@ -60,8 +61,9 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     task_kwargs = {"action_mode": args.action_mode} if args.action_mode else None
     try:
         doc, _ = evaluate(
-            args.controller, args.task, seed=args.seed, duration_s=args.duration, task_kwargs=task_kwargs
-        )
+            args.controller, args.task, seed=args.seed, duration_s=args.duration, task_kwargs=task_kwargs,
+            batched=not args.sequential,
+        )  # fmt: skip
     except CheckpointError as e:
         raise UserError(str(e)) from None
     except ValueError as e:
@@ -317,6 +319,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--action-mode", choices=["direct", "gains"], help="override the task's action mode")
     ev.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    ev.add_argument(
+        "--sequential",
+        action="store_true",
+        help="fly the starts one by one through dm_control instead of all at once in the batched "
+        "environment (same flights and figures, about 10x slower)",
+    )
     ev.set_defaults(func=_cmd_eval)
 
     tr = sub.add_parser(

@@ -1,7 +1,9 @@
 """Controllers for the `helicopter` domain: one call, a dm_env TimeStep in, an action out.
 
 `make_controller("trim" | "lqr" | "sac:PATH", env)` builds one for a given environment (its task's action
-mode and spans decide how physical controls become actions).
+mode and spans decide how physical controls become actions). Every controller also has
+`act(observation)`, which takes one observation dict or a batch of them along leading axes (the batched
+environment's), so the 27 starts of an evaluation can fly as one batch.
 """
 
 from __future__ import annotations
@@ -14,6 +16,9 @@ import scipy.linalg
 import scipy.signal
 
 import aero
+from aero.state import EULER, POSITION_NED, STATE_SIZE, VELOCITY_B
+from heli_mj import rules
+from heli_mj.tasks import TaskDefinition, hover_trim
 
 # LQR weights (DESIGN.md's tested design): state u v w, p q r, phi theta psi, x y z, a b c d.
 LQR_STATE_WEIGHTS = np.array([1, 1, 1, 1, 1, 1, 1, 1, 5, 20, 20, 20, 0.1, 0.1, 0.1, 0.1], dtype=float)
@@ -30,9 +35,12 @@ class Controller(Protocol):
 
     def __call__(self, time_step) -> np.ndarray: ...
 
+    def act(self, observation: dict) -> np.ndarray: ...
+
 
 def observation_state(observation: dict) -> np.ndarray:
-    """The 16-state (MODEL.md order) relative to the set-point, from a `helicopter` observation."""
+    """The 16-state (docs/MODEL.md order) relative to the set-point, from a `helicopter` observation
+    (one, or a batch along leading axes)."""
     return np.concatenate(
         [
             observation["velocity_body"],
@@ -40,8 +48,14 @@ def observation_state(observation: dict) -> np.ndarray:
             observation["euler"],
             observation["position_error"],
             observation["flapping"],
-        ]
+        ],
+        axis=-1,
     )
+
+
+def task_definition(env) -> TaskDefinition:
+    """The task definition of a dm_control `helicopter` environment or a batched environment."""
+    return env.task.definition if hasattr(env, "task") and hasattr(env.task, "definition") else env.definition
 
 
 @dataclass
@@ -52,8 +66,10 @@ class TrimController:
     name: str = "trim"
 
     def __call__(self, time_step) -> np.ndarray:
-        del time_step
-        return np.zeros(self.action_size)
+        return self.act(time_step.observation)
+
+    def act(self, observation: dict) -> np.ndarray:
+        return np.zeros((*np.shape(observation["controls"])[:-1], self.action_size))
 
 
 @dataclass
@@ -72,9 +88,11 @@ class LQRController:
     name: str = "lqr"
 
     def __post_init__(self) -> None:
-        self.x_trim, self.u_trim = aero.hover_trim()
+        self.x_trim, self.u_trim = hover_trim()  # nominal: the LQR is not told of another airframe
         a, b = aero.linearize(self.x_trim, self.u_trim)
-        ad, bd, *_ = scipy.signal.cont2discrete((a, b, np.eye(16), np.zeros((16, 4))), self.control_step_s)
+        ad, bd, *_ = scipy.signal.cont2discrete(
+            (a, b, np.eye(STATE_SIZE), np.zeros((STATE_SIZE, 4))), self.control_step_s
+        )
         q = np.diag(self.state_weights) * self.control_step_s
         r = self.input_weight * np.eye(4) * self.control_step_s
         p = scipy.linalg.solve_discrete_are(ad, bd, q, r)
@@ -82,12 +100,16 @@ class LQRController:
         self.closed_loop_spectral_radius = float(max(abs(np.linalg.eigvals(ad - bd @ self.gain))))
 
     def __call__(self, time_step) -> np.ndarray:
-        obs = time_step.observation
-        x = observation_state(obs)
-        if "reference_velocity" in obs:
-            rot = aero.rotation_body_to_ned(x[6:9])
-            x[0:3] -= rot.T @ obs["reference_velocity"]
-        du = -self.gain @ (x - self.x_trim)
+        return self.act(time_step.observation)
+
+    def act(self, observation: dict) -> np.ndarray:
+        x = observation_state(observation)
+        if "reference_velocity" in observation:
+            rot = aero.rotation_body_to_ned(x[..., EULER])
+            x[..., VELOCITY_B] -= (np.asarray(observation["reference_velocity"])[..., None, :] @ rot)[
+                ..., 0, :
+            ]
+        du = -((x - self.x_trim) @ self.gain.T)
         return np.clip(du / self.action_span_rad, -1.0, 1.0)
 
 
@@ -98,17 +120,17 @@ def make_controller(spec: str, env) -> Controller:
         ValueError: for an unknown name, or a controller that does not fit the environment's action mode.
         agents.policy.CheckpointError: for a missing or unreadable SAC checkpoint.
     """
-    task = env.task
+    definition = task_definition(env)
     if spec == "trim":
-        return TrimController(env.action_spec().shape[0])
+        return TrimController(definition.action_size)
     if spec == "lqr":
-        if task.action_mode != "direct":
+        if definition.action_mode != "direct":
             raise ValueError("the lqr controller needs action_mode 'direct'")
         weights = LQR_STATE_WEIGHTS.copy()
-        if "reference_velocity" in env.observation_spec():
-            weights[9:12] = LQR_TRACK_POSITION_WEIGHT
+        if definition.moving_setpoint:
+            weights[POSITION_NED] = LQR_TRACK_POSITION_WEIGHT
         return LQRController(
-            task.action_span_rad, control_step_s=float(env.control_timestep()), state_weights=weights
+            rules.ACTION_SPAN_RAD.copy(), control_step_s=rules.CONTROL_TIMESTEP_S, state_weights=weights
         )
     if spec.startswith("sac:"):
         from agents.policy import load_policy

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -10,7 +11,8 @@ from tqdm import tqdm
 import heli_mj
 from agents.controllers import make_controller
 from agents.metrics import episode_metrics, summarize
-from heli_mj.flight import FlightRecord, fly
+from heli_mj.batched_env import BatchedEnvironment
+from heli_mj.flight import FlightRecord, fly, fly_batched
 from heli_mj.starts import START_POINTS_NED
 
 
@@ -23,11 +25,13 @@ def evaluate(
     progress: bool = True,
     keep_flights: bool = False,
     starts=None,
+    batched: bool = True,
 ) -> tuple[dict, list[FlightRecord]]:
     """Fly one episode from each of the 27 starts (or the given ones) and score it.
 
     Args:
-        controller: "trim", "lqr", "sac:PATH", or a callable (env -> policy) that builds one per environment.
+        controller: "trim", "lqr", "sac:PATH", a controller object (with `act`, see agents.controllers), or
+            a callable (env -> policy) that builds one per environment.
         task: a `helicopter` task name.
         seed: base seed; start i uses seed * 1000 + i (wind, upsets).
         duration_s: episode length [s] (default: the task's).
@@ -35,6 +39,9 @@ def evaluate(
         progress: show a progress bar.
         keep_flights: also return the FlightRecords.
         starts: NED start offsets (k, 3) [m] to fly instead of the 27; start i still seeds seed * 1000 + i.
+        batched: fly all starts at once in one `BatchedEnvironment` (a named controller or a controller
+            object; a callable builder always flies the starts one by one through dm_control). Both give the
+            same flights.
 
     Returns:
         (the `heli eval` JSON document, the flights or an empty list).
@@ -44,39 +51,61 @@ def evaluate(
     """
     if task not in heli_mj.TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {', '.join(heli_mj.TASKS)}")
-    if isinstance(controller, str):  # fail on a bad controller before any flying
-        make_controller(controller, heli_mj.load(task, task_kwargs=task_kwargs))
-    episodes, flights = [], []
-    longest_s = 0.0
-    env_kwargs = {"time_limit": duration_s} if duration_s is not None else None
+    starts = START_POINTS_NED if starts is None else np.asarray(starts, dtype=float).reshape(-1, 3)
+    seeds = [seed * 1000 + i for i in range(len(starts))]
     name = controller if isinstance(controller, str) else getattr(controller, "name", "custom")
-    bar = tqdm(
-        START_POINTS_NED if starts is None else np.asarray(starts, dtype=float).reshape(-1, 3),
-        desc=f"eval {name} on {task}",
-        unit="start",
-        disable=not progress,
-        leave=False,
-    )
-    for i, start in enumerate(bar):
-        kwargs = {**(task_kwargs or {}), "random": seed * 1000 + i, "start": start}
-        env = heli_mj.load(task, task_kwargs=kwargs, environment_kwargs=env_kwargs)
-        policy = make_controller(controller, env) if isinstance(controller, str) else controller(env)
-        flight = fly(env, policy)
-        metrics = episode_metrics(flight)
-        episodes.append(metrics)
-        longest_s = max(longest_s, flight.duration_s)
-        if keep_flights:
-            flights.append(flight)
-        bar.set_postfix(success=sum(e["success"] for e in episodes))
+    if batched and (isinstance(controller, str) or hasattr(controller, "act")):
+        flights = _fly_batched(controller, task, seeds, starts, duration_s, task_kwargs, progress)
+    else:
+        flights = _fly_sequential(controller, task, seeds, starts, duration_s, task_kwargs, progress, name)
+    episodes = [episode_metrics(flight) for flight in flights]
     doc = {
         "task": task,
         "controller": name,
         "seed": seed,
-        "duration_s": longest_s,  # the longest episode flown [s]; crashed ones end earlier
+        "duration_s": max((f.duration_s for f in flights), default=0.0),  # the longest episode flown [s]
         "episodes": episodes,
         "summary": summarize(episodes),
     }
-    return doc, flights
+    return doc, flights if keep_flights else []
+
+
+def _fly_batched(spec, task, seeds, starts, duration_s, task_kwargs, progress) -> list[FlightRecord]:
+    """All starts as one batched environment: env i has seed seeds[i] and fixed start starts[i]."""
+    benv = BatchedEnvironment(
+        task, seeds=seeds, start=starts, time_limit=duration_s, **dict(task_kwargs or {})
+    )
+    policy = make_controller(spec, benv) if isinstance(spec, str) else spec
+    steps = math.ceil(benv.step_limit) if math.isfinite(benv.step_limit) else None
+    with tqdm(total=steps, desc=f"eval {getattr(policy, 'name', spec)} on {task} ({len(seeds)} starts)", unit="step",
+              disable=not progress, leave=False) as bar:  # fmt: skip
+
+        def act(observation: dict) -> np.ndarray:
+            bar.update()
+            return policy.act(observation)
+
+        return fly_batched(benv, act)
+
+
+def _fly_sequential(
+    controller, task, seeds, starts, duration_s, task_kwargs, progress, name
+) -> list[FlightRecord]:
+    """One dm_control environment per start, flown in turn."""
+    if isinstance(controller, str):  # fail on a bad controller before any flying
+        make_controller(controller, heli_mj.load(task, task_kwargs=task_kwargs))
+    env_kwargs = {"time_limit": duration_s} if duration_s is not None else None
+    flights = []
+    bar = tqdm(list(zip(seeds, starts, strict=True)), desc=f"eval {name} on {task}", unit="start",
+               disable=not progress, leave=False)  # fmt: skip
+    for seed_i, start in bar:
+        kwargs = {**(task_kwargs or {}), "random": seed_i, "start": start}
+        env = heli_mj.load(task, task_kwargs=kwargs, environment_kwargs=env_kwargs)
+        if isinstance(controller, str):
+            policy = make_controller(controller, env)
+        else:
+            policy = controller if hasattr(controller, "act") else controller(env)
+        flights.append(fly(env, policy))
+    return flights
 
 
 def _cell(value, fmt: str) -> str:

@@ -37,8 +37,9 @@ def build_actor_net(obs_dim: int, action_dim: int, hidden: tuple[int, ...]) -> t
 
 
 def flatten_observation(observation: dict, keys: list[str], scale: np.ndarray) -> np.ndarray:
-    """Concatenate the observation's entries in `keys` order and divide by `scale`."""
-    return np.concatenate([np.asarray(observation[k], dtype=float).ravel() for k in keys]) / scale
+    """Concatenate the observation's entries in `keys` order (along the last axis, so one observation or a
+    batch along leading axes) and divide by `scale`."""
+    return np.concatenate([np.asarray(observation[k], dtype=float) for k in keys], axis=-1) / scale
 
 
 def save_policy(path: str | Path, actor_net: torch.nn.Module, config: dict) -> None:
@@ -71,11 +72,15 @@ class SACPolicy:
     scale: np.ndarray
     name: str = "sac"
 
-    @torch.no_grad()
     def __call__(self, time_step) -> np.ndarray:
-        obs = flatten_observation(time_step.observation, self.keys, self.scale)
+        return self.act(time_step.observation)
+
+    @torch.no_grad()
+    def act(self, observation: dict) -> np.ndarray:
+        """The action tanh(loc) for one observation dict or a batch along leading axes."""
+        obs = flatten_observation(observation, self.keys, self.scale)
         out = self.net(torch.as_tensor(obs, dtype=torch.float32))
-        loc = out[: out.shape[-1] // 2]
+        loc = out[..., : out.shape[-1] // 2]
         return torch.tanh(loc).numpy().astype(float)
 
 
@@ -99,13 +104,16 @@ def load_policy(path: str | Path, env=None) -> SACPolicy:
         net, list(cfg["obs_keys"]), np.asarray(cfg["obs_scale"], dtype=float), name=f"sac:{path}"
     )
     if env is not None:
-        n_act = env.action_spec().shape[0]
+        from agents.controllers import task_definition
+
+        definition = task_definition(env)
+        n_act = definition.action_size
         if n_act != int(cfg["action_dim"]):
             raise CheckpointError(
                 f"{path} was trained for {cfg['action_dim']} actions ({cfg.get('action_mode')}), "
                 f"this environment has {n_act}"
             )
-        missing = [k for k in policy.keys if k not in env.observation_spec()]
+        missing = [k for k in policy.keys if k not in definition.observation_sizes]
         if missing:
-            raise CheckpointError(f"{path} needs observations {missing} that task {env.task.name!r} lacks")
+            raise CheckpointError(f"{path} needs observations {missing} that task {definition.name!r} lacks")
     return policy

@@ -59,8 +59,8 @@ def _eval_policy(actor_net, policy_cfg: dict, cfg: TrainConfig) -> dict:
     net = copy.deepcopy(actor_net).eval()
     policy = SACPolicy(net, policy_cfg["obs_keys"], np.asarray(policy_cfg["obs_scale"]), name="sac")
     doc, _ = evaluate(
-        lambda env: policy, cfg.task, seed=cfg.seed, task_kwargs={"action_mode": cfg.action_mode,
-                                                                 "reward": cfg.reward}, progress=False
+        policy, cfg.task, seed=cfg.seed, task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward},
+        progress=False,
     )  # fmt: skip
     return doc
 

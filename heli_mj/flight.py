@@ -7,6 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+import aero
+from aero.state import POSITION_NED
+
 
 @dataclass
 class FlightRecord:
@@ -25,7 +28,7 @@ class FlightRecord:
         controls: (n, 4) applied U = (d_col, d_lat, d_lon, d_ped) [rad].
         actions: (n, k) the raw actions the policy returned.
         reward: (n,).
-        reward_terms: name -> (n,) each term of the reward; they sum to `reward`.
+        reward_terms: name -> (n,) each term of the reward; they sum to `reward` (multiply, for "tolerance").
         aero: name -> (n + 1,) rotor quantities (thrust_n, torque_nm, tail_thrust_n, induced_velocity_mps,
             tail_induced_velocity_mps).
         crashed: the episode ended by a crash (discount 0) rather than the time limit.
@@ -51,7 +54,7 @@ class FlightRecord:
     @property
     def position_error_ned(self) -> np.ndarray:
         """(n + 1, 3) position minus set-point [m]."""
-        return self.state[:, 9:12] - self.setpoint_ned
+        return self.state[:, POSITION_NED] - self.setpoint_ned
 
     @property
     def duration_s(self) -> float:
@@ -63,6 +66,8 @@ AERO_FIELDS = ("thrust_n", "torque_nm", "tail_thrust_n", "induced_velocity_mps",
 
 Policy = Callable[[object], np.ndarray]
 """A controller: takes a dm_env TimeStep, returns an action for the environment's action spec."""
+BatchPolicy = Callable[[dict], np.ndarray]
+"""A controller for a batch: takes the observation dict (name -> (N, k)), returns the actions (N, a)."""
 
 
 def fly(env, policy: Policy, max_steps: int | None = None) -> FlightRecord:
@@ -116,3 +121,71 @@ def fly(env, policy: Policy, max_steps: int | None = None) -> FlightRecord:
         control_step_s=float(env.control_timestep()),
         trim_controls=np.asarray(task.u_trim, dtype=float).copy(),
     )
+
+
+def fly_batched(benv, act: BatchPolicy, max_steps: int | None = None) -> list[FlightRecord]:
+    """Run one episode in each env of a `heli_mj.batched_env.BatchedEnvironment` under act and record them.
+
+    Each env's record ends where its episode ends (a crash or the time limit), exactly as `fly` records the
+    single environment of the same seed; an env whose episode is over flies on with action zero, unrecorded,
+    until the last one ends.
+
+    Returns:
+        One FlightRecord per env, in env order.
+    """
+    n = benv.n
+    obs = benv.reset()
+    times, states, setpoints, winds, controls = [], [], [], [], []
+    actions, rewards, terms = [], [], []
+    steps = np.zeros(n, dtype=int)
+    active = np.ones(n, dtype=bool)
+    crashed = np.zeros(n, dtype=bool)
+
+    def sample() -> None:
+        times.append(benv.time_s.copy())
+        states.append(benv.state())
+        setpoints.append(benv.setpoint_ned())
+        winds.append(benv.physics.wind_ned())
+        controls.append(benv.controls())
+
+    sample()
+    while active.any() and (max_steps is None or len(actions) < max_steps):
+        action = np.array(act(obs), dtype=float).reshape(n, benv.action_size)
+        action[~active] = 0.0
+        out = benv.step(action)
+        actions.append(action)
+        rewards.append(out.reward)
+        terms.append(out.reward_terms)
+        sample()
+        steps[active] += 1
+        crashed |= active & out.terminated
+        active &= ~(out.terminated | out.truncated)
+        obs = out.observation
+    records = []
+    for i in range(n):
+        k = int(steps[i])
+        state = np.array([s[i] for s in states[: k + 1]])
+        control_samples = np.array([c[i] for c in controls[: k + 1]])
+        wind = np.array([w[i] for w in winds[: k + 1]])
+        out = aero.aero_outputs(state, control_samples, wind, benv.definition.params)
+        records.append(
+            FlightRecord(
+                task=benv.task,
+                start_ned=benv.start_ned[i].copy(),
+                time_s=np.array([t[i] for t in times[: k + 1]]) - times[0][i],
+                state=state,
+                setpoint_ned=np.array([p[i] for p in setpoints[: k + 1]]),
+                wind_ned=wind,
+                controls=control_samples[1:].reshape(-1, 4),
+                actions=np.array([a[i] for a in actions[:k]]).reshape(-1, benv.action_size),
+                reward=np.array([r[i] for r in rewards[:k]], dtype=float),
+                reward_terms={
+                    name: np.array([t[name][i] for t in terms[:k]]) for name in (terms[0] if k else {})
+                },
+                aero={f: np.asarray(getattr(out, f), dtype=float).reshape(k + 1) for f in AERO_FIELDS},
+                crashed=bool(crashed[i]),
+                control_step_s=float(benv.control_timestep_s),
+                trim_controls=np.asarray(benv.u_trim, dtype=float).copy(),
+            )
+        )
+    return records

@@ -10,7 +10,16 @@ import numpy as np
 from dm_control.mujoco import engine
 
 import aero
-from heli_mj.frames import FLIP, euler_from_mujoco_quat, mujoco_quat_from_euler
+from aero.state import FLAPPING, STATE_SIZE
+from heli_mj.frames import (
+    FLIP,
+    QPOS_QUAT,
+    QVEL_ANGULAR,
+    QVEL_LINEAR,
+    euler_from_mujoco_quat,
+    mujoco_from_state,
+    state_from_mujoco,
+)
 
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 SCENE_XML = MODELS_DIR / "scene.xml"
@@ -136,19 +145,13 @@ class Physics(engine.Physics):
         self._userdata[_WIND] = wind_ned_mps
 
     def set_state(self, state16: np.ndarray) -> None:
-        """Set the full 16-state of MODEL.md (u v w p q r phi theta psi x y z a b c d) and recompute."""
+        """Set the full 16-state of docs/MODEL.md (u v w p q r phi theta psi x y z a b c d) and recompute."""
         x = np.asarray(state16, dtype=float)
-        if x.shape != (16,) or not np.all(np.isfinite(x)):
-            raise ValueError(f"state must be 16 finite values, got shape {x.shape}")
+        if x.shape != (STATE_SIZE,) or not np.all(np.isfinite(x)):
+            raise ValueError(f"state must be {STATE_SIZE} finite values, got shape {x.shape}")
         raw = self.data.ptr
-        quat = mujoco_quat_from_euler(x[6:9])
-        raw.qpos[:3] = self._setpoint_world + FLIP * x[9:12]
-        raw.qpos[3:7] = quat
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, quat)
-        raw.qvel[:3] = rot.reshape(3, 3) @ (FLIP * x[0:3])
-        raw.qvel[3:6] = FLIP * x[3:6]
-        self._userdata[_FLAP] = x[12:16]
+        raw.qpos[:], raw.qvel[:] = mujoco_from_state(x, self._setpoint_world)
+        self._userdata[_FLAP] = x[FLAPPING]
         self.forward()
 
     # -- NED/FRD accessors ---------------------------------------------------------------------------
@@ -159,15 +162,15 @@ class Physics(engine.Physics):
 
     def euler(self) -> np.ndarray:
         """ZYX Euler angles (phi, theta, psi) of the body in NED [rad]."""
-        return euler_from_mujoco_quat(self.data.ptr.qpos[3:7])
+        return euler_from_mujoco_quat(self.data.ptr.qpos[QPOS_QUAT])
 
     def velocity_body(self) -> np.ndarray:
         """CG velocity in the body frame FRD (u, v, w) [m/s]."""
-        return FLIP * (self._xmat.reshape(3, 3).T @ self._qvel[:3])
+        return FLIP * (self._xmat.reshape(3, 3).T @ self._qvel[QVEL_LINEAR])
 
     def angular_velocity_body(self) -> np.ndarray:
         """Body angular rates in FRD (p, q, r) [rad/s]."""
-        return FLIP * self._qvel[3:6]
+        return FLIP * self._qvel[QVEL_ANGULAR]
 
     def flapping(self) -> np.ndarray:
         """Flapping (a, b, c, d): main rotor longitudinal, lateral; stabilizer bar longitudinal, lateral [rad]."""
@@ -182,15 +185,15 @@ class Physics(engine.Physics):
         return self._userdata[_WIND].copy()
 
     def state(self) -> np.ndarray:
-        """The 16-state of MODEL.md: u v w p q r phi theta psi x y z a b c d."""
-        return np.concatenate(
-            [
-                self.velocity_body(),
-                self.angular_velocity_body(),
-                self.euler(),
-                self.position_ned(),
-                self.flapping(),
-            ]
+        """The 16-state of docs/MODEL.md: u v w p q r phi theta psi x y z a b c d."""
+        raw = self.data.ptr
+        return state_from_mujoco(
+            raw.xpos[self._body_id],
+            raw.qpos,
+            self._xmat,
+            self._qvel,
+            self._userdata[_FLAP],
+            self._setpoint_world,
         )
 
     def aero_outputs(self) -> aero.AeroOutput:

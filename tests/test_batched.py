@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 import torch
@@ -9,80 +11,133 @@ from torchrl.envs.utils import check_env_specs
 
 import aero
 import heli_mj
-from heli_mj import Physics
-from heli_mj.batched import OBSERVATION_KEYS, BatchedHelicopter, BatchedHoverEnv
+from aero.state import FLAPPING, POSITION_NED, RIGID_BODY
+from agents.torchrl_env import BatchedHelicopterEnv
+from heli_mj import Physics, rules
+from heli_mj.batched import BatchedHelicopter
+from heli_mj.batched_env import BatchedEnvironment
+from heli_mj.tasks import TASKS
+from heli_mj.wind import WIND_MODELS
 
-SEEDS = [0, 1, 2, 3]
+SEEDS = [0, 1, 2]
 TIME_LIMIT_S = 0.9  # 30 control steps: several truncations within the run
-STEPS = 150
-EXPLICIT_RESET = (70, 2)  # (step, env): a reset of an env that is not done
+STEPS = 65
+EXPLICIT_RESET = (30, 2)  # (step, env): a reset of an env that is not done
 TOL = 1e-9
 
 
-def _actions(rng: np.random.Generator) -> np.ndarray:
-    """Pseudo-random actions for 4 envs; env 1 holds full lateral cyclic and crashes, env 3 is clipped."""
-    actions = rng.uniform(-0.4, 0.4, (4, 4))
-    actions[1] = (0.0, 1.0, 0.0, 0.0)
-    actions[3] *= 4.0
+def _actions(rng: np.random.Generator, size: int) -> np.ndarray:
+    """Pseudo-random actions for 3 envs; env 1 pushes hard and crashes, env 2 is clipped."""
+    actions = rng.uniform(-0.4, 0.4, (3, size))
+    actions[1] = 1.0  # full collective, cyclic and pedal (direct), or every gain at its largest (gains)
+    actions[2] *= 4.0
     return actions
 
 
-def _assert_observations(td, timesteps, where: str) -> None:
+def _assert_observations(obs: dict, timesteps, where: str) -> None:
+    assert list(obs) == list(timesteps[0].observation), where
     for i, ts in enumerate(timesteps):
-        for key in OBSERVATION_KEYS:
+        for key, value in ts.observation.items():
             np.testing.assert_allclose(
-                td[key][i].numpy(), ts.observation[key], rtol=0, atol=TOL, err_msg=f"{where}: env {i} {key}"
+                obs[key][i], value, rtol=0, atol=TOL, err_msg=f"{where}: env {i} {key}"
             )
 
 
-@pytest.mark.parametrize("task", ["hover_wind", "hover"])
-def test_batched_env_matches_single_envs(task: str) -> None:
-    benv = BatchedHoverEnv(task, seeds=SEEDS, time_limit=TIME_LIMIT_S)
-    singles = [heli_mj.load(task, task_kwargs={"random": s, "time_limit": TIME_LIMIT_S}) for s in SEEDS]
+CASES = [  # every task x action mode x reward x wind model with drawn starts, and with fixed starts
+    *itertools.product(TASKS, rules.ACTION_MODES, rules.REWARDS, [*WIND_MODELS, None], ["drawn"]),
+    *itertools.product(TASKS, rules.ACTION_MODES, rules.REWARDS, [None], ["fixed"]),
+]
+
+
+@pytest.mark.parametrize(("task", "action_mode", "reward", "wind", "start"), CASES)
+def test_batched_env_matches_single_envs(task, action_mode, reward, wind, start) -> None:
+    """Every task x action mode x reward x wind model (None: the task's own), drawn and fixed starts:
+    observations, rewards, reward terms, terminations and truncations to 1e-9, through crashes, time
+    limits and a partial reset of an env that is not done."""
+    options = {"action_mode": action_mode, "reward": reward}
+    if wind is not None:
+        options["wind"] = wind
+    starts = np.array([[0.0, 0.0, 1.0], [1.0, -1.0, 0.0], [-1.0, 1.0, -1.0]]) if start == "fixed" else None
+    benv = BatchedEnvironment(task, seeds=SEEDS, time_limit=TIME_LIMIT_S, start=starts, **options)
+    singles = [
+        heli_mj.load(
+            task,
+            task_kwargs={
+                "random": s,
+                "time_limit": TIME_LIMIT_S,
+                **options,
+                **({"start": starts[i]} if starts is not None else {}),
+            },
+        )
+        for i, s in enumerate(SEEDS)
+    ]
     timesteps = [env.reset() for env in singles]
-    td = benv.reset()
-    _assert_observations(td, timesteps, "reset")
+    _assert_observations(benv.reset(), timesteps, "reset")
     rng = np.random.default_rng(7)
     ends = {"terminated": 0, "truncated": 0}
     for step in range(STEPS):
-        actions = _actions(rng)
-        td["action"] = torch.from_numpy(actions)
-        out, td = benv.step_and_maybe_reset(td)
+        actions = _actions(rng, benv.action_size)
+        out = benv.step(actions)
         timesteps = [env.step(a) for env, a in zip(singles, actions, strict=True)]
-        nxt = out["next"]
-        _assert_observations(nxt, timesteps, f"step {step}")
-        for i, ts in enumerate(timesteps):
-            assert nxt["reward"][i].item() == pytest.approx(ts.reward, rel=0, abs=TOL), (step, i)
+        _assert_observations(out.observation, timesteps, f"step {step}")
+        for i, (ts, env) in enumerate(zip(timesteps, singles, strict=True)):
+            assert out.reward[i] == pytest.approx(ts.reward, rel=0, abs=TOL), (step, i)
+            for name, value in env.task.reward_terms.items():
+                assert out.reward_terms[name][i] == pytest.approx(value, rel=0, abs=TOL), (step, i, name)
             terminated, truncated = ts.last() and ts.discount == 0.0, ts.last() and ts.discount == 1.0
-            assert bool(nxt["done"][i]) == ts.last(), (step, i)
-            assert bool(nxt["terminated"][i]) == terminated, (step, i)
-            assert bool(nxt["truncated"][i]) == truncated, (step, i)
+            assert bool(out.terminated[i]) == terminated, (step, i)
+            assert bool(out.truncated[i]) == truncated, (step, i)
             ends["terminated"] += terminated
             ends["truncated"] += truncated
-            if ts.last():  # step_and_maybe_reset has reset this env
-                timesteps[i] = singles[i].reset()
+        done = np.flatnonzero(out.terminated | out.truncated)
         if step == EXPLICIT_RESET[0]:
-            mask = torch.zeros(4, 1, dtype=torch.bool)
-            mask[EXPLICIT_RESET[1]] = True
-            td = benv.reset(td.set("_reset", mask))
-            timesteps[EXPLICIT_RESET[1]] = singles[EXPLICIT_RESET[1]].reset()
-        _assert_observations(td, timesteps, f"after step {step}")
-    assert ends["terminated"] >= 2 and ends["truncated"] >= 4, ends
+            done = np.union1d(done, [EXPLICIT_RESET[1]])
+        for i in done:
+            timesteps[i] = singles[i].reset()
+        _assert_observations(benv.reset(done), timesteps, f"after step {step}")
+    assert ends["terminated"] >= 1 and ends["truncated"] >= 2, ends
 
 
-def test_check_env_specs() -> None:
-    env = BatchedHoverEnv("hover_wind", seeds=3, n=5)
+def test_torchrl_env_matches_single_envs_through_step_and_maybe_reset() -> None:
+    """The TorchRL wrapper's tensors are the batched environment's, auto-reset included."""
+    task, kwargs = "track", {"action_mode": "gains", "reward": "shaped"}
+    env = BatchedHelicopterEnv(task, seeds=SEEDS, time_limit=TIME_LIMIT_S, **kwargs)
+    singles = [
+        heli_mj.load(task, task_kwargs={"random": s, "time_limit": TIME_LIMIT_S, **kwargs}) for s in SEEDS
+    ]
+    timesteps = [s.reset() for s in singles]
+    td = env.reset()
+    _assert_observations({k: td[k].numpy() for k in timesteps[0].observation}, timesteps, "reset")
+    rng = np.random.default_rng(1)
+    for step in range(45):
+        actions = _actions(rng, 12)
+        td["action"] = torch.from_numpy(actions)
+        out, td = env.step_and_maybe_reset(td)
+        timesteps = [s.step(a) for s, a in zip(singles, actions, strict=True)]
+        nxt = out["next"]
+        for i, ts in enumerate(timesteps):
+            assert nxt["reward"][i].item() == pytest.approx(ts.reward, rel=0, abs=TOL), (step, i)
+            assert bool(nxt["done"][i]) == ts.last(), (step, i)
+            if ts.last():
+                timesteps[i] = singles[i].reset()
+        _assert_observations({k: td[k].numpy() for k in timesteps[0].observation}, timesteps, f"after {step}")
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_check_env_specs(task: str) -> None:
+    env = BatchedHelicopterEnv(task, seeds=3, n=5, action_mode="gains" if task == "recover" else "direct")
     check_env_specs(env, seed=0)
     assert env.seeds == [0, 1, 2, 3, 4]
     assert env.batch_size == torch.Size([5])
-    assert env.action_spec.shape == (5, 4) and env.reward_spec.shape == (5, 1)
+    assert env.reward_spec.shape == (5, 1)
+    assert env.action_spec.shape == (5, 12 if task == "recover" else 4)
     rollout = env.rollout(5, break_when_any_done=False)
     assert rollout.batch_size == torch.Size([5, 5])
 
 
 def test_seeds_reproduce_and_partial_reset_touches_only_the_masked_envs() -> None:
-    a = BatchedHoverEnv("hover_wind", seeds=[5, 6, 7])
-    b = BatchedHoverEnv("hover_wind", seeds=5, n=3)
+    a = BatchedHelicopterEnv("hover_wind", seeds=[5, 6, 7])
+    b = BatchedHelicopterEnv("hover_wind", seeds=5, n=3)
     ta, tb = a.reset(), b.reset()
     for _ in range(3):
         ta["action"] = tb["action"] = torch.full((3, 4), 0.1, dtype=torch.float64)
@@ -96,32 +151,37 @@ def test_seeds_reproduce_and_partial_reset_touches_only_the_masked_envs() -> Non
 
 
 def test_bad_actions_raise_and_out_of_range_is_clipped() -> None:
-    env = BatchedHoverEnv("hover", seeds=SEEDS)
-    td = env.reset()
+    env = BatchedEnvironment("hover", seeds=[0, 1, 2, 3])
+    env.reset()
     nan, inf = np.zeros((4, 4)), np.zeros((4, 4))
     nan[2, 1], inf[0, 3] = np.nan, -np.inf
-    for bad in (nan, inf, np.zeros((4, 3)), np.zeros((4, 5))):
+    before = env.state()
+    for bad in (nan, inf, np.zeros((4, 3)), np.zeros((4, 5)), "up"):
         with pytest.raises(ValueError, match="action"):
-            env.step(td.clone().set("action", torch.from_numpy(bad)))
+            env.step(bad)
+    np.testing.assert_array_equal(env.state(), before)  # nothing was stepped
     big = np.tile([3.0, -5.0, 0.5, 20.0], (4, 1))
     out = {}
     for name, action in (("big", big), ("clipped", np.clip(big, -1.0, 1.0))):
-        fresh = BatchedHoverEnv("hover", seeds=SEEDS)
-        out[name] = fresh.step(fresh.reset().set("action", torch.from_numpy(action)))["next"]
-    for key in OBSERVATION_KEYS:
-        assert torch.equal(out["big"][key], out["clipped"][key]), key
+        fresh = BatchedEnvironment("hover", seeds=[0, 1, 2, 3])
+        fresh.reset()
+        out[name] = fresh.step(action).observation
+    for key, value in out["big"].items():
+        np.testing.assert_array_equal(value, out["clipped"][key], err_msg=key)
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
-    ({"task": "track"}, "tasks"),
-    ({"action_mode": "gains"}, "direct"),
-    ({"reward": "tolerance"}, "rewards"),
+    ({"task": "nope"}, "unknown task"),
+    ({"action_mode": "thesis"}, "action_mode"),
+    ({"reward": "nope"}, "reward"),
+    ({"wind": [1, 2]}, "unknown wind"),
     ({"seeds": 0}, "give n"),
+    ({"start": [0.0, np.nan, 0.0]}, "start"),
 ])  # fmt: skip
-def test_unsupported_options_raise(kwargs: dict, message: str) -> None:
+def test_bad_options_raise(kwargs: dict, message: str) -> None:
     kwargs = {"seeds": [0, 1], **kwargs}
     with pytest.raises(ValueError, match=message):
-        BatchedHoverEnv(**kwargs)
+        BatchedEnvironment(**kwargs)
 
 
 def test_batched_physics_matches_single_hosts() -> None:
@@ -130,8 +190,8 @@ def test_batched_physics_matches_single_hosts() -> None:
     rng = np.random.default_rng(3)
     n = 3
     states = np.tile(x_trim, (n, 1))
-    states[:, :12] += 0.3 * rng.standard_normal((n, 12))
-    states[:, 12:] += 0.02 * rng.standard_normal((n, 4))
+    states[:, RIGID_BODY] += 0.3 * rng.standard_normal((n, 12))
+    states[:, FLAPPING] += 0.02 * rng.standard_normal((n, 4))
     controls = u_trim + 0.05 * rng.standard_normal((n, 4))
     winds = rng.standard_normal((n, 3))
     batched = BatchedHelicopter(n)
@@ -144,13 +204,14 @@ def test_batched_physics_matches_single_hosts() -> None:
         host.set_controls(u)
         host.set_wind_ned(w)
     np.testing.assert_allclose(batched.state(), [h.state() for h in hosts], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(batched.state(), states, rtol=0, atol=1e-12)  # set_state round trip
     for k in range(20):
         batched.step(10)
         for host in hosts:
             host.step(10)
         expected = np.array([h.state() for h in hosts])
         np.testing.assert_allclose(batched.state(), expected, rtol=0, atol=1e-12, err_msg=f"after {k}")
-    assert not np.allclose(expected[:, 9:12], states[:, 9:12], atol=0.05)  # they did move
+    assert not np.allclose(expected[:, POSITION_NED], states[:, POSITION_NED], atol=0.05)  # they did move
     np.testing.assert_allclose(batched.controls(), [h.controls() for h in hosts], rtol=0, atol=0)
     np.testing.assert_allclose(batched.wind_ned(), winds, rtol=0, atol=0)
     assert not batched.warnings().any()

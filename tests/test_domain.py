@@ -174,7 +174,7 @@ def test_reward_terms_sum_to_reward(reward):
 
 
 def test_thesis_reward_values():
-    env = heli_mj.load("hover", task_kwargs={"start": (1.0, 0.0, 0.0)})
+    env = heli_mj.load("hover", task_kwargs={"start": (1.0, 0.0, 0.0), "reward": "thesis"})
     env.reset()
     ts = env.step(np.zeros(4))
     terms = env.task.reward_terms
@@ -299,7 +299,7 @@ def test_gains_mode_is_feedback_on_the_state():
     env.reset()
     action = np.zeros(12)
     action[0] = 0.2  # a1: collective on z
-    u = env.task.controls_from_action(action, env.physics)
+    u = env.task.definition.controls(action, env.physics.state(), 0.0)
     du = u - env.task.u_trim
     assert du[0] == pytest.approx(0.15 * np.tanh(5.0 * 0.2 * 1.0))
     np.testing.assert_allclose(du[1:], 0.0)

@@ -59,7 +59,7 @@ def test_lqr_is_stable_in_discrete_time():
 
 
 def test_fly_records_a_consistent_flight():
-    env = heli_mj.load("hover_wind", task_kwargs={"random": 0, "start": (1.0, -1.0, 0.0)})
+    env = heli_mj.load("hover_wind", task_kwargs={"random": 0, "start": (1.0, -1.0, 0.0), "reward": "thesis"})
     flight = fly(env, make_controller("lqr", env))
     n = len(flight.reward)
     assert n == 266 and flight.state.shape == (n + 1, 16) and flight.controls.shape == (n, 4)

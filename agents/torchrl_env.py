@@ -1,0 +1,94 @@
+"""`heli_mj.batched_env.BatchedEnvironment` as a TorchRL environment of batch size [N].
+
+`BatchedHelicopterEnv(task, seeds, ...)` behaves like N copies of `DMControlEnv("helicopter", task, ...)`
+made with `task_kwargs={"random": seeds[i], ...}`: the same observation entries in the same order
+(float64), action in [-1, 1] (4 for action_mode "direct", 12 for "gains"), reward (1,),
+done/terminated/truncated (1,). Partial resets go through the "_reset" mask.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from heli_mj.batched_env import BatchedEnvironment
+
+
+class BatchedHelicopterEnv(EnvBase):
+    """N `helicopter` envs of one task as one TorchRL environment (every task, action mode, reward, wind).
+
+    Args:
+        task: "hover", "hover_wind", "recover" or "track".
+        seeds: N seeds, one per env, or a base seed (then n is required and the seeds are base..base+n-1).
+        n: number of envs (default len(seeds)).
+        **options: time_limit, start, params, action_mode, wind, reward (see `BatchedEnvironment`).
+
+    Unlike a dm_control env, stepping an env that is done without resetting it does not reset it: it flies
+    on (TorchRL's collectors and `rollout` reset done envs before stepping them).
+    """
+
+    def __init__(self, task: str = "hover", seeds: int | Sequence[int] = 0, n: int | None = None, **options):
+        self.batched = BatchedEnvironment(task, seeds, n, **options)
+        super().__init__(device="cpu", batch_size=torch.Size([self.batched.n]))
+        self.task, self.n = task, self.batched.n
+        self.u_trim = self.batched.u_trim
+        self._make_specs()
+
+    def _make_specs(self) -> None:
+        shape = self.batch_size
+        self.observation_spec = Composite(
+            {
+                key: Unbounded(shape=(*shape, size), dtype=torch.float64)
+                for key, size in self.batched.observation_sizes.items()
+            },
+            shape=shape,
+        )
+        self.action_spec = Bounded(
+            low=-1.0, high=1.0, shape=(*shape, self.batched.action_size), dtype=torch.float64
+        )
+        self.reward_spec = Unbounded(shape=(*shape, 1), dtype=torch.float64)
+        flag = Categorical(n=2, shape=(*shape, 1), dtype=torch.bool)
+        self.done_spec = Composite(
+            done=flag.clone(), terminated=flag.clone(), truncated=flag.clone(), shape=shape
+        )
+
+    @property
+    def seeds(self) -> list[int]:
+        """The seed of each env's RandomState (as last set)."""
+        return self.batched.seeds
+
+    def _set_seed(self, seed: int | None) -> None:
+        """Reseed env i with seed + i (like a base seed at construction); takes effect from the next reset."""
+        if seed is not None:
+            self.batched.seed([seed + i for i in range(self.n)])
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        idx = None if mask is None else np.flatnonzero(mask.reshape(self.n).cpu().numpy())
+        obs = self.batched.reset(idx)
+        return self._output(obs, None)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action")
+        step = self.batched.step(
+            action.detach().cpu().numpy() if isinstance(action, torch.Tensor) else action
+        )
+        return self._output(step.observation, step.reward)
+
+    def _output(self, observation: dict, reward: np.ndarray | None) -> TensorDictBase:
+        b = self.batched
+        out = {key: torch.from_numpy(np.ascontiguousarray(v)) for key, v in observation.items()}
+        if reward is not None:
+            out["reward"] = torch.from_numpy(np.asarray(reward, dtype=float).reshape(self.n, 1))
+        out["done"] = torch.from_numpy((b.terminated | b.truncated).reshape(self.n, 1))
+        out["terminated"] = torch.from_numpy(b.terminated.reshape(self.n, 1).copy())
+        out["truncated"] = torch.from_numpy(b.truncated.reshape(self.n, 1).copy())
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+
+__all__ = ["BatchedHelicopterEnv"]

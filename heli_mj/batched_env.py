@@ -1,0 +1,275 @@
+"""N helicopters flying one task together: the task definition of `heli_mj.tasks` over `BatchedHelicopter`.
+
+`BatchedEnvironment` is plain numpy (no learning library): env i draws from its own
+`np.random.RandomState(seeds[i])` exactly what `heli_mj.load(task, task_kwargs={"random": seeds[i], ...})`
+draws, in the same order, and applies the same rules (`heli_mj.rules`) to the same states, so env i
+behaves as that single environment does (tests/test_batched.py checks this step for step).
+`agents.torchrl_env.BatchedHelicopterEnv` wraps it as a TorchRL environment.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+import aero
+from heli_mj import rules
+from heli_mj.batched import BatchedHelicopter
+from heli_mj.tasks import make_task
+from heli_mj.wind import Wind
+
+_NOISE_CHUNK_STEPS = 1024
+"""Largest number of control steps of wind noise an env draws ahead at once."""
+
+
+class _ChunkedNoise:
+    """The per-step wind noise of N envs, drawn in chunks but in exactly the order single envs draw it.
+
+    A single env draws one step's noise from its RandomState every control step. Drawing one at a time
+    for N envs costs N Python calls per step, so each env draws a chunk of steps at once right after its
+    reset draws, remembers the RandomState's state from before the chunk, and at its next reset rewinds to
+    that state and redraws only the steps it used: the stream then stands exactly where the single env's
+    would.
+    """
+
+    def __init__(self, wind: Wind, n: int, chunk: int):
+        self.wind = wind
+        self.chunk = int(chunk)
+        self.buffer = np.zeros((n, self.chunk, 3))
+        self.position = np.zeros(n, dtype=int)  # next row of the chunk
+        self.used = np.zeros(n, dtype=int)  # steps drawn since the reset
+        self.saved: list[dict | None] = [None] * n
+
+    def forget(self) -> None:
+        """Drop all chunks (after reseeding)."""
+        self.saved = [None] * len(self.saved)
+        self.used[:] = 0
+        self.position[:] = 0
+
+    def rewind(self, i: int, random: np.random.RandomState) -> None:
+        """Bring env i's RandomState to where the single env's stands: its draws since the reset taken."""
+        if self.saved[i] is None:
+            return
+        random.set_state(self.saved[i])
+        if self.used[i]:
+            self.wind.noise(random, int(self.used[i]))
+        self.saved[i] = None
+        self.used[i] = 0
+
+    def start(self, i: int, random: np.random.RandomState) -> None:
+        """Draw env i's first chunk (after its reset draws)."""
+        self.saved[i] = random.get_state()
+        self.buffer[i] = self.wind.noise(random, self.chunk)
+        self.position[i] = 0
+        self.used[i] = 0
+
+    def draw(self, randoms: Sequence[np.random.RandomState]) -> np.ndarray:
+        """(N, 3): every env's noise of this control step."""
+        for i in np.flatnonzero(self.position >= self.chunk):  # a chunk used up: the stream goes on
+            self.buffer[i] = self.wind.noise(randoms[i], self.chunk)
+            self.position[i] = 0
+        steps = self.buffer[np.arange(len(self.position)), self.position]
+        self.position += 1
+        self.used += 1
+        return steps
+
+
+@dataclass
+class BatchedStep:
+    """What a step of N envs returns: observation name -> (N, k), reward (N,), its terms name -> (N,),
+    terminated (N,) (a crash) and truncated (N,) (the time limit)."""
+
+    observation: dict[str, np.ndarray]
+    reward: np.ndarray
+    reward_terms: dict[str, np.ndarray]
+    terminated: np.ndarray
+    truncated: np.ndarray
+
+
+class BatchedEnvironment:
+    """N envs of one `helicopter` task, stepped together; env i is the single env of seed seeds[i].
+
+    Args:
+        task: a task name ("hover", "hover_wind", "recover", "track").
+        seeds: N seeds, one per env, or a base seed (then n is required and the seeds are base..base+n-1).
+        n: number of envs (default len(seeds)).
+        time_limit: episode length [s] (default the task's), counted in control steps as dm_control does.
+        start: fixed NED start offset (3,) or one per env (n, 3) [m]; default: the task's draw per reset.
+        params: aero parameters (default docs/MODEL.md's).
+        **task_options: action_mode, wind, reward (as the dm_control task's task_kwargs).
+
+    Unlike a dm_control env, stepping an env that is done without resetting it does not reset it: it flies
+    on (reset it with `reset(idx)`).
+    """
+
+    def __init__(
+        self,
+        task: str = "hover",
+        seeds: int | Sequence[int] = 0,
+        n: int | None = None,
+        *,
+        time_limit: float | None = None,
+        start: np.ndarray | None = None,
+        params: aero.HeliParams | None = None,
+        **task_options,
+    ):
+        seed_list = seed_list_of(seeds, n)
+        self.n = n = len(seed_list)
+        self.definition = make_task(task, params=params, **task_options)
+        self.task = task
+        self.physics = BatchedHelicopter(n, self.definition.params)
+        self.x_trim, self.u_trim = self.definition.x_trim, self.definition.u_trim
+        self.n_sub_steps = round(rules.CONTROL_TIMESTEP_S / self.physics.timestep)
+        self.control_timestep_s = self.physics.timestep * self.n_sub_steps
+        limit = self.definition.steps * rules.CONTROL_TIMESTEP_S if time_limit is None else float(time_limit)
+        self.step_limit = rules.step_limit(limit, self.control_timestep_s)
+        self.start = _start_offsets(start, n)
+        self.wind = self.definition.wind
+        chunk = (
+            min(math.ceil(self.step_limit), _NOISE_CHUNK_STEPS)
+            if math.isfinite(self.step_limit)
+            else _NOISE_CHUNK_STEPS
+        )
+        self._noise = _ChunkedNoise(self.wind, n, max(chunk, 1)) if self.wind.draws_per_step else None
+        self.seed(seed_list)
+        self.steps = np.zeros(n, dtype=int)
+        self.time_s = np.zeros(n)
+        self.start_ned = np.zeros((n, 3))
+        self.terminated = np.zeros(n, dtype=bool)
+        self.truncated = np.zeros(n, dtype=bool)
+        self._wind_state = np.zeros((n, 3))
+        self._state = np.tile(self.x_trim, (n, 1))
+        self._controls = np.tile(self.u_trim, (n, 1))
+        self._previous_controls = self._controls.copy()
+
+    @property
+    def observation_sizes(self) -> dict[str, int]:
+        return self.definition.observation_sizes
+
+    @property
+    def action_size(self) -> int:
+        return self.definition.action_size
+
+    @property
+    def seeds(self) -> list[int]:
+        """The seed of each env's RandomState (as last set)."""
+        return list(self._seeds)
+
+    def seed(self, seeds: Sequence[int]) -> None:
+        """Give env i a fresh RandomState(seeds[i]); it takes effect from env i's next reset."""
+        self._seeds = [int(s) for s in seeds]
+        if len(self._seeds) != self.n:
+            raise ValueError(f"{len(self._seeds)} seeds given for {self.n} envs")
+        self._randoms = [np.random.RandomState(s) for s in self._seeds]
+        if self._noise is not None:
+            self._noise.forget()
+
+    # -- reset and step -----------------------------------------------------------------------------------
+
+    def reset(self, idx: np.ndarray | Sequence[int] | None = None) -> dict[str, np.ndarray]:
+        """Start a new episode in the envs idx (default all); return every env's observation (N, k)."""
+        idx = np.arange(self.n) if idx is None else np.asarray(idx, dtype=int).reshape(-1)
+        if len(idx):
+            states = np.empty((len(idx), self.x_trim.size))
+            for row, i in enumerate(idx):
+                random = self._randoms[i]
+                if self._noise is not None:
+                    self._noise.rewind(i, random)
+                episode = self.definition.draw_episode(random, None if self.start is None else self.start[i])
+                states[row] = episode.state
+                self.start_ned[i] = episode.start_ned
+                self._wind_state[i] = episode.wind_state
+                if self._noise is not None:
+                    self._noise.start(i, random)
+            self.physics.set_state(idx, states)
+            self.physics.set_controls(self.u_trim, idx)
+            self.physics.set_wind_ned(self.wind.wind_ned(self._wind_state[idx]), idx)
+            self._previous_controls[idx] = self.u_trim
+            self.steps[idx] = 0
+            self.time_s[idx] = 0.0
+            self.terminated[idx] = False
+            self.truncated[idx] = False
+            self._snapshot()
+        return self.observation()
+
+    def step(self, action) -> BatchedStep:
+        """Apply one action per env (N, action_size) for one control step.
+
+        Raises:
+            ValueError: an action of the wrong shape or with a non-finite value (nothing is stepped).
+        """
+        action = rules.validated_action(action, self.definition.action_mode, (self.n,))
+        self._previous_controls = self._controls
+        physics = self.physics
+        physics.set_controls(self.definition.controls(action, self._state, self.time_s))
+        noise = self._noise.draw(self._randoms) if self._noise is not None else np.zeros((self.n, 3))
+        self._wind_state = self.wind.advance(self._wind_state, noise, rules.CONTROL_TIMESTEP_S)
+        physics.set_wind_ned(self.wind.wind_ned(self._wind_state))
+        physics.step(self.n_sub_steps)
+        for _ in range(self.n_sub_steps):  # as MuJoCo advances data.time, one physics step at a time
+            self.time_s += physics.timestep
+        self._snapshot()
+        reward, terms = self.definition.reward(
+            self._state, self.time_s, self._controls, self._previous_controls
+        )
+        self.steps += 1
+        self.truncated = self.steps >= self.step_limit
+        self.terminated = self.crashed() & ~self.truncated
+        return BatchedStep(self.observation(), reward, terms, self.terminated.copy(), self.truncated.copy())
+
+    def _snapshot(self) -> None:
+        """The state every observation, reward and termination of this step reads (as the single task's)."""
+        self._state = self.physics.state()
+        self._controls = self.physics.controls()
+
+    # -- what the envs see --------------------------------------------------------------------------------
+
+    def observation(self) -> dict[str, np.ndarray]:
+        """Every env's observation of the last snapshot, name -> (N, k)."""
+        return self.definition.observation(self._state, self.time_s, self._controls)
+
+    def state(self) -> np.ndarray:
+        """(N, 16) states of the last snapshot."""
+        return self._state.copy()
+
+    def controls(self) -> np.ndarray:
+        """(N, 4) applied controls [rad]."""
+        return self._controls.copy()
+
+    def setpoint_ned(self) -> np.ndarray:
+        """(N, 3) set-points [m] at each env's time."""
+        return self.definition.setpoint_ned(self.time_s)
+
+    def crashed(self) -> np.ndarray:
+        """(N,) the crash rules on the last snapshot."""
+        return self.definition.crashed(self._state, self.time_s, self.physics.warnings())
+
+
+def seed_list_of(seeds: int | Sequence[int], n: int | None) -> list[int]:
+    """N seeds from a list (whose length must match n if given) or from a base seed and n."""
+    if isinstance(seeds, (int, np.integer)):
+        if n is None:
+            raise ValueError("give n with a base seed, or a list of seeds")
+        return [int(seeds) + i for i in range(int(n))]
+    seed_list = [int(s) for s in seeds]
+    if n is not None and len(seed_list) != n:
+        raise ValueError(f"{len(seed_list)} seeds given for n={n}")
+    if not seed_list:
+        raise ValueError("at least one env is needed")
+    return seed_list
+
+
+def _start_offsets(start: np.ndarray | None, n: int) -> np.ndarray | None:
+    """(n, 3) fixed NED start offsets [m] from None, (3,) or (n, 3)."""
+    if start is None:
+        return None
+    s = np.asarray(start, dtype=float)
+    if s.shape not in ((3,), (n, 3)) or not np.all(np.isfinite(s)):
+        raise ValueError(f"start must be a finite NED offset (3,) or ({n}, 3) in m, got shape {s.shape}")
+    return np.broadcast_to(s, (n, 3)).copy()
+
+
+__all__ = ["BatchedEnvironment", "BatchedStep", "seed_list_of"]

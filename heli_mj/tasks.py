@@ -1,0 +1,221 @@
+"""The `helicopter` tasks as definitions: what is drawn at a reset, where the set-point is, what is observed.
+
+A `TaskDefinition` holds a task's options (validated once, here) and applies `heli_mj.rules` to one
+helicopter or to a batch along leading axes. The dm_control tasks (`heli_mj.helicopter`) and the batched
+environment (`heli_mj.batched_env`) both use it; every random draw of an episode goes through
+`draw_episode`, so both take the same draws in the same order from a task's RandomState.
+"""
+
+from __future__ import annotations
+
+import collections
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+import aero
+from aero.state import POSITION_NED, RATES_B, TILT, VELOCITY_B
+from heli_mj import rules
+from heli_mj.starts import START_POINTS_NED
+from heli_mj.wind import Wind, make_wind
+
+
+@functools.lru_cache(maxsize=8)
+def _trim(params: aero.HeliParams) -> tuple[np.ndarray, np.ndarray]:
+    return aero.hover_trim(params)
+
+
+def hover_trim(params: aero.HeliParams | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(x_trim (16,), u_trim (4,)) of the parameters (cached; fresh copies)."""
+    x, u = _trim(params if params is not None else aero.HeliParams())
+    return x.copy(), u.copy()
+
+
+@dataclass
+class Episode:
+    """What a reset draws: the start offset (3,) NED [m], the initial 16-state and the wind model state."""
+
+    start_ned: np.ndarray
+    state: np.ndarray
+    wind_state: np.ndarray
+
+
+class TaskDefinition:
+    """`hover`: fly to the set-point (NED origin) and hold it with heading north, from one of the 27 starts.
+
+    Args:
+        name: the suite task name.
+        steps: control steps per episode.
+        start: fixed NED start offset (x, y, z) [m]; default: one of the 27 starts drawn per episode.
+        action_mode: "direct" (4 actions about the trim) or "gains" (the thesis's 12 feedback gains).
+        wind: None, a wind model name ("none", "constant", "random_walk", "dryden") or a Wind instance.
+        reward: "tolerance" (default; dm_control style, in [0, 1]), "thesis" (3.67-3.70) or "shaped" (thesis
+            terms, heading weighted 2/rad, speed and rate damping; for learning).
+        params: aero parameters of the helicopter (default docs/MODEL.md's).
+
+    Raises:
+        ValueError: for any option outside these, naming it.
+    """
+
+    moving_setpoint = False
+
+    def __init__(
+        self,
+        name: str = "hover",
+        steps: int = rules.EPISODE_STEPS,
+        start=None,
+        action_mode: str = "direct",
+        wind: str | Wind | None = None,
+        reward: str = rules.DEFAULT_REWARD,
+        params: aero.HeliParams | None = None,
+    ):
+        if not isinstance(action_mode, str) or action_mode not in rules.ACTION_MODES:
+            raise ValueError(f"action_mode must be 'direct' or 'gains', got {action_mode!r}")
+        if not isinstance(reward, str) or reward not in rules.REWARDS:
+            raise ValueError(f"reward must be one of {', '.join(rules.REWARDS)}, got {reward!r}")
+        if start is not None:
+            try:
+                start = np.asarray(start, dtype=float)
+            except (TypeError, ValueError):
+                start = np.zeros(0)
+            if start.shape != (3,) or not np.all(np.isfinite(start)):
+                raise ValueError(f"start must be a finite NED offset (x, y, z) in m, got {start!r}")
+        self.name = name
+        self.steps = int(steps)
+        self.start = start
+        self.action_mode = action_mode
+        self.reward_kind = reward
+        self.wind: Wind = make_wind(wind)
+        self.params = params if params is not None else aero.HeliParams()
+        self.x_trim, self.u_trim = hover_trim(self.params)
+        self.action_size = rules.ACTION_SIZES[action_mode]
+
+    @property
+    def observation_sizes(self) -> collections.OrderedDict:
+        """Observation entries in order -> their sizes."""
+        sizes = collections.OrderedDict(rules.OBSERVATION_SIZES)
+        if self.moving_setpoint:
+            sizes.update(rules.REFERENCE_OBSERVATION_SIZES)
+        return sizes
+
+    # -- a reset ----------------------------------------------------------------------------------------
+
+    def draw_episode(self, random: np.random.RandomState, start: np.ndarray | None = None) -> Episode:
+        """Every draw of a reset, in order: the start, then the task's own (upsets), then the wind's.
+
+        `start` (3,) [m] overrides the task's fixed start for this episode (the batched environment's
+        per-env starts)."""
+        start = self._draw_start(random) if start is None else np.array(start, dtype=float)
+        x0 = self.x_trim.copy()
+        x0[POSITION_NED] = start
+        self._perturb(x0, random)
+        return Episode(start, x0, self.wind.reset(random))
+
+    def _draw_start(self, random: np.random.RandomState) -> np.ndarray:
+        if self.start is not None:
+            return self.start.copy()
+        return START_POINTS_NED[random.randint(len(START_POINTS_NED))].copy()
+
+    def _perturb(self, x0: np.ndarray, random: np.random.RandomState) -> None:
+        """Draw the task's own departures from trim into x0 (none for `hover`)."""
+
+    # -- a step -----------------------------------------------------------------------------------------
+
+    def setpoint_ned(self, time_s) -> np.ndarray:
+        """The set-point (..., 3) NED [m] at time_s (...,) [s] since the reset."""
+        return np.zeros((*np.shape(time_s), 3))
+
+    def reference(self, time_s) -> tuple[np.ndarray, np.ndarray] | None:
+        """The observed reference (position, velocity) at time_s, or None where the set-point is still."""
+        del time_s
+        return None
+
+    def controls(self, action: np.ndarray, state: np.ndarray, time_s) -> np.ndarray:
+        """The controls U (..., 4) [rad] a validated action commands in the given state."""
+        if self.action_mode == "direct":
+            return rules.direct_controls(action, self.u_trim)
+        return rules.gains_controls(action, state, self.setpoint_ned(time_s), self.x_trim, self.u_trim)
+
+    def observation(self, state: np.ndarray, time_s, controls_rad: np.ndarray) -> collections.OrderedDict:
+        return rules.observation(state, self.setpoint_ned(time_s), controls_rad, self.reference(time_s))
+
+    def reward(
+        self, state: np.ndarray, time_s, controls_rad: np.ndarray, previous_controls_rad: np.ndarray
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """(the reward (...,), its terms name -> (...,))."""
+        terms = rules.reward_terms(
+            self.reward_kind, state, self.setpoint_ned(time_s), controls_rad, previous_controls_rad
+        )
+        return rules.total_reward(self.reward_kind, terms), terms
+
+    def crashed(self, state: np.ndarray, time_s, warning) -> np.ndarray:
+        return rules.crashed(state, self.setpoint_ned(time_s), warning)
+
+
+class RecoverDefinition(TaskDefinition):
+    """`recover`: return to hover at the set-point from an upset: tilt <= 30 deg in a uniform direction,
+    body rates and velocity uniform in balls of 1 rad/s and 2 m/s. Starts at the set-point unless `start`."""
+
+    def _draw_start(self, random):
+        return np.zeros(3) if self.start is None else self.start.copy()
+
+    def _perturb(self, x0, random):
+        tilt = rules.UPSET_TILT_RAD * random.uniform()
+        direction = random.uniform(0, 2 * math.pi)
+        x0[TILT] += (tilt * math.cos(direction), tilt * math.sin(direction))
+        x0[RATES_B] = rules.random_ball(random, rules.UPSET_RATE_RADPS)
+        x0[VELOCITY_B] = rules.random_ball(random, rules.UPSET_SPEED_MPS)
+
+
+class TrackDefinition(TaskDefinition):
+    """`track`: follow a set-point moving round a figure-eight (2 m by 1 m, +-0.25 m in height, one lap per
+    10 s); the reference position and velocity are observed and the position error is to the moving
+    reference. Starts at one of the 27 offsets from the reference's start point (or at `start`)."""
+
+    moving_setpoint = True
+
+    def setpoint_ned(self, time_s):
+        return rules.track_reference(time_s)[0]
+
+    def reference(self, time_s):
+        return rules.track_reference(time_s)
+
+
+TASKS = collections.OrderedDict(
+    hover=(TaskDefinition, rules.EPISODE_STEPS, {}),
+    hover_wind=(TaskDefinition, rules.EPISODE_STEPS, {"wind": "random_walk"}),
+    recover=(RecoverDefinition, rules.EPISODE_STEPS, {}),
+    track=(TrackDefinition, rules.TRACK_STEPS, {}),
+)
+"""Task name -> (definition class, control steps per episode, default options)."""
+
+
+def make_task(name: str, **options) -> TaskDefinition:
+    """The definition of task `name` with options (start, action_mode, wind, reward, params).
+
+    Raises:
+        ValueError: for an unknown task or option, naming it.
+    """
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; choose one of {', '.join(TASKS)}")
+    cls, steps, defaults = TASKS[name]
+    allowed = ("start", "action_mode", "wind", "reward", "params")
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ValueError(
+            f"unknown task option(s) {unknown} for {name!r}; the options are {', '.join(allowed)}"
+        )
+    return cls(name=name, steps=steps, **{**defaults, **options})
+
+
+__all__ = [
+    "TASKS",
+    "Episode",
+    "RecoverDefinition",
+    "TaskDefinition",
+    "TrackDefinition",
+    "hover_trim",
+    "make_task",
+]
