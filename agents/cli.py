@@ -373,6 +373,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--target-entropy", dest="target_entropy", type=float,
                     help="SAC target entropy (default: minus the action dimension)")  # fmt: skip
     tr.add_argument("--workers", type=int, help="environment processes for collection (default 1)")
+    tr.add_argument(
+        "--envs",
+        type=int,
+        help="helicopters flown together in one batched environment per collection step (default 1: the "
+        "dm_control env); frames_per_batch is split across them",
+    )
     tr.add_argument("--init-log-std", dest="init_log_std", type=float,
                     help="start the policy with this log-std and its mean near trim")  # fmt: skip
     tr.add_argument(

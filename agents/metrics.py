@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from aero.state import POSITION_NED, PSI
 from heli_mj.flight import FlightRecord
 
 SUCCESS_RADIUS_M = 0.1
@@ -23,9 +24,6 @@ _TIME_EPS_S = 1e-9
 """Slack on sample times, so that float noise in time_s does not drop the window's boundary sample [s]."""
 _TOL_EPS = 1e-12
 """Slack on the tolerances, so that a value equal to a bound up to rounding still counts as inside it."""
-
-_PSI_COLUMN = 8
-_POSITION_COLUMNS = slice(9, 12)
 
 
 def _float_or_none(value: float) -> float | None:
@@ -56,7 +54,7 @@ def position_error_m(flight: FlightRecord) -> np.ndarray:
     Returns:
         (n + 1,) position error [m].
     """
-    err = np.asarray(flight.state, dtype=float)[:, _POSITION_COLUMNS] - np.asarray(
+    err = np.asarray(flight.state, dtype=float)[:, POSITION_NED] - np.asarray(
         flight.setpoint_ned, dtype=float
     )
     return np.linalg.norm(err, axis=1)
@@ -74,7 +72,7 @@ def _settle_index(e_m: np.ndarray) -> int | None:
 def _overshoot_m(flight: FlightRecord) -> float:
     """Largest distance past the set-point, away from the start, along any axis the start was off [m]."""
     start = np.asarray(flight.start_ned, dtype=float)
-    err = np.asarray(flight.state, dtype=float)[:, _POSITION_COLUMNS] - np.asarray(
+    err = np.asarray(flight.state, dtype=float)[:, POSITION_NED] - np.asarray(
         flight.setpoint_ned, dtype=float
     )
     overshoot = 0.0
@@ -114,7 +112,7 @@ def episode_metrics(flight: FlightRecord) -> dict:
     """
     time_s = np.asarray(flight.time_s, dtype=float)
     e_m = position_error_m(flight)
-    psi_abs = np.abs(wrap_angle(np.asarray(flight.state, dtype=float)[:, _PSI_COLUMN]))
+    psi_abs = np.abs(wrap_angle(np.asarray(flight.state, dtype=float)[:, PSI]))
     crashed = bool(flight.crashed)
 
     success = False

@@ -83,6 +83,7 @@ class TrainConfig:
     compile: bool = False  # torch.compile the update
     threads: int = 0  # torch threads (0: torch's default)
     workers: int = 1  # environment processes collecting frames (TorchRL MultiSyncCollector when > 1)
+    envs: int = 1  # helicopters per environment: > 1 flies them as one batched env (agents.torchrl_env)
     extra: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
@@ -148,8 +149,17 @@ def observation_keys(env: DMControlEnv) -> list[str]:
 
 
 def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
-    """The `helicopter` task through TorchRL's DMControlEnv: one scaled float "observation" vector."""
-    base = DMControlEnv("helicopter", cfg.task, action_mode=cfg.action_mode, reward=cfg.reward)
+    """The `helicopter` task through TorchRL's DMControlEnv (or, with cfg.envs > 1, that many helicopters
+    in one `BatchedHelicopterEnv` of batch size [envs], env i seeded seed + i): one scaled float
+    "observation" vector."""
+    if cfg.envs > 1:
+        from agents.torchrl_env import BatchedHelicopterEnv
+
+        base = BatchedHelicopterEnv(
+            cfg.task, seeds=seed, n=cfg.envs, action_mode=cfg.action_mode, reward=cfg.reward
+        )
+    else:
+        base = DMControlEnv("helicopter", cfg.task, action_mode=cfg.action_mode, reward=cfg.reward)
     keys = observation_keys(base)
     sizes = [base.observation_spec[k].shape[-1] for k in keys]
     inv_scale = torch.cat([torch.full((n,), 1.0 / OBS_SCALE[k]) for k, n in zip(keys, sizes, strict=True)])

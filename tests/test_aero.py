@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import aero
+from aero.state import EULER, RIGID_BODY, STATE_INDEX
 
 NON_POSITION = [0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 13, 14, 15]
 MODEL_MD_EIGENVALUES = np.array(
@@ -20,7 +21,7 @@ def test_hover_trim_matches_model_md(trim):
     x, u = trim
     expected_u = [0.119266, 0.0, 0.0, -0.142737]
     np.testing.assert_allclose(u, expected_u, atol=1e-5)
-    np.testing.assert_allclose(x[6], -0.048584, atol=1e-5)
+    np.testing.assert_allclose(x[STATE_INDEX["phi"]], -0.048584, atol=1e-5)
     others = np.delete(x, 6)
     np.testing.assert_allclose(others, 0.0, atol=1e-5)
     assert np.max(np.abs(aero.state_derivative(x, u))) < 1e-9
@@ -133,7 +134,7 @@ def test_wind_is_relative_air_velocity(trim):
     moving = x.copy()
     moving[0] = 2.0
     a = aero.aero_outputs(moving, u)
-    rot = aero.rotation_body_to_ned(x[6:9])
+    rot = aero.rotation_body_to_ned(x[EULER])
     b = aero.aero_outputs(x, u, wind_ned=rot @ np.array([-2.0, 0.0, 0.0]))
     for field in aero.AeroOutput._fields:
         assert getattr(a, field) == pytest.approx(getattr(b, field), abs=1e-12)
@@ -188,7 +189,7 @@ def test_non_finite_input_raises(trim, bad):
 def test_wrong_shape_names_the_expected_shape(trim):
     x, u = trim
     with pytest.raises(ValueError, match=r"\(\.\.\., 16\)"):
-        aero.state_derivative(x[:12], u)
+        aero.state_derivative(x[RIGID_BODY], u)
     with pytest.raises(ValueError, match=r"\(\.\.\., 4\)"):
         aero.state_derivative(x, u[:3])
     with pytest.raises(ValueError, match=r"\(\.\.\., 3\)"):

@@ -11,6 +11,7 @@ from dm_control import suite
 from dm_env import test_utils
 
 import heli_mj
+from aero.state import EULER
 from heli_mj.starts import START_POINTS_NED
 
 TASKS = heli_mj.TASKS
@@ -339,7 +340,7 @@ def test_recover_starts_upset_within_limits():
     tilts, rates, speeds = [], [], []
     for _ in range(50):
         env.reset()
-        phi, theta, _ = env.physics.euler() - np.array([env.task.x_trim[6], 0, 0])
+        phi, theta, _ = env.physics.euler() - env.task.x_trim[EULER] * (1, 0, 0)
         tilts.append(np.hypot(phi, theta))
         rates.append(np.linalg.norm(env.physics.angular_velocity_body()))
         speeds.append(np.linalg.norm(env.physics.velocity_body()))

@@ -13,6 +13,7 @@ import pytest
 import torch
 
 import heli_mj
+from aero.state import POSITION_NED
 from agents.controllers import LQRController, make_controller
 from agents.evaluate import evaluate, format_table
 from agents.policy import CheckpointError, build_actor_net, load_policy, save_policy
@@ -64,7 +65,7 @@ def test_fly_records_a_consistent_flight():
     n = len(flight.reward)
     assert n == 266 and flight.state.shape == (n + 1, 16) and flight.controls.shape == (n, 4)
     assert flight.time_s[-1] == pytest.approx(7.98)
-    np.testing.assert_allclose(flight.state[0, 9:12], [1.0, -1.0, 0.0])
+    np.testing.assert_allclose(flight.state[0, POSITION_NED], [1.0, -1.0, 0.0])
     total = sum(flight.reward_terms.values())
     np.testing.assert_allclose(total, flight.reward)
     assert set(flight.aero) == set(AERO_FIELDS)
@@ -139,7 +140,7 @@ def test_lqr_tracks_the_figure_eight():
     """On `track` the LQR feeds back the error to the moving reference, with stiffer position weights."""
     env = heli_mj.load("track")
     lqr = make_controller("lqr", env)
-    assert lqr.state_weights[9] > 20 and lqr.closed_loop_spectral_radius < 1
+    assert lqr.state_weights[POSITION_NED].min() > 20 and lqr.closed_loop_spectral_radius < 1
     doc, _ = evaluate("lqr", "track", progress=False)
     assert doc["summary"]["success"] >= 25
     assert doc["summary"]["median_final_position_error_m"] < 0.1
@@ -155,3 +156,49 @@ def test_shipped_policy_hovers_from_27_starts_and_holds_in_wind(lqr_hover):
     assert hover["summary"]["max_settle_time_s"] <= 1.5 * lqr_hover["summary"]["max_settle_time_s"]
     wind, _ = evaluate(f"sac:{SHIPPED_POLICY}", "hover_wind", progress=False)
     assert wind["summary"]["success"] >= 25
+
+
+@pytest.mark.parametrize("task", heli_mj.TASKS)
+def test_batched_and_sequential_evaluations_agree(task):
+    """The 27 starts flown as one batched environment and one by one through dm_control: the same
+    successes, settle times, final errors, yaw errors and returns (to 1e-9)."""
+    batched, flights_b = evaluate("lqr", task, progress=False, keep_flights=True)
+    sequential, flights_s = evaluate("lqr", task, progress=False, keep_flights=True, batched=False)
+    assert batched["summary"]["success"] == sequential["summary"]["success"] >= 25
+    for eb, es in zip(batched["episodes"], sequential["episodes"], strict=True):
+        assert (
+            eb["start"] == es["start"] and eb["success"] == es["success"] and eb["crashed"] == es["crashed"]
+        )
+        for key in ("settle_time_s", "final_position_error_m", "max_yaw_error_deg", "overshoot_m", "return"):
+            if es[key] is None:
+                assert eb[key] is None, key
+            else:
+                assert eb[key] == pytest.approx(es[key], rel=0, abs=1e-9), key
+    for fb, fs in zip(flights_b, flights_s, strict=True):
+        assert fb.state.shape == fs.state.shape
+        np.testing.assert_allclose(fb.state, fs.state, rtol=0, atol=1e-9)
+        for name in AERO_FIELDS:
+            np.testing.assert_allclose(fb.aero[name], fs.aero[name], rtol=0, atol=1e-6)
+
+
+def test_eval_sequential_flag_gives_the_same_json(tmp_path):
+    docs = []
+    for flag in ([], ["--sequential"]):
+        path = tmp_path / f"eval{len(flag)}.json"
+        r = run_heli(
+            "eval",
+            "--controller",
+            "lqr",
+            "--task",
+            "hover_wind",
+            "--duration",
+            "2.5",
+            "--json",
+            str(path),
+            *flag,
+        )
+        assert r.returncode == 0, r.stderr[-2000:]
+        docs.append(json.loads(path.read_text()))
+    assert docs[0]["summary"]["success"] == docs[1]["summary"]["success"]
+    for eb, es in zip(docs[0]["episodes"], docs[1]["episodes"], strict=True):
+        assert eb["final_position_error_m"] == pytest.approx(es["final_position_error_m"], rel=0, abs=1e-9)

@@ -7,15 +7,16 @@ import numpy as np
 import pytest
 
 import aero
+from aero.state import EULER, POSITION_NED, STATE_INDEX
 from heli_mj import Physics
 from tests.conftest import fly_host
 
 PERTURBED_CASES = {
-    "forward_speed": ([(0, 0.5), (9, 0.3)], [0.0, 0.0, 0.0, 0.0]),
-    "rates_and_tilt": ([(3, 0.2), (4, -0.15), (6, 0.05), (7, 0.05)], [0.0, 0.0, 0.0, 0.0]),
-    "flapping_and_climb": ([(2, -0.4), (12, 0.01), (13, -0.01), (14, 0.02)], [0.01, 0.0, 0.0, 0.0]),
-    "cyclic_and_pedal": ([(1, 0.3), (8, 0.5)], [0.0, 0.005, -0.005, 0.01]),
-    "wind": ([(0, 0.2)], [0.0, 0.0, 0.0, 0.0]),
+    "forward_speed": ([("u", 0.5), ("x", 0.3)], [0.0, 0.0, 0.0, 0.0]),
+    "rates_and_tilt": ([("p", 0.2), ("q", -0.15), ("phi", 0.05), ("theta", 0.05)], [0.0, 0.0, 0.0, 0.0]),
+    "flapping_and_climb": ([("w", -0.4), ("a", 0.01), ("b", -0.01), ("c", 0.02)], [0.01, 0.0, 0.0, 0.0]),
+    "cyclic_and_pedal": ([("v", 0.3), ("psi", 0.5)], [0.0, 0.005, -0.005, 0.01]),
+    "wind": ([("u", 0.2)], [0.0, 0.0, 0.0, 0.0]),
 }
 
 
@@ -24,8 +25,8 @@ def test_host_matches_rk45_reference(trim, case):
     x, u = trim
     changes, du = PERTURBED_CASES[case]
     x0 = x.copy()
-    for i, v in changes:
-        x0[i] += v
+    for name, v in changes:
+        x0[STATE_INDEX[name]] += v
     wind = np.array([1.0, -0.5, 0.2]) if case == "wind" else None
     times = np.linspace(0.3, 2.001, 6)  # 2.001 s = 667 physics steps of 3 ms
     _, xr = aero.simulate_reference(x0, u + du, 2.001, times_s=times, wind_ned=wind)
@@ -38,9 +39,9 @@ def test_host_matches_rk45_reference(trim, case):
     for t, ref in zip(times, xr, strict=True):
         physics.step(round(t / 0.003) - round(physics.data.time / 0.003))
         xh = physics.state()
-        assert np.max(np.abs(xh[9:12] - ref[9:12])) < 0.01, (case, t)  # 1 cm
-        assert np.max(np.abs(xh[6:9] - ref[6:9])) < 0.01, (case, t)  # 0.01 rad
-        moved = max(moved, np.max(np.abs(ref[9:12] - x0[9:12])))
+        assert np.max(np.abs(xh[POSITION_NED] - ref[POSITION_NED])) < 0.01, (case, t)  # 1 cm
+        assert np.max(np.abs(xh[EULER] - ref[EULER])) < 0.01, (case, t)  # 0.01 rad
+        moved = max(moved, np.max(np.abs(ref[POSITION_NED] - x0[POSITION_NED])))
     assert moved > 0.05  # the case really manoeuvres
 
 
@@ -52,7 +53,7 @@ def test_state_round_trip_and_frames(trim):
     np.testing.assert_allclose(physics.state(), x, atol=1e-12)
     # NED z down is MuJoCo z up: a helicopter 1 m below the set-point (z = +1) sits 1 m lower in MuJoCo.
     x = trim[0].copy()
-    x[11] = 1.0
+    x[STATE_INDEX["z"]] = 1.0
     physics.set_state(x)
     body = physics.model.name2id("heli", "body")
     site = physics.model.name2id("setpoint", "site")

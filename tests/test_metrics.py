@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from aero.state import POSITION_NED, PSI
 from agents.metrics import (
     SUCCESS_RADIUS_M,
     SUCCESS_WINDOW_S,
@@ -36,8 +37,8 @@ def make_flight(
     position_ned = np.asarray(position_ned, dtype=float)
     n = position_ned.shape[0] - 1
     state = np.zeros((n + 1, 16))
-    state[:, 9:12] = position_ned
-    state[:, 8] = psi_rad
+    state[:, POSITION_NED] = position_ned
+    state[:, PSI] = psi_rad
     if controls is None:
         controls = np.tile(TRIM, (n, 1))
     if reward is None:

@@ -144,3 +144,19 @@ def test_resume_drops_logs_written_after_the_checkpoint(tmp_path):
     assert 9900 not in frames and frames == sorted(frames) and max(frames) == 600
     evals = [json.loads(line)["frames"] for line in (out / "evals.jsonl").read_text().splitlines()]
     assert evals == [400, 600]
+
+
+def test_train_collects_from_the_batched_environment(tmp_path):
+    """--envs 4: the frames come from one BatchedHelicopterEnv of 4 helicopters, and the run folder and its
+    policy are those of any run."""
+    out = tmp_path / "run"
+    r = run_heli("train", "--task", "recover", "--envs", "4", "--frames", "400", "--eval-every", "400",
+                 "--out", str(out), *TINY)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["frames"] == 400
+    assert json.loads((out / "config.json").read_text())["envs"] == 4
+    r = run_heli(
+        "eval", "--controller", f"sac:{out / 'policy_last.pt'}", "--task", "recover", "--duration", "0.3"
+    )
+    assert r.returncode == 0, r.stderr[-2000:]

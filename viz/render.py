@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from aero.state import EULER
 from heli_mj.flight import FlightRecord
 from heli_mj.frames import FLIP
 from heli_mj.physics import Physics
@@ -177,7 +178,7 @@ def _font(size: int) -> ImageFont.ImageFont:
 def overlay_lines(flight: FlightRecord, k: int) -> list[str]:
     """The overlay text of sample k: time [s], position error [m], Euler angles [deg]."""
     err = flight.position_error_ned[k]
-    phi, theta, psi = np.degrees(flight.state[k, 6:9])
+    phi, theta, psi = np.degrees(flight.state[k, EULER])
     return [
         f"t {flight.time_s[k]:5.2f} s   |e| {np.linalg.norm(err):.3f} m",
         f"e NED {err[0]:+.2f} {err[1]:+.2f} {err[2]:+.2f} m",

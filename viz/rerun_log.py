@@ -41,6 +41,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from aero import INPUT_NAMES, STATE_NAMES, HeliParams
+from aero.state import EULER, POSITION_NED
 from heli_mj.flight import AERO_FIELDS, FlightRecord
 from heli_mj.frames import FLIP, mujoco_quat_from_euler
 from heli_mj.physics import SCENE_XML
@@ -237,12 +238,12 @@ def _times(time_s: np.ndarray) -> list[rr.TimeColumn]:
 
 def world_positions(flight: FlightRecord) -> np.ndarray:
     """(n + 1, 3) the CG in the z-up world [m] (as MuJoCo places it)."""
-    return heli_geometry().setpoint_world + FLIP * flight.state[:, 9:12]
+    return heli_geometry().setpoint_world + FLIP * flight.state[:, POSITION_NED]
 
 
 def body_quaternions_xyzw(flight: FlightRecord) -> np.ndarray:
     """(n + 1, 4) body attitude in the z-up world as Rerun quaternions (x, y, z, w)."""
-    wxyz = np.array([mujoco_quat_from_euler(e) for e in flight.state[:, 6:9]])
+    wxyz = mujoco_quat_from_euler(flight.state[:, EULER])
     return wxyz[:, [1, 2, 3, 0]]
 
 
