@@ -10,6 +10,8 @@ import math
 from dataclasses import dataclass
 from functools import cached_property
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class HeliParams:
@@ -68,15 +70,19 @@ class HeliParams:
     k_d: float = 0.3  # K_d, thesis K_s = 0.3 (code 0.3058)
     c_lon: float = 1.0  # C_lon, thesis (printed as K_lon)
     d_lat: float = 0.98  # D_lat, thesis (printed as K_lat)
+    # Blade pitch offsets (rigging errors) added to the commanded U before the rotor sees it; 0 nominal.
+    collective_offset_rad: float = 0.0  # heli_mj.airframe draws these; not in the thesis
+    lateral_offset_rad: float = 0.0
+    longitudinal_offset_rad: float = 0.0
     # Inflow model: "exact" piecewise momentum theory (3.54) or the thesis's regression "fit" (3.61).
     inflow: str = "exact"
 
     def __post_init__(self) -> None:
         if self.inflow not in ("exact", "fit"):
             raise ValueError(f"inflow must be 'exact' or 'fit', got {self.inflow!r}")
-        i = (self.ixx_kgm2, self.iyy_kgm2, self.izz_kgm2)
-        if min(i) <= 0 or 2 * max(i) > sum(i):
-            raise ValueError(f"inertia {i} kg m^2 violates the triangle inequality of a rigid body")
+        i = np.array((self.ixx_kgm2, self.iyy_kgm2, self.izz_kgm2), dtype=float)  # (3,) or (3, N)
+        if np.any(i.min(axis=0) <= 0) or np.any(2 * i.max(axis=0) > i.sum(axis=0)):
+            raise ValueError(f"inertia {i.tolist()} kg m^2 violates the triangle inequality of a rigid body")
 
     @cached_property
     def tip_speed_mps(self) -> float:
@@ -140,7 +146,7 @@ class HeliParams:
     @cached_property
     def hover_induced_velocity_mps(self) -> float:
         """V_h = sqrt(m g / (2 rho pi R^2)) (3.50) [m/s]."""
-        return math.sqrt(
+        return _sqrt(
             self.mass_kg * self.gravity_mps2 / (2 * self.air_density_kgpm3 * math.pi * self.rotor_radius_m**2)
         )
 
@@ -170,7 +176,7 @@ class HeliParams:
     @cached_property
     def tail_hover_induced_velocity_mps(self) -> float:
         """V_htr = -sqrt(Q_h / (|x_tr| 2 rho pi R_tr^2)) (3.56 as MODEL.md resolves it) [m/s]."""
-        return -math.sqrt(
+        return -_sqrt(
             self.hover_torque_nm
             / (abs(self.tail_arm_m) * 2 * self.air_density_kgpm3 * math.pi * self.tail_radius_m**2)
         )
@@ -179,3 +185,9 @@ class HeliParams:
     def inertia_diag_kgm2(self) -> tuple[float, float, float]:
         """(Ixx, Iyy, Izz) about the body FRD axes [kg m^2]."""
         return (self.ixx_kgm2, self.iyy_kgm2, self.izz_kgm2)
+
+
+def _sqrt(x):
+    """math.sqrt for a float (the fast scalar path keeps Python floats), np.sqrt for arrays (a batch of
+    airframes, each field an (N,) array)."""
+    return math.sqrt(x) if isinstance(x, float | int) else np.sqrt(x)

@@ -38,21 +38,6 @@ class Controller(Protocol):
     def act(self, observation: dict) -> np.ndarray: ...
 
 
-def observation_state(observation: dict) -> np.ndarray:
-    """The 16-state (docs/MODEL.md order) relative to the set-point, from a `helicopter` observation
-    (one, or a batch along leading axes)."""
-    return np.concatenate(
-        [
-            observation["velocity_body"],
-            observation["angular_velocity"],
-            observation["euler"],
-            observation["position_error"],
-            observation["flapping"],
-        ],
-        axis=-1,
-    )
-
-
 def task_definition(env) -> TaskDefinition:
     """The task definition of a dm_control `helicopter` environment or a batched environment."""
     return env.task.definition if hasattr(env, "task") and hasattr(env.task, "definition") else env.definition
@@ -103,7 +88,7 @@ class LQRController:
         return self.act(time_step.observation)
 
     def act(self, observation: dict) -> np.ndarray:
-        x = observation_state(observation)
+        x = rules.observed_state(observation)
         if "reference_velocity" in observation:
             rot = aero.rotation_body_to_ned(x[..., EULER])
             x[..., VELOCITY_B] -= (np.asarray(observation["reference_velocity"])[..., None, :] @ rot)[

@@ -18,6 +18,8 @@ import numpy as np
 
 import aero
 from aero.state import FLAPPING, STATE_SIZE
+from heli_mj.actuators import ServoActuators, servo_step
+from heli_mj.airframe import stack_airframes
 from heli_mj.frames import mujoco_from_state, state_from_mujoco
 from heli_mj.physics import BODY, MODELS_DIR, world_wrench
 
@@ -151,7 +153,13 @@ class BatchedHelicopter:
         self._xfrc = d.xfrc_applied[first : first + self.n]
         # Component-major (k, N) so that each component is a contiguous (N,) row for the aero call.
         self._flap = np.zeros((4, self.n))  # a, b, c, d [rad]
-        self._ctrl = np.zeros((4, self.n))  # d_col, d_lat, d_lon, d_ped [rad]
+        self._ctrl = np.zeros((4, self.n))  # applied d_col, d_lat, d_lon, d_ped [rad]
+        self._command = np.zeros((4, self.n))  # commanded, where a servo lags behind it
+        self.servo: ServoActuators | None = None  # as Physics.servo
+        self._nominal_params = self.params
+        self._airframes: list[aero.HeliParams] = [self.params] * self.n
+        self._nominal_body = (float(self.model.body_mass[first]), self.model.body_inertia[first].copy())
+        self._first_body = first
         self._wind = np.zeros((3, self.n))  # NED wind [m/s]
         self._warning = np.zeros(self.n, dtype=bool)
         self._mj_warnings = 0
@@ -163,6 +171,8 @@ class BatchedHelicopter:
         """Advance all helicopters nstep physics steps, recomputing the aero wrench before each."""
         m, d = self.model, self.data
         for _ in range(nstep):
+            if self.servo is not None:
+                self._ctrl[:] = servo_step(self._ctrl.T, self._command.T, self.timestep, self.servo).T
             self._apply_aero()
             mujoco.mj_step2(m, d)
             mujoco.mj_step1(m, d)
@@ -196,13 +206,31 @@ class BatchedHelicopter:
 
     # -- inputs ----------------------------------------------------------------------------------------------
 
-    def set_controls(self, controls_rad: np.ndarray, index: Index = None) -> None:
-        """Set U = (d_col, d_lat, d_lon, d_ped) [rad] of the indexed helicopters (all by default),
-        clipped to the actuator ranges of heli.xml; controls_rad is (4,) or (k, 4)."""
+    def set_controls(self, controls_rad: np.ndarray, index: Index = None, immediate: bool = False) -> None:
+        """Command U = (d_col, d_lat, d_lon, d_ped) [rad] of the indexed helicopters (all by default),
+        clipped to the actuator ranges of heli.xml; controls_rad is (4,) or (k, 4). As `Physics.set_controls`:
+        applied at once without a servo or when `immediate`."""
         idx = _as_indices(index, self.n)
         lo, hi = self.ctrlrange.T
         u = np.broadcast_to(np.asarray(controls_rad, dtype=float), (len(idx), 4))
-        self._ctrl[:, idx] = np.clip(u, lo, hi).T
+        self._command[:, idx] = np.clip(u, lo, hi).T
+        if self.servo is None or immediate:
+            self._ctrl[:, idx] = self._command[:, idx]
+
+    def set_airframes(self, index: Index, airframes: Sequence[aero.HeliParams | None]) -> None:
+        """Fly these aero parameters (one per indexed helicopter; None: nominal), with their mass and
+        inertia on the MuJoCo bodies, as `Physics.set_airframe` does for one."""
+        idx = _as_indices(index, self.n)
+        nominal = self._nominal_params
+        for i, params in zip(idx, airframes, strict=True):
+            self._airframes[i] = params if params is not None else nominal
+            body = self._first_body + i
+            if params is None:
+                self.model.body_mass[body], self.model.body_inertia[body] = self._nominal_body
+            else:
+                self.model.body_mass[body] = params.mass_kg
+                self.model.body_inertia[body] = params.inertia_diag_kgm2
+        self.params = stack_airframes(self._airframes)
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray, index: Index = None) -> None:
         """Set the NED wind [m/s] of the indexed helicopters; (3,) or (k, 3). It holds until set again."""

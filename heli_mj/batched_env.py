@@ -17,12 +17,37 @@ import numpy as np
 
 import aero
 from heli_mj import rules
+from heli_mj.actuators import DelayLine
 from heli_mj.batched import BatchedHelicopter
 from heli_mj.tasks import make_task
 from heli_mj.wind import Wind
 
 _NOISE_CHUNK_STEPS = 1024
 """Largest number of control steps of wind noise an env draws ahead at once."""
+
+
+class _SensorNoise:
+    """The per-step sensor noise of N envs: each episode's own RandomState (seeded at its reset), drawn
+    ahead in chunks; the single env draws the same stream one step at a time."""
+
+    def __init__(self, n: int, size: int, chunk: int):
+        self.size, self.chunk = int(size), int(chunk)
+        self.randoms: list[np.random.RandomState | None] = [None] * n
+        self.buffer = np.zeros((n, self.chunk, self.size))
+        self.position = np.zeros(n, dtype=int)
+
+    def start(self, i: int, seed: int) -> None:
+        self.randoms[i] = np.random.RandomState(seed)
+        self.position[i] = self.chunk  # drawn when first needed
+
+    def draw(self, idx: np.ndarray) -> np.ndarray:
+        """(len(idx), size) standard normal noise of this step for the envs idx."""
+        for i in idx[self.position[idx] >= self.chunk]:
+            self.buffer[i] = self.randoms[i].standard_normal((self.chunk, self.size))
+            self.position[i] = 0
+        out = self.buffer[idx, self.position[idx]]
+        self.position[idx] += 1
+        return out
 
 
 class _ChunkedNoise:
@@ -98,8 +123,10 @@ class BatchedEnvironment:
         n: number of envs (default len(seeds)).
         time_limit: episode length [s] (default the task's), counted in control steps as dm_control does.
         start: fixed NED start offset (3,) or one per env (n, 3) [m]; default: the task's draw per reset.
-        params: aero parameters (default docs/MODEL.md's).
-        **task_options: action_mode, wind, reward (as the dm_control task's task_kwargs).
+        params: aero parameters of the nominal helicopter (default docs/MODEL.md's).
+        airframes: one fixed airframe (HeliParams) per env, overriding the task's `airframe` option.
+        **task_options: action_mode, wind, reward, actuators, sensors, airframe (as the dm_control task's
+            task_kwargs).
 
     Unlike a dm_control env, stepping an env that is done without resetting it does not reset it: it flies
     on (reset it with `reset(idx)`).
@@ -114,6 +141,7 @@ class BatchedEnvironment:
         time_limit: float | None = None,
         start: np.ndarray | None = None,
         params: aero.HeliParams | None = None,
+        airframes: Sequence[aero.HeliParams] | None = None,
         **task_options,
     ):
         seed_list = seed_list_of(seeds, n)
@@ -121,6 +149,12 @@ class BatchedEnvironment:
         self.definition = make_task(task, params=params, **task_options)
         self.task = task
         self.physics = BatchedHelicopter(n, self.definition.params)
+        self.physics.servo = self.definition.servo
+        if airframes is not None and len(airframes) != n:
+            raise ValueError(f"{len(airframes)} airframes given for {n} envs")
+        self.airframes = None if airframes is None else list(airframes)
+        self._varies_airframe = self.definition.airframe is not None or airframes is not None
+        self.episode_airframes: list[aero.HeliParams | None] = [None] * n
         self.x_trim, self.u_trim = self.definition.x_trim, self.definition.u_trim
         self.n_sub_steps = round(rules.CONTROL_TIMESTEP_S / self.physics.timestep)
         self.control_timestep_s = self.physics.timestep * self.n_sub_steps
@@ -134,16 +168,22 @@ class BatchedEnvironment:
             else _NOISE_CHUNK_STEPS
         )
         self._noise = _ChunkedNoise(self.wind, n, max(chunk, 1)) if self.wind.draws_per_step else None
+        d = self.definition
+        self._sensor_noise = _SensorNoise(n, d.measured_size, max(chunk, 1)) if d.noisy_sensors else None
+        self._senses = d.noisy_sensors or d.sensors.delay_steps > 0
+        self._sensor_delay = DelayLine(d.sensors.delay_steps, (n, d.measured_size))
+        self._command_delay = DelayLine(d.actuators.delay_steps, (n, self.u_trim.size))
         self.seed(seed_list)
         self.steps = np.zeros(n, dtype=int)
         self.time_s = np.zeros(n)
         self.start_ned = np.zeros((n, 3))
         self.terminated = np.zeros(n, dtype=bool)
         self.truncated = np.zeros(n, dtype=bool)
-        self._wind_state = np.zeros((n, 3))
+        self._wind_state = np.zeros((n, self.wind.state_size))
         self._state = np.tile(self.x_trim, (n, 1))
         self._controls = np.tile(self.u_trim, (n, 1))
         self._previous_controls = self._controls.copy()
+        self._observation = self.definition.observation(self._state, self.time_s, self._controls)
 
     @property
     def observation_sizes(self) -> dict[str, int]:
@@ -178,21 +218,31 @@ class BatchedEnvironment:
                 random = self._randoms[i]
                 if self._noise is not None:
                     self._noise.rewind(i, random)
-                episode = self.definition.draw_episode(random, None if self.start is None else self.start[i])
+                episode = self.definition.draw_episode(
+                    random,
+                    None if self.start is None else self.start[i],
+                    None if self.airframes is None else self.airframes[i],
+                )
                 states[row] = episode.state
                 self.start_ned[i] = episode.start_ned
                 self._wind_state[i] = episode.wind_state
+                self.episode_airframes[i] = episode.airframe
                 if self._noise is not None:
                     self._noise.start(i, random)
+                if self._sensor_noise is not None:
+                    self._sensor_noise.start(i, episode.sensor_seed)
+            if self._varies_airframe:
+                self.physics.set_airframes(idx, [self.episode_airframes[i] for i in idx])
             self.physics.set_state(idx, states)
-            self.physics.set_controls(self.u_trim, idx)
+            self.physics.set_controls(self.u_trim, idx, immediate=True)
+            self._command_delay.reset(self.u_trim, idx)
             self.physics.set_wind_ned(self.wind.wind_ned(self._wind_state[idx]), idx)
             self._previous_controls[idx] = self.u_trim
             self.steps[idx] = 0
             self.time_s[idx] = 0.0
             self.terminated[idx] = False
             self.truncated[idx] = False
-            self._snapshot()
+            self._snapshot(idx)
         return self.observation()
 
     def step(self, action) -> BatchedStep:
@@ -204,7 +254,8 @@ class BatchedEnvironment:
         action = rules.validated_action(action, self.definition.action_mode, (self.n,))
         self._previous_controls = self._controls
         physics = self.physics
-        physics.set_controls(self.definition.controls(action, self._state, self.time_s))
+        command = self.definition.controls(action, self._observation)
+        physics.set_controls(self._command_delay.push(command))
         noise = self._noise.draw(self._randoms) if self._noise is not None else np.zeros((self.n, 3))
         self._wind_state = self.wind.advance(self._wind_state, noise, rules.CONTROL_TIMESTEP_S)
         physics.set_wind_ned(self.wind.wind_ned(self._wind_state))
@@ -220,16 +271,34 @@ class BatchedEnvironment:
         self.terminated = self.crashed() & ~self.truncated
         return BatchedStep(self.observation(), reward, terms, self.terminated.copy(), self.truncated.copy())
 
-    def _snapshot(self) -> None:
-        """The state every observation, reward and termination of this step reads (as the single task's)."""
+    def _snapshot(self, reset: np.ndarray | None = None) -> None:
+        """The state every observation, reward and termination of this step reads (as the single task's),
+        and what the sensors make of it: after a step for every env, after a reset for the envs `reset`
+        (their sensor delay filled with the first measurement; the others keep their observation)."""
         self._state = self.physics.state()
         self._controls = self.physics.controls()
+        true = self.definition.observation(self._state, self.time_s, self._controls)
+        if not self._senses:
+            self._observation = true
+            return
+        d = self.definition
+        if reset is None:
+            noise = self._sensor_noise.draw(np.arange(self.n)) if self._sensor_noise is not None else None
+            self._observation = d.with_measurement(true, self._sensor_delay.push(d.measure(true, noise)))
+            return
+        noise = self._sensor_noise.draw(reset) if self._sensor_noise is not None else None
+        measured = d.measure({k: v[reset] for k, v in true.items()}, noise)
+        self._sensor_delay.reset(measured, reset)
+        observation = {k: v.copy() for k, v in self._observation.items()}
+        for key, value in d.with_measurement({k: v[reset] for k, v in true.items()}, measured).items():
+            observation[key][reset] = value
+        self._observation = observation
 
     # -- what the envs see --------------------------------------------------------------------------------
 
     def observation(self) -> dict[str, np.ndarray]:
-        """Every env's observation of the last snapshot, name -> (N, k)."""
-        return self.definition.observation(self._state, self.time_s, self._controls)
+        """Every env's observation of the last snapshot (through the sensors), name -> (N, k)."""
+        return {k: v.copy() for k, v in self._observation.items()}
 
     def state(self) -> np.ndarray:
         """(N, 16) states of the last snapshot."""

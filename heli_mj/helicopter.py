@@ -15,6 +15,7 @@ from dm_control.utils import containers
 from dm_env import specs
 
 from heli_mj import rules
+from heli_mj.actuators import DelayLine
 from heli_mj.physics import MODELS_DIR, Physics
 from heli_mj.tasks import TASKS, TaskDefinition, make_task
 
@@ -32,6 +33,7 @@ def _environment(name: str, time_limit, random, environment_kwargs, task_kwargs)
     physics = Physics.from_xml_string(*get_model_and_assets())
     if task.definition.params != physics.params:
         physics.params = task.definition.params
+    physics.servo = task.definition.servo
     kwargs = dict(environment_kwargs or {})
     if time_limit is not None:
         kwargs["time_limit"] = time_limit
@@ -92,26 +94,53 @@ class Helicopter(base.Task):
         self._state = self.x_trim.copy()  # the snapshot a step's observation, reward and termination read
         self._time_s = 0.0
         self._previous_controls = self.u_trim.copy()
-        self._wind_state = np.zeros(3)
+        self._wind_state = np.zeros(self.wind.state_size)
+        self._observation = None  # what the agent saw last (through the sensors)
+        self._command_delay = DelayLine(definition.actuators.delay_steps, (self.u_trim.size,))
+        self._sensor_delay = DelayLine(definition.sensors.delay_steps, (definition.measured_size,))
+        self._sensor_random: np.random.RandomState | None = None
+        self._new_episode = True
         super().__init__(random=random)
 
     def initialize_episode(self, physics: Physics) -> None:
         physics.raise_on_warning = False  # a MuJoCo warning ends the episode as a crash instead
         episode = self.definition.draw_episode(self.random)
         self.start_ned = episode.start_ned
+        if self.definition.airframe is not None:
+            physics.set_airframe(episode.airframe)
         physics.set_state(episode.state)
-        physics.set_controls(self.u_trim)
+        physics.set_controls(self.u_trim, immediate=True)
+        self._command_delay.reset(self.u_trim)
         self._wind_state = episode.wind_state
         physics.set_wind_ned(self.wind.wind_ned(self._wind_state))
+        if episode.sensor_seed is not None:
+            self._sensor_random = np.random.RandomState(episode.sensor_seed)
         self._previous_controls = self.u_trim.copy()
         self.reward_terms = {}
+        self._new_episode = True
         super().initialize_episode(physics)  # calls after_step, which takes the first snapshot
 
     def after_step(self, physics: Physics) -> None:
-        """Snapshot the state once; the step's observation, reward and termination all read it."""
+        """Snapshot the state once, and what the sensors make of it: the step's observation, reward and
+        termination all read it."""
         self._state = physics.state()
         self._time_s = physics.data.time
+        self._observation = self._sense(
+            self.definition.observation(self._state, self._time_s, physics.controls())
+        )
         super().after_step(physics)
+
+    def _sense(self, observation):
+        """The observation through the sensor model (itself for perfect sensors)."""
+        d = self.definition
+        if not d.noisy_sensors and d.sensors.delay_steps == 0:
+            return observation
+        noise = self._sensor_random.standard_normal(d.measured_size) if d.noisy_sensors else None
+        measured = d.measure(observation, noise)
+        if self._new_episode:
+            self._sensor_delay.reset(measured)
+            self._new_episode = False
+        return d.with_measurement(observation, self._sensor_delay.push(measured))
 
     def setpoint_ned(self, physics: Physics) -> np.ndarray:
         """The set-point at the current time (NED) [m]."""
@@ -124,15 +153,19 @@ class Helicopter(base.Task):
     def before_step(self, action, physics: Physics) -> None:
         action = rules.validated_action(action, self.action_mode)
         self._previous_controls = physics.controls()
-        physics.set_controls(self.definition.controls(action, self._state, self._time_s))
+        command = self.definition.controls(action, self._observation)
+        physics.set_controls(self._command_delay.push(command))
         noise = self.wind.noise(self.random, 1)[0] if self.wind.draws_per_step else np.zeros(3)
         self._wind_state = self.wind.advance(self._wind_state, noise, rules.CONTROL_TIMESTEP_S)
         physics.set_wind_ned(self.wind.wind_ned(self._wind_state))  # the wind of this step
 
     def get_observation(self, physics: Physics):
         """Position error (NED, m), body velocity (m/s), body rates (rad/s), Euler angles (rad), flapping
-        (rad), the last applied controls (rad); for `track` also the reference position and velocity."""
-        return self.definition.observation(self._state, self._time_s, physics.controls())
+        (rad), the last applied controls (rad); for `track` also the reference position and velocity; all
+        through the task's sensors."""
+        if self._observation is None:  # dm_control asks for the spec before the first reset
+            return self.definition.observation(physics.state(), physics.data.time, physics.controls())
+        return self._observation
 
     def get_reward(self, physics: Physics) -> float:
         reward, terms = self.definition.reward(

@@ -11,6 +11,7 @@ from dm_control.mujoco import engine
 
 import aero
 from aero.state import FLAPPING, STATE_SIZE
+from heli_mj.actuators import ServoActuators, servo_step
 from heli_mj.frames import (
     FLIP,
     QPOS_QUAT,
@@ -48,6 +49,9 @@ def world_wrench(xmat, qvel, flapping, wind_ned, controls, params: aero.HeliPara
     a, b, c, d = flapping
     wind_n, wind_e, wind_d = wind_ned
     d_col, d_lat, d_lon, d_ped = controls
+    d_col = d_col + params.collective_offset_rad  # blade pitch offsets (0 nominal: bit-identical)
+    d_lat = d_lat + params.lateral_offset_rad
+    d_lon = d_lon + params.longitudinal_offset_rad
     # Air-relative velocity in the MuJoCo world, then in the MuJoCo body (R^T v), then FRD.
     ax, ay, az = vx - wind_n, vy + wind_e, vz + wind_d
     u_r = r00 * ax + r10 * ay + r20 * az
@@ -80,6 +84,7 @@ class Physics(engine.Physics):
 
     params: aero.HeliParams = aero.HeliParams()
     raise_on_warning: bool = True  # dm_control's PhysicsError on a MuJoCo warning; tasks turn it off
+    servo: ServoActuators | None = None  # None: data.ctrl is the command, applied at once
 
     @classmethod
     def from_scene(cls, params: aero.HeliParams | None = None) -> Physics:
@@ -105,6 +110,11 @@ class Physics(engine.Physics):
         self._opt = self.model.ptr.opt
         site = mujoco.mj_name2id(self.model.ptr, mujoco.mjtObj.mjOBJ_SITE, "setpoint")
         self._setpoint_world = self.model.site_pos[site].copy()
+        self._command = raw.ctrl.copy()
+        self._nominal_body = (
+            float(self.model.body_mass[self._body_id]),
+            self.model.body_inertia[self._body_id].copy(),
+        )
 
     # -- stepping ---------------------------------------------------------------------------------
 
@@ -113,6 +123,8 @@ class Physics(engine.Physics):
         m, d = self.model.ptr, self.data.ptr
         with self.check_invalid_state() if self.raise_on_warning else contextlib.nullcontext():
             for _ in range(nstep):
+                if self.servo is not None:
+                    self._ctrl[:] = servo_step(self._ctrl, self._command, self._opt.timestep, self.servo)
                 self._apply_aero()
                 mujoco.mj_step2(m, d)
                 mujoco.mj_step1(m, d)
@@ -135,10 +147,24 @@ class Physics(engine.Physics):
 
     # -- inputs -------------------------------------------------------------------------------------
 
-    def set_controls(self, controls_rad: np.ndarray) -> None:
-        """Set U = (d_col, d_lat, d_lon, d_ped) [rad], clipped to the actuator ranges of heli.xml."""
+    def set_controls(self, controls_rad: np.ndarray, immediate: bool = False) -> None:
+        """Command U = (d_col, d_lat, d_lon, d_ped) [rad], clipped to the actuator ranges of heli.xml.
+
+        Without a servo (the default) the command is applied at once; with one, the servo moves the
+        applied controls (data.ctrl) toward it every physics step, unless `immediate` (a reset)."""
         lo, hi = self.model.actuator_ctrlrange.T
-        self._ctrl[:] = np.clip(controls_rad, lo, hi)
+        self._command[:] = np.clip(controls_rad, lo, hi)
+        if self.servo is None or immediate:
+            self._ctrl[:] = self._command
+
+    def set_airframe(self, params: aero.HeliParams | None) -> None:
+        """Fly these aero parameters, with their mass and inertia on the MuJoCo body (None: nominal)."""
+        self.params = params if params is not None else type(self).params
+        mass, inertia = self._nominal_body
+        if params is not None:
+            mass, inertia = params.mass_kg, np.array(params.inertia_diag_kgm2, dtype=float)
+        self.model.body_mass[self._body_id] = mass
+        self.model.body_inertia[self._body_id] = inertia
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
         """Set the wind velocity in NED [m/s]; it holds until set again."""

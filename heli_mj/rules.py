@@ -245,13 +245,28 @@ _GAIN_COLUMNS = [np.array([STATE_INDEX[s] for s in states]) for _, states in GAI
 _GAIN_SCALES = [np.array([GAIN_STATE_SCALE[s] for s in states]) for _, states in GAIN_LAYOUT]
 
 
+def observed_state(observation: dict) -> np.ndarray:
+    """The 16-state (docs/MODEL.md order) relative to the set-point, from a `helicopter` observation
+    (one, or a batch along leading axes)."""
+    return np.concatenate(
+        [
+            observation["velocity_body"],
+            observation["angular_velocity"],
+            observation["euler"],
+            observation["position_error"],
+            observation["flapping"],
+        ],
+        axis=-1,
+    )
+
+
 def gains_controls(
-    action: np.ndarray, state: np.ndarray, setpoint_ned: np.ndarray, x_trim: np.ndarray, u_trim: np.ndarray
+    action: np.ndarray, observed: np.ndarray, x_trim: np.ndarray, u_trim: np.ndarray
 ) -> np.ndarray:
-    """Action mode "gains": the 12 feedback gains (..., 12) applied to the state's deviations from trim
-    (roll trim is -2.8 deg) and from the set-point; U = U_trim + span * tanh(feedback) (..., 4) [rad]."""
-    deviation = np.array(state - x_trim, dtype=float)
-    deviation[..., POSITION_NED] -= setpoint_ned
+    """Action mode "gains": the 12 feedback gains (..., 12) applied to the observed state's deviations from
+    trim (roll trim is -2.8 deg; its position part is the error to the set-point);
+    U = U_trim + span * tanh(feedback) (..., 4) [rad]."""
+    deviation = observed - x_trim
     feedback = np.empty((*np.shape(action)[:-1], len(GAIN_LAYOUT)))
     offset = 0
     for channel, (columns, scale) in enumerate(zip(_GAIN_COLUMNS, _GAIN_SCALES, strict=True)):

@@ -18,6 +18,9 @@ import numpy as np
 import aero
 from aero.state import POSITION_NED, RATES_B, TILT, VELOCITY_B
 from heli_mj import rules
+from heli_mj.actuators import ServoActuators, make_actuators
+from heli_mj.airframe import draw_airframe, validated_spread
+from heli_mj.sensors import MEASURED, SensorModel, make_sensors
 from heli_mj.starts import START_POINTS_NED
 from heli_mj.wind import Wind, make_wind
 
@@ -35,11 +38,14 @@ def hover_trim(params: aero.HeliParams | None = None) -> tuple[np.ndarray, np.nd
 
 @dataclass
 class Episode:
-    """What a reset draws: the start offset (3,) NED [m], the initial 16-state and the wind model state."""
+    """What a reset draws: the start offset (3,) NED [m], the initial 16-state, the wind model state, the
+    airframe flown (None: nominal) and the seed of the episode's sensor noise (None: perfect sensors)."""
 
     start_ned: np.ndarray
     state: np.ndarray
     wind_state: np.ndarray
+    airframe: aero.HeliParams | None = None
+    sensor_seed: int | None = None
 
 
 class TaskDefinition:
@@ -53,7 +59,12 @@ class TaskDefinition:
         wind: None, a wind model name ("none", "constant", "random_walk", "dryden") or a Wind instance.
         reward: "tolerance" (default; dm_control style, in [0, 1]), "thesis" (3.67-3.70) or "shaped" (thesis
             terms, heading weighted 2/rad, speed and rate damping; for learning).
-        params: aero parameters of the helicopter (default docs/MODEL.md's).
+        params: aero parameters of the nominal helicopter (default docs/MODEL.md's): the trim and the
+            controllers' model.
+        actuators: "ideal" (default), "servo" (`heli_mj.actuators`) or a ServoActuators.
+        sensors: "perfect" (default), "typical" (`heli_mj.sensors`) or a SensorModel.
+        airframe: None (nominal), a spread in [0, 0.9] (an airframe drawn per episode, `heli_mj.airframe`)
+            or a HeliParams (this airframe every episode). Controllers are not told.
 
     Raises:
         ValueError: for any option outside these, naming it.
@@ -70,6 +81,9 @@ class TaskDefinition:
         wind: str | Wind | None = None,
         reward: str = rules.DEFAULT_REWARD,
         params: aero.HeliParams | None = None,
+        actuators=None,
+        sensors=None,
+        airframe=None,
     ):
         if not isinstance(action_mode, str) or action_mode not in rules.ACTION_MODES:
             raise ValueError(f"action_mode must be 'direct' or 'gains', got {action_mode!r}")
@@ -91,6 +105,15 @@ class TaskDefinition:
         self.params = params if params is not None else aero.HeliParams()
         self.x_trim, self.u_trim = hover_trim(self.params)
         self.action_size = rules.ACTION_SIZES[action_mode]
+        self.actuators = make_actuators(actuators)
+        self.servo = self.actuators if isinstance(self.actuators, ServoActuators) else None
+        self.sensors = make_sensors(sensors)
+        self.noisy_sensors = isinstance(self.sensors, SensorModel)
+        if airframe is not None and not isinstance(airframe, aero.HeliParams):
+            airframe = validated_spread(airframe)
+        self.airframe = airframe
+        self.sensor_sigma = self.sensors.sigma_vector(self.observation_sizes) if self.noisy_sensors else None
+        self.measured_size = sum(self.observation_sizes[k] for k in MEASURED)
 
     @property
     def observation_sizes(self) -> collections.OrderedDict:
@@ -102,16 +125,25 @@ class TaskDefinition:
 
     # -- a reset ----------------------------------------------------------------------------------------
 
-    def draw_episode(self, random: np.random.RandomState, start: np.ndarray | None = None) -> Episode:
-        """Every draw of a reset, in order: the start, then the task's own (upsets), then the wind's.
+    def draw_episode(
+        self, random: np.random.RandomState, start: np.ndarray | None = None, airframe=None
+    ) -> Episode:
+        """Every draw of a reset, in order: the start, the task's own (upsets), the wind's, the airframe's
+        (when drawn) and the sensor-noise seed (when the sensors are noisy).
 
-        `start` (3,) [m] overrides the task's fixed start for this episode (the batched environment's
-        per-env starts)."""
+        `start` (3,) [m] and `airframe` (a HeliParams) override the task's for this episode (the batched
+        environment's per-env starts and airframes)."""
         start = self._draw_start(random) if start is None else np.array(start, dtype=float)
         x0 = self.x_trim.copy()
         x0[POSITION_NED] = start
         self._perturb(x0, random)
-        return Episode(start, x0, self.wind.reset(random))
+        wind_state = self.wind.reset(random)
+        if airframe is None:
+            airframe = self.airframe
+            if isinstance(airframe, float):
+                airframe = draw_airframe(random, airframe, self.params)
+        sensor_seed = int(random.randint(2**31)) if self.noisy_sensors else None
+        return Episode(start, x0, wind_state, airframe, sensor_seed)
 
     def _draw_start(self, random: np.random.RandomState) -> np.ndarray:
         if self.start is not None:
@@ -132,14 +164,32 @@ class TaskDefinition:
         del time_s
         return None
 
-    def controls(self, action: np.ndarray, state: np.ndarray, time_s) -> np.ndarray:
-        """The controls U (..., 4) [rad] a validated action commands in the given state."""
+    def controls(self, action: np.ndarray, observation: dict) -> np.ndarray:
+        """The controls U (..., 4) [rad] a validated action commands, given the observation the agent saw
+        (the gains mode feeds it back)."""
         if self.action_mode == "direct":
             return rules.direct_controls(action, self.u_trim)
-        return rules.gains_controls(action, state, self.setpoint_ned(time_s), self.x_trim, self.u_trim)
+        return rules.gains_controls(action, rules.observed_state(observation), self.x_trim, self.u_trim)
 
     def observation(self, state: np.ndarray, time_s, controls_rad: np.ndarray) -> collections.OrderedDict:
+        """The true observation (no sensor model)."""
         return rules.observation(state, self.setpoint_ned(time_s), controls_rad, self.reference(time_s))
+
+    def measure(self, observation: dict, standard_noise: np.ndarray | None) -> np.ndarray:
+        """The measured entries (sensors.MEASURED) flat (..., measured_size), with sensor noise sigma *
+        standard_noise added when the sensors are noisy."""
+        flat = np.concatenate([observation[k] for k in MEASURED], axis=-1)
+        return flat if standard_noise is None else flat + self.sensor_sigma * standard_noise
+
+    def with_measurement(self, observation: dict, measured: np.ndarray) -> collections.OrderedDict:
+        """The observation with its measured entries replaced by a (noisy, delayed) measurement."""
+        out = collections.OrderedDict(observation)
+        offset = 0
+        for key in MEASURED:
+            size = self.observation_sizes[key]
+            out[key] = measured[..., offset : offset + size].copy()
+            offset += size
+        return out
 
     def reward(
         self, state: np.ndarray, time_s, controls_rad: np.ndarray, previous_controls_rad: np.ndarray
@@ -193,7 +243,8 @@ TASKS = collections.OrderedDict(
 
 
 def make_task(name: str, **options) -> TaskDefinition:
-    """The definition of task `name` with options (start, action_mode, wind, reward, params).
+    """The definition of task `name` with options (start, action_mode, wind, reward, params, actuators,
+    sensors, airframe).
 
     Raises:
         ValueError: for an unknown task or option, naming it.
@@ -201,7 +252,7 @@ def make_task(name: str, **options) -> TaskDefinition:
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; choose one of {', '.join(TASKS)}")
     cls, steps, defaults = TASKS[name]
-    allowed = ("start", "action_mode", "wind", "reward", "params")
+    allowed = ("start", "action_mode", "wind", "reward", "params", "actuators", "sensors", "airframe")
     unknown = sorted(set(options) - set(allowed))
     if unknown:
         raise ValueError(

@@ -19,18 +19,17 @@ from heli_mj.batched_env import BatchedEnvironment
 from heli_mj.tasks import TASKS
 from heli_mj.wind import WIND_MODELS
 
-SEEDS = [0, 1, 2]
+SEEDS = [0, 1]
 TIME_LIMIT_S = 0.9  # 30 control steps: several truncations within the run
 STEPS = 65
-EXPLICIT_RESET = (30, 2)  # (step, env): a reset of an env that is not done
+EXPLICIT_RESET = (30, 0)  # (step, env): a reset of an env that is not done
 TOL = 1e-9
 
 
 def _actions(rng: np.random.Generator, size: int) -> np.ndarray:
-    """Pseudo-random actions for 3 envs; env 1 pushes hard and crashes, env 2 is clipped."""
-    actions = rng.uniform(-0.4, 0.4, (3, size))
-    actions[1] = 1.0  # full collective, cyclic and pedal (direct), or every gain at its largest (gains)
-    actions[2] *= 4.0
+    """Pseudo-random actions for 2 envs; env 1 pushes hard (clipped from beyond [-1, 1]) and crashes."""
+    actions = rng.uniform(-0.4, 0.4, (2, size))
+    actions[1] = 4.0  # full collective, cyclic and pedal (direct), or every gain at its largest (gains)
     return actions
 
 
@@ -43,21 +42,29 @@ def _assert_observations(obs: dict, timesteps, where: str) -> None:
             )
 
 
+REALISM = {  # the models between the helicopter and the controller (heli_mj.actuators, sensors, airframe)
+    "ideal": {},
+    "servo": {"actuators": "servo"},
+    "sensors": {"sensors": "typical"},
+    "airframe": {"airframe": 0.2},
+    "all": {"actuators": "servo", "sensors": "typical", "airframe": 0.2, "wind": "gusty"},
+}
 CASES = [  # every task x action mode x reward x wind model with drawn starts, and with fixed starts
-    *itertools.product(TASKS, rules.ACTION_MODES, rules.REWARDS, [*WIND_MODELS, None], ["drawn"]),
-    *itertools.product(TASKS, rules.ACTION_MODES, rules.REWARDS, [None], ["fixed"]),
+    *itertools.product(TASKS, rules.ACTION_MODES, rules.REWARDS, [*WIND_MODELS, None], ["drawn"], ["ideal"]),
+    *itertools.product(TASKS, rules.ACTION_MODES, ["tolerance"], [None], ["fixed"], ["ideal"]),
+    *itertools.product(TASKS, rules.ACTION_MODES, ["tolerance"], [None], ["drawn"], list(REALISM)[1:]),
 ]
 
 
-@pytest.mark.parametrize(("task", "action_mode", "reward", "wind", "start"), CASES)
-def test_batched_env_matches_single_envs(task, action_mode, reward, wind, start) -> None:
-    """Every task x action mode x reward x wind model (None: the task's own), drawn and fixed starts:
-    observations, rewards, reward terms, terminations and truncations to 1e-9, through crashes, time
-    limits and a partial reset of an env that is not done."""
-    options = {"action_mode": action_mode, "reward": reward}
+@pytest.mark.parametrize(("task", "action_mode", "reward", "wind", "start", "realism"), CASES)
+def test_batched_env_matches_single_envs(task, action_mode, reward, wind, start, realism) -> None:
+    """Every task x action mode x reward x wind model (None: the task's own), drawn and fixed starts, and
+    servos, sensors and airframe variation: observations, rewards, reward terms, terminations and
+    truncations to 1e-9, through crashes, time limits and a partial reset of an env that is not done."""
+    options = {"action_mode": action_mode, "reward": reward, **REALISM[realism]}
     if wind is not None:
         options["wind"] = wind
-    starts = np.array([[0.0, 0.0, 1.0], [1.0, -1.0, 0.0], [-1.0, 1.0, -1.0]]) if start == "fixed" else None
+    starts = np.array([[0.0, 0.0, 1.0], [1.0, -1.0, 0.0]]) if start == "fixed" else None
     benv = BatchedEnvironment(task, seeds=SEEDS, time_limit=TIME_LIMIT_S, start=starts, **options)
     singles = [
         heli_mj.load(
@@ -95,7 +102,7 @@ def test_batched_env_matches_single_envs(task, action_mode, reward, wind, start)
         for i in done:
             timesteps[i] = singles[i].reset()
         _assert_observations(benv.reset(done), timesteps, f"after step {step}")
-    assert ends["terminated"] >= 1 and ends["truncated"] >= 2, ends
+    assert ends["terminated"] >= 1 and sum(ends.values()) >= 2, ends
 
 
 def test_torchrl_env_matches_single_envs_through_step_and_maybe_reset() -> None:

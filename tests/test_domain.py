@@ -300,7 +300,7 @@ def test_gains_mode_is_feedback_on_the_state():
     env.reset()
     action = np.zeros(12)
     action[0] = 0.2  # a1: collective on z
-    u = env.task.definition.controls(action, env.physics.state(), 0.0)
+    u = env.task.definition.controls(action, env.task.get_observation(env.physics))
     du = u - env.task.u_trim
     assert du[0] == pytest.approx(0.15 * np.tanh(5.0 * 0.2 * 1.0))
     np.testing.assert_allclose(du[1:], 0.0)
