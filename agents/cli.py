@@ -77,6 +77,39 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from agents.export import bench_inference, export_onnx
+    from agents.policy import CheckpointError
+
+    if not args.controller.startswith("sac:"):
+        raise UserError(
+            f"--controller must be sac:PATH (a policy file of heli train), got {args.controller!r}"
+        )
+    if not args.out.endswith(".onnx"):
+        raise UserError(f"--out must be an .onnx file, got {args.out!r}")
+    try:
+        info = export_onnx(args.controller[4:], args.out)
+    except CheckpointError as e:
+        raise UserError(str(e)) from None
+    except OSError as e:
+        raise UserError(f"cannot write {args.out}: {e.strerror or e}") from None
+    except RuntimeError as e:
+        raise UserError(str(e).splitlines()[0]) from None
+    print(
+        f"wrote {info['path']}: {info['parameters']:,} parameters, {info['bytes']:,} bytes; onnxruntime "
+        f"matches torch to {info['max_abs_error']:.1e} on {info['observations']:,} random observations"
+    )
+    print(f"fly it with: heli eval --controller onnx:{info['path']}")
+    if args.bench:
+        doc = bench_inference(args.controller[4:], args.out)
+        print(f"median time per step, batch 1, one core ({doc['rounds']} interleaved rounds; a shared "
+              "machine is noisy):")  # fmt: skip
+        for key, value in doc.items():
+            if key not in ("samples", "rounds"):
+                print(f"{key:>34}: {value:,.2f}")
+    return 0
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -256,7 +289,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _flight_args(p: argparse.ArgumentParser, start_help: str) -> None:
-    p.add_argument("--controller", default="lqr", help="trim, lqr, or sac:PATH (default lqr)")
+    p.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
     p.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
     p.add_argument("--start", type=_start, metavar="X,Y,Z", help=start_help)
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
@@ -310,7 +343,9 @@ def build_parser() -> argparse.ArgumentParser:
         "error, overshoot, control effort, chatter and return. Prints a table; --json writes the document.",
     )
     ev.add_argument(
-        "--controller", default="lqr", help="trim, lqr, or sac:PATH to a policy file (default lqr)"
+        "--controller",
+        default="lqr",
+        help="trim, lqr, sac:PATH to a policy file or onnx:PATH to an exported one (default lqr)",
     )
     ev.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
     ev.add_argument("--seed", type=int, default=0, help="base seed for wind and upsets (default 0)")
@@ -326,6 +361,23 @@ def build_parser() -> argparse.ArgumentParser:
         "environment (same flights and figures, about 10x slower)",
     )
     ev.set_defaults(func=_cmd_eval)
+
+    ex = sub.add_parser(
+        "export",
+        help="export a SAC policy to ONNX",
+        description="Write the deterministic actor of a policy file as ONNX: input 'observation', the raw flat "
+        "observation (N, obs_dim) float32 in SI units (the scaling is in the graph), output 'action' (N, a) in "
+        "[-1, 1]; the metadata names the task, action mode and observation entries. The export is checked "
+        "against torch before it is written. Fly it with heli eval --controller onnx:FILE.onnx.",
+    )
+    ex.add_argument("--controller", required=True, metavar="sac:PATH", help="the policy file to export")
+    ex.add_argument("--out", required=True, metavar="FILE.onnx", help="ONNX file to write")
+    ex.add_argument(
+        "--bench",
+        action="store_true",
+        help="then time one step (batch 1, one core) in onnxruntime beside torch: medians of interleaved rounds",
+    )
+    ex.set_defaults(func=_cmd_export)
 
     tr = sub.add_parser(
         "train",

@@ -1,6 +1,6 @@
 """Controllers for the `helicopter` domain: one call, a dm_env TimeStep in, an action out.
 
-`make_controller("trim" | "lqr" | "sac:PATH", env)` builds one for a given environment (its task's action
+`make_controller("trim" | "lqr" | "sac:PATH" | "onnx:PATH", env)` builds one for a given environment (its task's action
 mode and spans decide how physical controls become actions). Every controller also has
 `act(observation)`, which takes one observation dict or a batch of them along leading axes (the batched
 environment's), so the 27 starts of an evaluation can fly as one batch.
@@ -114,11 +114,11 @@ class LQRController:
 
 
 def make_controller(spec: str, env) -> Controller:
-    """A controller from its command-line name: "trim", "lqr" or "sac:PATH".
+    """A controller from its command-line name: "trim", "lqr", "sac:PATH" or "onnx:PATH" (`heli export`).
 
     Raises:
         ValueError: for an unknown name, or a controller that does not fit the environment's action mode.
-        agents.policy.CheckpointError: for a missing or unreadable SAC checkpoint.
+        agents.policy.CheckpointError: for a missing or unreadable SAC checkpoint or ONNX policy.
     """
     definition = task_definition(env)
     if spec == "trim":
@@ -136,4 +136,8 @@ def make_controller(spec: str, env) -> Controller:
         from agents.policy import load_policy
 
         return load_policy(spec[4:], env)
-    raise ValueError(f"unknown controller {spec!r}; choose trim, lqr or sac:PATH")
+    if spec.startswith("onnx:"):
+        from agents.onnx_policy import load_onnx_policy
+
+        return load_onnx_policy(spec[5:], env)
+    raise ValueError(f"unknown controller {spec!r}; choose trim, lqr, sac:PATH or onnx:PATH")

@@ -1,0 +1,200 @@
+"""`heli export`: a SAC policy file to ONNX (the graph and metadata of agents/onnx_policy.py), and the
+inference benchmark of the exported policy beside torch's.
+
+The exporter is torch.onnx.export's torch.export-based one (needs onnxscript); the written file passes
+onnx.checker and is verified against torch before it is written.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import os
+import statistics
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from agents.bench import _rate
+from agents.io import write_atomic
+from agents.onnx_policy import INPUT_NAME, ONNX_FORMAT, OUTPUT_NAME, load_onnx_policy
+from agents.policy import CheckpointError, SACPolicy, load_policy, read_checkpoint
+from heli_mj import rules
+
+VERIFY_OBSERVATIONS = 1000
+"""Random observations on which an export is checked against torch before it is written."""
+VERIFY_TOLERANCE = 1e-5
+"""Largest |onnxruntime - torch| action difference an export may show (actions are in [-1, 1])."""
+
+
+class DeterministicActor(torch.nn.Module):
+    """The policy's action from the raw flat observation: tanh(loc) of net(observation / scale)."""
+
+    def __init__(self, net: torch.nn.Module, scale: np.ndarray):
+        super().__init__()
+        self.net = net
+        # float32 multiply by 1 / scale, as in training (TorchRL's ObservationNorm)
+        self.register_buffer("inverse_scale", torch.as_tensor(1.0 / np.asarray(scale), dtype=torch.float32))
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        out = self.net(observation * self.inverse_scale)
+        return torch.tanh(out[..., : out.shape[-1] // 2])
+
+
+def observation_sizes(keys: list[str]) -> list[int]:
+    """The size of each observation entry in `keys` (heli_mj.rules)."""
+    sizes = {**rules.OBSERVATION_SIZES, **rules.REFERENCE_OBSERVATION_SIZES}
+    return [sizes[k] for k in keys]
+
+
+def sample_observations(policy: SACPolicy, n: int, seed: int = 0) -> dict[str, np.ndarray]:
+    """n random observation dicts (entries (n, k)) around realistic magnitudes: each element normal with
+    the policy's observation scale as sigma (its typical magnitude in flight, agents.sac.OBS_SCALE)."""
+    rng = np.random.default_rng(seed)
+    sigma = np.asarray(policy.scale, dtype=float)
+    flat = rng.standard_normal((n, sigma.size)) * sigma
+    bounds = np.cumsum([0, *observation_sizes(policy.keys)])
+    return {k: flat[:, a:b] for k, a, b in zip(policy.keys, bounds[:-1], bounds[1:], strict=True)}
+
+
+def export_onnx(policy_path: str | Path, out_path: str | Path) -> dict:
+    """Export the deterministic actor of a policy file to ONNX, written atomically.
+
+    Returns:
+        {"path", "parameters", "bytes", "max_abs_error" (onnxruntime vs torch on VERIFY_OBSERVATIONS
+        random observations), "observations"}.
+
+    Raises:
+        CheckpointError: missing, corrupt or not a policy file.
+        OSError: out_path cannot be written.
+        RuntimeError: the export does not reproduce torch's actions to VERIFY_TOLERANCE.
+    """
+    import onnx
+
+    policy = load_policy(policy_path)
+    config = read_checkpoint(policy_path)["config"]
+    sizes = observation_sizes(policy.keys)
+    if sum(sizes) != int(config["obs_dim"]):
+        raise CheckpointError(f"{policy_path}: observation keys {policy.keys} do not add up to obs_dim")
+    actor = DeterministicActor(policy.net, policy.scale).eval()
+    example = torch.zeros(2, sum(sizes))  # batch 2: a batch of 1 would be specialised, not kept dynamic
+    with _quiet_exporter():
+        program = torch.onnx.export(
+            actor,
+            (example,),
+            input_names=[INPUT_NAME],
+            output_names=[OUTPUT_NAME],
+            dynamic_shapes=({0: torch.export.Dim("batch")},),
+            dynamo=True,
+            verbose=False,
+        )
+    model = program.model_proto
+    model.doc_string = (
+        f"heli-mj deterministic SAC actor from {policy_path}: raw flat observation (N, {sum(sizes)}) "
+        f"float32 -> action (N, {config['action_dim']}) in [-1, 1]"
+    )
+    props = {p.key: p.value for p in model.metadata_props}
+    props.update({
+        "heli_mj.format": ONNX_FORMAT,
+        "heli_mj.task": str(config.get("task")),
+        "heli_mj.action_mode": str(config.get("action_mode")),
+        "heli_mj.action_size": str(int(config["action_dim"])),
+        "heli_mj.observation_keys": json.dumps(policy.keys),
+        "heli_mj.observation_sizes": json.dumps(sizes),
+        "heli_mj.observation_scale": json.dumps([float(s) for s in policy.scale]),
+        "heli_mj.source": str(policy_path),
+    })  # fmt: skip
+    onnx.helper.set_model_props(model, props)
+    onnx.checker.check_model(model, full_check=True)
+    data = model.SerializeToString()
+    error = _verify(policy, data)
+    if not error <= VERIFY_TOLERANCE:
+        raise RuntimeError(f"the ONNX export differs from torch by {error:.1e} (> {VERIFY_TOLERANCE:.0e})")
+    write_atomic(out_path, data)
+    parameters = sum(p.numel() for p in policy.net.parameters())
+    return {"path": str(out_path), "parameters": parameters, "bytes": len(data),
+            "max_abs_error": error, "observations": VERIFY_OBSERVATIONS}  # fmt: skip
+
+
+@contextlib.contextmanager
+def _quiet_exporter():
+    """Silence the exporter's notes that do not concern a user (torchvision missing, deprecations)."""
+    logger = logging.getLogger("torch.onnx")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", (FutureWarning, DeprecationWarning, UserWarning))
+            yield
+    finally:
+        logger.setLevel(level)
+
+
+def _verify(policy: SACPolicy, data: bytes) -> float:
+    """max |onnxruntime - torch| over VERIFY_OBSERVATIONS random observations of a serialized export."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "policy.onnx"
+        path.write_bytes(data)
+        exported = load_onnx_policy(path)
+        observations = sample_observations(policy, VERIFY_OBSERVATIONS)
+        return float(np.max(np.abs(exported.act(observations) - policy.act(observations))))
+
+
+def bench_inference(policy_path: str | Path, onnx_path: str | Path, rounds: int = 7,
+                    min_time_s: float = 0.3, pin_core: bool = True) -> dict:  # fmt: skip
+    """Median time per step [us] of one observation (batch 1) in onnxruntime and in torch, on one thread.
+
+    Each round times every candidate for at least min_time_s, candidates interleaved; the medians over
+    rounds are reported. "network" is the bare model call on a ready (1, obs_dim) float32 array/tensor;
+    "act" is the controller's whole step from an observation dict (flattening included). With pin_core the
+    process runs on one core.
+    """
+    if pin_core and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        policy = load_policy(policy_path)
+        exported = load_onnx_policy(onnx_path)
+        actor = DeterministicActor(policy.net, policy.scale).eval()
+        one = {k: v[0] for k, v in sample_observations(policy, 1).items()}
+        flat = np.concatenate([one[k] for k in policy.keys])[None].astype(np.float32)
+        flat_t = torch.as_tensor(flat)
+        session = exported.session
+
+        def torch_network() -> None:
+            with torch.no_grad():
+                actor(flat_t)
+
+        candidates = {
+            "onnxruntime_network_us": lambda: session.run([OUTPUT_NAME], {INPUT_NAME: flat}),
+            "torch_network_us": torch_network,
+            "onnxruntime_act_us": lambda: exported.act(one),
+            "torch_act_us": lambda: policy.act(one),
+        }
+        samples: dict[str, list[float]] = {k: [] for k in candidates}
+        for _ in range(rounds):
+            for key, fn in candidates.items():
+                samples[key].append(1e6 / _rate(_counted(fn), min_time_s))
+    finally:
+        torch.set_num_threads(threads)
+    doc = {k: statistics.median(v) for k, v in samples.items()}
+    doc["torch_over_onnxruntime_network"] = doc["torch_network_us"] / doc["onnxruntime_network_us"]
+    doc["rounds"] = rounds
+    doc["samples"] = samples
+    return doc
+
+
+def _counted(fn):
+    """fn as agents.bench._rate wants it: one call, returning 1."""
+
+    def call() -> int:
+        fn()
+        return 1
+
+    return call

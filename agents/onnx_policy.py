@@ -1,0 +1,129 @@
+"""An exported SAC policy flown through onnxruntime: the controller behind `onnx:PATH`.
+
+An ONNX policy file (written by `heli export`, agents/export.py) holds one graph:
+    input  "observation" (N, obs_dim) float32: the raw flat observation, its entries concatenated in the
+           order of the metadata's observation_keys, in SI units (m, m/s, rad/s, rad) as the environment
+           gives them; the graph divides by the policy's observation scale itself;
+    output "action" (N, action_size) float32 in [-1, 1]: tanh(loc), the deterministic SAC action.
+Its metadata_props (string -> string; lists as JSON) say what it fits, so a loader can check an
+environment before flying: see METADATA_KEYS.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from agents.policy import CheckpointError, flatten_observation
+
+ONNX_FORMAT = "heli-mj-onnx/1"
+INPUT_NAME = "observation"
+OUTPUT_NAME = "action"
+METADATA_KEYS = {
+    "heli_mj.format": f"file format, {ONNX_FORMAT!r}",
+    "heli_mj.task": "task the policy was trained on (e.g. 'hover')",
+    "heli_mj.action_mode": "'direct' or 'gains'",
+    "heli_mj.action_size": "actions per helicopter (4 direct, 12 gains)",
+    "heli_mj.observation_keys": "JSON list: observation entries, in input order",
+    "heli_mj.observation_sizes": "JSON list: the size of each entry",
+    "heli_mj.observation_scale": "JSON list: per-element divisor applied inside the graph",
+    "heli_mj.source": "the policy file it was exported from",
+}
+"""Every metadata_props key of an exported policy and what it holds."""
+
+
+@dataclass
+class OnnxPolicy:
+    """A deterministic SAC actor in onnxruntime for a `helicopter` environment: TimeStep in, action out.
+
+    The same interface as agents.policy.SACPolicy."""
+
+    session: object  # onnxruntime.InferenceSession
+    keys: list[str]
+    metadata: dict[str, str]
+    name: str = "onnx"
+
+    def __call__(self, time_step) -> np.ndarray:
+        return self.act(time_step.observation)
+
+    def act(self, observation: dict) -> np.ndarray:
+        """The action in [-1, 1], float64, for one observation dict (-> (a,)) or a batch along leading
+        axes (entries (..., k) -> (..., a))."""
+        flat = flatten_observation(observation, self.keys, 1.0).astype(np.float32)
+        lead = flat.shape[:-1]
+        (action,) = self.session.run([OUTPUT_NAME], {INPUT_NAME: flat.reshape(-1, flat.shape[-1])})
+        return action.reshape(*lead, action.shape[-1]).astype(float)
+
+
+def make_session(path: str | Path):
+    """An onnxruntime session on one CPU thread (a flight computer's core; also the fastest for this
+    small a network).
+
+    Raises:
+        CheckpointError: missing, corrupt, or not an ONNX model.
+    """
+    import onnxruntime as ort
+
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"no ONNX policy at {path}")
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = 1
+    options.inter_op_num_threads = 1
+    options.log_severity_level = 3  # errors only
+    try:
+        return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+    except Exception as e:
+        raise CheckpointError(
+            f"cannot read ONNX policy {path}: corrupt, truncated or not an ONNX model ({type(e).__name__})"
+        ) from None
+
+
+def load_onnx_policy(path: str | Path, env=None) -> OnnxPolicy:
+    """Load an exported policy; check it fits env's actions and observations if env is given.
+
+    Raises:
+        CheckpointError: missing, corrupt, or not a heli-mj ONNX policy, or one for another environment.
+    """
+    session = make_session(path)
+    meta = dict(session.get_modelmeta().custom_metadata_map)
+    if meta.get("heli_mj.format") != ONNX_FORMAT:
+        raise CheckpointError(f"{path} is not a heli-mj ONNX policy (expected format {ONNX_FORMAT})")
+    try:
+        keys = list(json.loads(meta["heli_mj.observation_keys"]))
+        sizes = [int(n) for n in json.loads(meta["heli_mj.observation_sizes"])]
+        action_size = int(meta["heli_mj.action_size"])
+    except (KeyError, ValueError, TypeError) as e:
+        raise CheckpointError(f"{path}: unreadable heli-mj metadata ({type(e).__name__}: {e})") from None
+    inputs, outputs = session.get_inputs(), session.get_outputs()
+    if (
+        [i.name for i in inputs] != [INPUT_NAME]
+        or [o.name for o in outputs] != [OUTPUT_NAME]
+        or inputs[0].shape[-1] != sum(sizes)
+        or outputs[0].shape[-1] != action_size
+        or len(keys) != len(sizes)
+    ):
+        raise CheckpointError(f"{path}: graph inputs/outputs do not match its heli-mj metadata")
+    policy = OnnxPolicy(session, keys, meta, name=f"onnx:{path}")
+    if env is not None:
+        from agents.controllers import task_definition
+
+        definition = task_definition(env)
+        if definition.action_size != action_size:
+            raise CheckpointError(
+                f"{path} was exported for {action_size} actions ({meta.get('heli_mj.action_mode')}), "
+                f"this environment has {definition.action_size}"
+            )
+        available = definition.observation_sizes
+        missing = [k for k in keys if k not in available]
+        if missing:
+            raise CheckpointError(f"{path} needs observations {missing} that task {definition.name!r} lacks")
+        wrong = [k for k, n in zip(keys, sizes, strict=True) if available[k] != n]
+        if wrong:
+            raise CheckpointError(
+                f"{path}: observation sizes of {wrong} differ from task {definition.name!r}'s"
+            )
+    return policy
