@@ -92,6 +92,7 @@ def export_onnx(policy_path: str | Path, out_path: str | Path) -> dict:
             verbose=False,
         )
     model = program.model_proto
+    _strip_exporter_notes(model)
     model.doc_string = (
         f"heli-mj deterministic SAC actor from {policy_path}: raw flat observation (N, {sum(sizes)}) "
         f"float32 -> action (N, {config['action_dim']}) in [-1, 1]"
@@ -131,6 +132,13 @@ def _quiet_exporter():
             yield
     finally:
         logger.setLevel(level)
+
+
+def _strip_exporter_notes(model) -> None:
+    """Drop the exporter's per-node debugging metadata (source paths, FX nodes): not part of the policy."""
+    graph = model.graph
+    for item in (*graph.node, *graph.input, *graph.output, *graph.value_info, *graph.initializer):
+        del item.metadata_props[:]
 
 
 def _verify(policy: SACPolicy, data: bytes) -> float:
