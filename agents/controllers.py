@@ -1,6 +1,6 @@
 """Controllers for the `helicopter` domain: one call, a dm_env TimeStep in, an action out.
 
-`make_controller("trim" | "lqr" | "sac:PATH" | "onnx:PATH", env)` builds one for a given environment (its task's action
+`make_controller("trim" | "lqr" | "sac:PATH", env)` builds one for a given environment (its task's action
 mode and spans decide how physical controls become actions). Every controller also has
 `act(observation)`, which takes one observation dict or a batch of them along leading axes (the batched
 environment's), so the 27 starts of an evaluation can fly as one batch.
