@@ -99,11 +99,11 @@ class LQRController:
 
 
 def make_controller(spec: str, env) -> Controller:
-    """A controller from its command-line name: "trim", "lqr" or "sac:PATH".
+    """A controller from its command-line name: "trim", "lqr", "sac:PATH" or "onnx:PATH" (`heli export`).
 
     Raises:
         ValueError: for an unknown name, or a controller that does not fit the environment's action mode.
-        agents.policy.CheckpointError: for a missing or unreadable SAC checkpoint.
+        agents.policy.CheckpointError: for a missing or unreadable SAC checkpoint or ONNX policy.
     """
     definition = task_definition(env)
     if spec == "trim":
@@ -121,4 +121,8 @@ def make_controller(spec: str, env) -> Controller:
         from agents.policy import load_policy
 
         return load_policy(spec[4:], env)
-    raise ValueError(f"unknown controller {spec!r}; choose trim, lqr or sac:PATH")
+    if spec.startswith("onnx:"):
+        from agents.onnx_policy import load_onnx_policy
+
+        return load_onnx_policy(spec[5:], env)
+    raise ValueError(f"unknown controller {spec!r}; choose trim, lqr, sac:PATH or onnx:PATH")
