@@ -77,6 +77,26 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_robust(args: argparse.Namespace) -> int:
+    from agents.io import write_json
+    from agents.policy import CheckpointError
+    from agents.robust import format_robust, robust
+
+    try:
+        doc = robust(
+            args.controller, count=args.count, seed=args.seed, spread=args.spread, factors=args.factors
+        )
+    except CheckpointError as e:
+        raise UserError(str(e)) from None
+    except ValueError as e:
+        raise UserError(str(e).splitlines()[0]) from None
+    print(format_robust(doc))
+    if args.json:
+        write_json(args.json, doc)
+        print(f"wrote {args.json}")
+    return 0
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     from agents.export import bench_inference, export_onnx
     from agents.policy import CheckpointError
@@ -361,6 +381,31 @@ def build_parser() -> argparse.ArgumentParser:
         "environment (same flights and figures, about 10x slower)",
     )
     ev.set_defaults(func=_cmd_eval)
+
+    rob = sub.add_parser(
+        "robust",
+        help="the robustness benchmark: N airframes x 27 starts with servos, sensors and gusty wind",
+        description="Fly COUNT airframes, each drawn within +-SPREAD of nominal (mass, inertia, lift slopes, rotor "
+        "speed, flapping time constant, hub stiffness, drag areas, blade pitch offsets), from the 27 starts of "
+        "hover, with servo actuators (lag, rate limit, one step of delay), typical sensors (GNSS/IMU noise, one "
+        "step of delay) and gusty weather (steady 0-5 m/s plus light Dryden turbulence), all as one batched "
+        "environment. The defaults are the published benchmark (README 'Robustness'). --factors flies one factor "
+        "alone.",
+    )
+    rob.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
+    rob.add_argument("--count", type=int, default=20, help="airframes (default 20)")
+    rob.add_argument("--seed", type=int, default=0, help="seed of the airframes, wind and noise (default 0)")
+    rob.add_argument(
+        "--spread", type=float, default=0.2, help="airframe spread, fraction of nominal (default 0.2)"
+    )
+    rob.add_argument(
+        "--factors",
+        default="all",
+        choices=["all", "actuators", "sensors", "airframes", "weather"],
+        help="which models are on (default all)",
+    )
+    rob.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    rob.set_defaults(func=_cmd_robust)
 
     ex = sub.add_parser(
         "export",

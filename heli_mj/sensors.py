@@ -12,7 +12,8 @@ The `typical` preset, per entry (one sigma for each component):
 - angular_velocity 0.01 rad/s: MEMS gyro noise after the flight computer's filtering;
 - euler 0.01 rad (0.6 deg): an IMU attitude filter (EKF/complementary) in hover;
 - flapping 0.005 rad: flapping is not measured on most helicopters; this stands for an estimate of it;
-- delay 1 control step (30 ms): sensor fusion and the flight computer's frame.
+- delay 1 control step (30 ms): the loop's one frame of latency (sensor fusion, flight computer, servo
+  frame), counted here once (`heli_mj.actuators`' servo preset adds none).
 The controls (the flight computer knows what it commanded) and the `track` reference are exact.
 """
 

@@ -56,7 +56,9 @@ def test_servo_rate_limit_caps_the_slew():
     physics.set_controls(u_trim, immediate=True)
     physics.set_controls(u_trim + 0.1)
     physics.step(10)  # 30 ms
-    np.testing.assert_allclose(physics.controls() - u_trim, np.minimum(0.1, np.array([1.0, 2.0, 2.0, 4.0]) * 0.03))
+    np.testing.assert_allclose(
+        physics.controls() - u_trim, np.minimum(0.1, np.array([1.0, 2.0, 2.0, 4.0]) * 0.03)
+    )
 
 
 @pytest.mark.parametrize("delay", [0, 1, 3])
@@ -97,9 +99,14 @@ def test_sensor_noise_has_its_sigma_and_leaves_the_state_untouched():
 
 
 def test_sensor_delay_shows_the_measurement_k_steps_late():
-    delayed = heli_mj.load("hover", task_kwargs={"start": (1.0, 0.0, 0.0), "sensors": SensorModel(sigma={}, delay_steps=2)})
+    delayed = heli_mj.load(
+        "hover", task_kwargs={"start": (1.0, 0.0, 0.0), "sensors": SensorModel(sigma={}, delay_steps=2)}
+    )
     clean = heli_mj.load("hover", task_kwargs={"start": (1.0, 0.0, 0.0)})
-    seen, truth = [delayed.reset().observation["position_error"]], [clean.reset().observation["position_error"]]
+    seen, truth = (
+        [delayed.reset().observation["position_error"]],
+        [clean.reset().observation["position_error"]],
+    )
     for a in np.random.default_rng(2).uniform(-0.3, 0.3, (10, 4)):
         seen.append(delayed.step(a).observation["position_error"])
         truth.append(clean.step(a).observation["position_error"])
