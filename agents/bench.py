@@ -91,6 +91,7 @@ def bench_sim(repeats: int = 5, min_time_s: float = 0.5, pin_core: bool = True) 
     env_rate = doc.get("env_control_steps_per_s", doc["host_control_steps_per_s"])
     doc["env_over_rk45_per_control_step"] = env_rate / doc["rk45_reference_control_steps_per_s"]
     doc["physics_steps_per_control_step"] = substeps
+    doc.update(spread_report(results))
     doc["repeats"] = repeats
     doc["samples"] = results
     return doc
@@ -189,13 +190,44 @@ def _plain_sac_update(obs_dim: int, act_dim: int, cfg, batch_size: int):
     return update
 
 
-def bench_train(repeats: int = 5, min_time_s: float = 2.0, compile_update: bool = False) -> dict:
+BUSY_SPREAD = 1.5
+"""A figure whose rounds range (max / min) wider than this was measured on a busy machine."""
+
+
+def spread_report(samples: dict[str, list[float]]) -> dict:
+    """Per figure the (min, max) of its rounds and max / min, and a warning where that exceeds BUSY_SPREAD."""
+    doc: dict = {}
+    busy = []
+    for key, values in samples.items():
+        lo, hi = min(values), max(values)
+        ratio = hi / lo if lo > 0 else float("inf")
+        doc[f"{key}_range"] = [lo, hi]
+        doc[f"{key}_spread"] = ratio
+        if ratio > BUSY_SPREAD:
+            busy.append(f"{key} rounds range {lo:,.0f}-{hi:,.0f} ({ratio:.1f}x)")
+    if busy:
+        doc["warning"] = (
+            "the machine was too busy to trust these figures: "
+            + "; ".join(busy)
+            + " (rerun with nothing else running)"
+        )
+    return doc
+
+
+def bench_train(
+    repeats: int = 5, min_time_s: float = 2.0, compile_update: bool = False, threads: int = 1
+) -> dict:
     """SAC updates per second: TorchRL's SACLoss update (as `heli train` runs it) beside plain PyTorch.
 
-    Same networks (the `fast` preset's), batch and Adam; medians of interleaved rounds.
+    Same networks (the `fast` preset's), batch and Adam, `threads` torch threads (the training default);
+    medians of interleaved rounds, with each figure's range and a warning when the rounds disagree by more
+    than BUSY_SPREAD.
     """
     import torch
 
+    from agents.sac import set_threads
+
+    set_threads(threads)
     from agents.sac import (
         make_agent,
         make_environment,
@@ -232,6 +264,7 @@ def bench_train(repeats: int = 5, min_time_s: float = 2.0, compile_update: bool 
         samples["plain_torch_updates_per_s"].append(_rate(plain_update, min_time_s))
     doc: dict = {k: statistics.median(v) for k, v in samples.items()}
     doc["ratio"] = doc["torchrl_updates_per_s"] / doc["plain_torch_updates_per_s"]
+    doc.update(spread_report(samples))
     doc.update(
         batch_size=cfg.batch_size,
         actor_hidden=list(cfg.actor_hidden),

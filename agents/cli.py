@@ -30,12 +30,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from agents.bench_collect import bench_collection
 
         doc = bench_train(
-            repeats=args.repeats, min_time_s=max(args.min_time, 1.0), compile_update=args.compile
-        )
+            repeats=args.repeats, min_time_s=max(args.min_time, 1.0), compile_update=args.compile,
+            threads=args.threads,
+        )  # fmt: skip
         doc.update(bench_collection(repeats=min(args.repeats, 3)))
     for key, value in doc.items():
-        if key != "samples":
+        if key not in ("samples", "warning"):
             print(f"{key:>38}: {value:,.2f}" if isinstance(value, float) else f"{key:>38}: {value}")
+    if "warning" in doc:
+        print(f"WARNING: {doc['warning']}", file=sys.stderr)
     if args.json:
         write_json(args.json, doc)
         print(f"wrote {args.json}")
@@ -350,6 +353,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("what", choices=["sim", "train"], help="what to benchmark")
     bench.add_argument("--compile", action="store_true", help="train: torch.compile the TorchRL update")
+    bench.add_argument(
+        "--threads", type=int, default=1, help="train: torch threads (default 1, as heli train)"
+    )
     bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     bench.add_argument("--repeats", type=int, default=5, help="interleaved rounds (default 5)")
     bench.add_argument("--min-time", type=float, default=0.5, help="seconds per measurement (default 0.5)")
@@ -486,7 +492,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="stop at the first 27/27 evaluation")  # fmt: skip
     tr.add_argument("--logger", choices=["csv", "tensorboard"], help="TorchRL logger backend (default csv)")
     tr.add_argument("--compile", action="store_const", const=True, help="torch.compile the SAC update")
-    tr.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
+    tr.add_argument(
+        "--threads",
+        type=int,
+        help="torch intra-op threads (default 1, which never collapses on a busy machine; 0: one per core)",
+    )
     tr.set_defaults(func=_cmd_train)
 
     rec = sub.add_parser(

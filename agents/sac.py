@@ -81,7 +81,7 @@ class TrainConfig:
     stop_on_success: bool = False  # stop once an evaluation reaches 27/27
     logger: str = "csv"  # "csv" or "tensorboard"
     compile: bool = False  # torch.compile the update
-    threads: int = 0  # torch threads (0: torch's default)
+    threads: int = 1  # torch intra-op threads (0: torch's default, one per core); inter-op threads are 1
     workers: int = 1  # environment processes collecting frames (TorchRL MultiSyncCollector when > 1)
     envs: int = 1  # helicopters per environment: > 1 flies them as one batched env (agents.torchrl_env)
     extra: dict = field(default_factory=dict)
@@ -133,6 +133,19 @@ PRESETS = {
         eval_every=5_000,
     ),
 }
+
+
+def set_threads(threads: int) -> None:
+    """The threading policy of training (README "Threads"): `threads` intra-op threads (0: torch's default)
+    and one inter-op thread. One thread is the default because it never collapses: with two threads on a
+    2-core machine, one other busy process makes torch's threads wait for each other (measured: a SAC update
+    7-69/s with 2 threads against about 550/s with 1)."""
+    if threads:
+        torch.set_num_threads(threads)
+    try:
+        torch.set_num_interop_threads(1)
+    except RuntimeError:  # already set, or inter-op work has started in this process: keep it
+        pass
 
 
 def preset_config(preset: str, **overrides) -> TrainConfig:

@@ -35,6 +35,7 @@ from agents.sac import (
     make_update,
     observation_keys,
     observation_scale,
+    set_threads,
     thesis_alpha,
 )
 
@@ -137,8 +138,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "config.json", cfg.to_json())
-    if cfg.threads:
-        torch.set_num_threads(cfg.threads)
+    set_threads(cfg.threads)
     torch.manual_seed(cfg.seed)  # networks and exploration; the environments are seeded by set_seed
 
     # Environment, agent, loss, optimiser, replay buffer.

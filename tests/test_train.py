@@ -160,3 +160,20 @@ def test_train_collects_from_the_batched_environment(tmp_path):
         "eval", "--controller", f"sac:{out / 'policy_last.pt'}", "--task", "recover", "--duration", "0.3"
     )
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_bench_spread_report_warns_when_rounds_disagree():
+    from agents.bench import BUSY_SPREAD, spread_report
+
+    calm = spread_report({"updates_per_s": [100.0, 110.0, 105.0]})
+    assert "warning" not in calm and calm["updates_per_s_spread"] == pytest.approx(1.1)
+    busy = spread_report({"updates_per_s": [1.0, 144.0], "other": [10.0, 10.5]})
+    assert busy["updates_per_s_spread"] == 144.0 > BUSY_SPREAD
+    assert "too busy" in busy["warning"] and "updates_per_s" in busy["warning"] and "other" not in busy["warning"]
+
+
+def test_training_defaults_to_one_torch_thread():
+    assert preset_config("fast").threads == 1
+    code = "import torch; from agents.sac import set_threads; set_threads(1); print(torch.get_num_threads(), torch.get_num_interop_threads())"
+    out = subprocess.run([HELI.replace("heli", "python"), "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["1", "1"]
