@@ -441,7 +441,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--resume DIR continues.",
     )
     tr.add_argument(
-        "--preset", default="fast", choices=["fast", "paper"], help="base configuration (default fast)"
+        "--preset", default="fast", choices=["fast", "paper", "quick", "robust"], help="base configuration (default fast)"
     )
     tr.add_argument("--task", help="helicopter task to train on (default hover)")
     tr.add_argument("--action-mode", dest="action_mode", choices=["direct", "gains"], help="action mode")
@@ -553,7 +553,7 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--trials", type=int, default=10, help="trials this worker runs (default 10)")
     tu.add_argument("--frames", type=int, default=60_000, help="frames per trial (default 60000)")
     tu.add_argument("--eval-every", type=int, help="frames between evaluations in a trial (default 5000)")
-    tu.add_argument("--preset", default="fast", choices=["fast", "paper"], help="base configuration")
+    tu.add_argument("--preset", default="fast", choices=["fast", "paper", "quick", "robust"], help="base configuration")
     tu.add_argument("--task", default="hover", help="task to train on (default hover)")
     tu.add_argument("--fixed", action="append", metavar="FIELD=VALUE",
                     help="fix a heli train option instead of searching it, e.g. --fixed batch_size=256")  # fmt: skip

@@ -84,6 +84,7 @@ class TrainConfig:
     threads: int = 1  # torch intra-op threads (0: torch's default, one per core); inter-op threads are 1
     workers: int = 1  # environment processes collecting frames (TorchRL MultiSyncCollector when > 1)
     envs: int = 1  # helicopters per environment: > 1 flies them as one batched env (agents.torchrl_env)
+    task_options: dict = field(default_factory=dict)  # training env task kwargs (actuators, sensors, ...)
     extra: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
@@ -133,6 +134,12 @@ PRESETS = {
         eval_every=5_000,
     ),
 }
+PRESETS["quick"] = dict(PRESETS["fast"], envs=16, frames_per_batch=256, eval_every=4_096, stop_on_success=True)
+"""A hover in a minute (README "Training"): `fast` collecting from 16 batched helicopters, a cheap batched
+evaluation every 4,096 frames, stopping at the first 27/27."""
+ROBUST_TASK_OPTIONS = {"actuators": "servo", "sensors": "typical", "airframe": 0.2, "wind": "gusty"}
+"""The robustness benchmark's models (`heli robust`), randomised in training by the `robust` preset."""
+PRESETS["robust"] = dict(PRESETS["fast"], envs=16, frames_per_batch=256, task_options=ROBUST_TASK_OPTIONS, frames=150_000, eval_every=8_192)
 
 
 def set_threads(threads: int) -> None:
@@ -169,10 +176,12 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
         from agents.torchrl_env import BatchedHelicopterEnv
 
         base = BatchedHelicopterEnv(
-            cfg.task, seeds=seed, n=cfg.envs, action_mode=cfg.action_mode, reward=cfg.reward
+            cfg.task, seeds=seed, n=cfg.envs, action_mode=cfg.action_mode, reward=cfg.reward, **cfg.task_options
         )
     else:
-        base = DMControlEnv("helicopter", cfg.task, action_mode=cfg.action_mode, reward=cfg.reward)
+        base = DMControlEnv(
+            "helicopter", cfg.task, action_mode=cfg.action_mode, reward=cfg.reward, **cfg.task_options
+        )
     keys = observation_keys(base)
     sizes = [base.observation_spec[k].shape[-1] for k in keys]
     inv_scale = torch.cat([torch.full((n,), 1.0 / OBS_SCALE[k]) for k, n in zip(keys, sizes, strict=True)])
