@@ -11,7 +11,7 @@
   </visual>
 
   <asset>
-    <texture type="skybox" builtin="gradient" rgb1="0.55 0.72 0.9" rgb2="0.95 0.97 1" width="512" height="3072"/>
+    <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.55 0.72 0.9" rgb2="0.95 0.97 1" width="512" height="3072"/>
     <texture type="2d" name="groundplane" builtin="checker" mark="edge" rgb1="0.35 0.5 0.3" rgb2="0.3 0.45 0.25"
       markrgb="0.8 0.8 0.8" width="300" height="300"/>
     <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="5 5" reflectance="0"/>
