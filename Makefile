@@ -2,8 +2,6 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-export MUJOCO_GL ?= egl
-export PYOPENGL_PLATFORM ?= egl
 
 .PHONY: setup demo test lint bench clean
 

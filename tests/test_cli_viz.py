@@ -10,12 +10,10 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from tests.test_eval import run_heli
-
 RERUN = str(Path(sys.executable).with_name("rerun"))
 
 
-def test_record_one_start(tmp_path):
+def test_record_one_start(tmp_path, run_heli):
     out = tmp_path / "f.rrd"
     r = run_heli("record", "--controller", "lqr", "--start", "0,0,1", "--duration", "0.6", "--out", str(out))
     assert r.returncode == 0, r.stderr[-2000:]
@@ -24,7 +22,7 @@ def test_record_one_start(tmp_path):
     assert check.returncode == 0, check.stderr
 
 
-def test_render_one_start(tmp_path):
+def test_render_one_start(tmp_path, run_heli):
     out = tmp_path / "f.mp4"
     r = run_heli("render", "--start", "1,0,0", "--duration", "0.3", "--width", "320", "--height", "240",
                  "--out", str(out))  # fmt: skip
@@ -34,7 +32,7 @@ def test_render_one_start(tmp_path):
     assert frames.std() > 5
 
 
-def test_plot_flight_and_training_curve(tmp_path):
+def test_plot_flight_and_training_curve(tmp_path, run_heli):
     r = run_heli("plot", "--duration", "1", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr[-2000:]
     for name in ("states.png", "controls.png"):
@@ -64,7 +62,7 @@ def test_plot_flight_and_training_curve(tmp_path):
         (["record", "--out", "x.rrd", "--controller", "sac:/missing.pt"], "no checkpoint"),
     ],
 )
-def test_viz_cli_bad_input(tmp_path, args, message):
+def test_viz_cli_bad_input(tmp_path, args, message, run_heli):
     args = [str(tmp_path / a) if a.startswith("x.") else a for a in args]
     r = run_heli(*args)
     assert r.returncode == 2 and "Traceback" not in r.stderr

@@ -3,10 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,13 +13,6 @@ from agents.controllers import LQRController, make_controller
 from agents.evaluate import evaluate, format_table
 from agents.policy import CheckpointError, build_actor_net, load_policy, save_policy
 from heli_mj.flight import AERO_FIELDS, fly
-
-HELI = str(Path(sys.executable).with_name("heli"))
-
-
-def run_heli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
-    env = {**os.environ, "MUJOCO_GL": "egl", "PYOPENGL_PLATFORM": "egl"}
-    return subprocess.run([HELI, *args], capture_output=True, text=True, timeout=timeout, env=env)
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +89,7 @@ def test_sac_policy_file_round_trip(tmp_path):
         load_policy(path, gains_env)
 
 
-def test_eval_cli_writes_the_contract_json(tmp_path):
+def test_eval_cli_writes_the_contract_json(tmp_path, run_heli):
     path = tmp_path / "e.json"
     r = run_heli("eval", "--controller", "trim", "--task", "hover", "--duration", "3", "--json", str(path))
     assert r.returncode == 0, r.stderr
@@ -124,7 +113,7 @@ def test_eval_cli_writes_the_contract_json(tmp_path):
         (["--duration", "-1"], "--duration"),
     ],
 )
-def test_eval_cli_bad_input_is_one_line_no_traceback(tmp_path, args, message):
+def test_eval_cli_bad_input_is_one_line_no_traceback(tmp_path, args, message, run_heli):
     corrupt = tmp_path / "c.pt"
     corrupt.write_bytes(b"\x80\x02not a checkpoint")
     args = [a.replace("CORRUPT", str(corrupt)) for a in args]

@@ -8,7 +8,6 @@ import pytest
 
 import aero
 from heli_mj import Physics
-from tests.conftest import fly_host
 
 PERTURBED_CASES = {
     "forward_speed": ([(0, 0.5), (9, 0.3)], [0.0, 0.0, 0.0, 0.0]),
@@ -74,7 +73,7 @@ def test_hover_keyframe_is_the_trim(trim):
     assert np.max(np.abs(physics.position_ned())) < 0.01
 
 
-def test_trim_hover_holds_in_host(trim):
+def test_trim_hover_holds_in_host(trim, fly_host):
     _, xh = fly_host(*trim, 2.0)
     assert np.max(np.abs(xh - trim[0])) < 1e-3
 

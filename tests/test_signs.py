@@ -6,14 +6,13 @@ import numpy as np
 import pytest
 
 import aero
-from tests.conftest import fly_host
 
 STEP_RAD = 0.02
 DURATION_S = 1.0
 U, V, W, P, Q, R, PHI, THETA, PSI, X, Y, Z = range(12)
 
 
-def _both(trim, input_index: int) -> list[tuple[str, np.ndarray]]:
+def _both(trim, input_index: int, fly_host) -> list[tuple[str, np.ndarray]]:
     """Final state deviation from trim after a +STEP_RAD step on one input, ODE and host."""
     x, u = trim
     du = np.zeros(4)
@@ -23,27 +22,27 @@ def _both(trim, input_index: int) -> list[tuple[str, np.ndarray]]:
     return [("reference", xr[-1] - x), ("mujoco", xh - x)]
 
 
-def test_collective_climbs_and_yaws_right(trim):
-    for name, d in _both(trim, 0):
+def test_collective_climbs_and_yaws_right(trim, fly_host):
+    for name, d in _both(trim, 0, fly_host):
         assert d[W] < -0.5, name  # climbing: body w < 0
         assert d[Z] < -0.5, name  # NED z falls
         assert d[R] > 0.1 and d[PSI] > 0.05, name  # main rotor torque reaction: nose right
 
 
-def test_lateral_cyclic_rolls_right_and_drifts_right(trim):
-    for name, d in _both(trim, 1):
+def test_lateral_cyclic_rolls_right_and_drifts_right(trim, fly_host):
+    for name, d in _both(trim, 1, fly_host):
         assert d[PHI] > 0.1 and d[P] > 0.05, name
         assert d[Y] > 0.2, name
 
 
-def test_longitudinal_cyclic_pitches_up_and_drifts_back(trim):
-    for name, d in _both(trim, 2):
+def test_longitudinal_cyclic_pitches_up_and_drifts_back(trim, fly_host):
+    for name, d in _both(trim, 2, fly_host):
         assert d[THETA] > 0.1 and d[Q] > 0.05, name
         assert d[X] < -0.2, name
 
 
-def test_pedal_yaws_right(trim):
-    for name, d in _both(trim, 3):
+def test_pedal_yaws_right(trim, fly_host):
+    for name, d in _both(trim, 3, fly_host):
         assert d[R] > 0.3 and d[PSI] > 0.1, name
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import time
@@ -12,13 +11,12 @@ import pytest
 import torch
 
 from agents.sac import PRESETS, preset_config, thesis_alpha
-from tests.test_eval import HELI, run_heli
 
 TINY = ["--actor-hidden", "16,16", "--critic-hidden", "16,16", "--batch-size", "32", "--frames-per-batch", "100",
         "--init-random-frames", "200", "--utd-ratio", "0.5", "--threads", "1"]  # fmt: skip
 
 
-def test_smoke_train_then_eval(tmp_path):
+def test_smoke_train_then_eval(tmp_path, run_heli):
     out = tmp_path / "run"
     r = run_heli("train", "--frames", "600", "--eval-every", "300", "--out", str(out), *TINY)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -42,11 +40,10 @@ def test_smoke_train_then_eval(tmp_path):
     assert r.returncode == 2 and "--resume" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_interrupted_run_resumes_from_saved_counters(tmp_path):
+def test_interrupted_run_resumes_from_saved_counters(tmp_path, run_heli, heli_exe):
     out = tmp_path / "run"
-    args = [HELI, "train", "--frames", "3000", "--eval-every", "300", "--out", str(out), *TINY]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "MUJOCO_GL": "egl"})  # fmt: skip
+    args = [heli_exe, "train", "--frames", "3000", "--eval-every", "300", "--out", str(out), *TINY]
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     deadline = time.time() + 300
     while not (out / "checkpoint.pt").exists() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.2)
@@ -80,13 +77,13 @@ def test_interrupted_run_resumes_from_saved_counters(tmp_path):
         (["--actor-hidden", "12,x"], "comma-separated integers"),
     ],
 )
-def test_train_bad_input_is_one_line(args, message):
+def test_train_bad_input_is_one_line(args, message, run_heli):
     r = run_heli("train", *args)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert message in r.stderr
 
 
-def test_corrupt_checkpoint_resume_is_one_line(tmp_path):
+def test_corrupt_checkpoint_resume_is_one_line(tmp_path, run_heli):
     (tmp_path / "config.json").write_text(json.dumps(preset_config("fast").to_json()))
     (tmp_path / "checkpoint.pt").write_bytes(b"truncated")
     r = run_heli("train", "--resume", str(tmp_path))
@@ -102,7 +99,7 @@ def test_paper_preset_is_the_thesis_table():
     assert set(PRESETS) == {"fast", "paper"}
 
 
-def test_two_collection_workers(tmp_path):
+def test_two_collection_workers(tmp_path, run_heli):
     """`--workers 2`: TorchRL's MultiSyncCollector steps two environment processes."""
     out = tmp_path / "run"
     r = run_heli(
@@ -114,7 +111,7 @@ def test_two_collection_workers(tmp_path):
     assert json.loads((out / "config.json").read_text())["workers"] == 2
 
 
-def test_paper_preset_runs_with_the_thesis_temperature(tmp_path):
+def test_paper_preset_runs_with_the_thesis_temperature(tmp_path, run_heli):
     """`--preset paper`: gains actions and alpha = 3 e^(-0.009 i) set every iteration i (logged by TorchRL)."""
     out = tmp_path / "run"
     r = run_heli("train", "--preset", "paper", "--frames", "500", "--eval-every", "500", "--out", str(out),
@@ -129,7 +126,7 @@ def test_paper_preset_runs_with_the_thesis_temperature(tmp_path):
         assert float(alpha) == pytest.approx(thesis_alpha(int(frames) // 100), rel=1e-5)
 
 
-def test_resume_drops_logs_written_after_the_checkpoint(tmp_path):
+def test_resume_drops_logs_written_after_the_checkpoint(tmp_path, run_heli):
     """A run killed (not Ctrl-C) after its last checkpoint leaves log rows the resumed run must not repeat."""
     out = tmp_path / "run"
     r = run_heli("train", "--frames", "400", "--eval-every", "400", "--out", str(out), *TINY)

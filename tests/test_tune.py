@@ -2,26 +2,23 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 
 import optuna
 import pytest
 
 from agents.tune import make_storage, objective_values, parse_fixed
-from tests.test_eval import HELI, run_heli
 
 TINY = ["--fixed", "actor_hidden=16,16", "--fixed", "critic_hidden=16,16", "--fixed", "batch_size=32",
         "--fixed", "frames_per_batch=100", "--fixed", "init_random_frames=200", "--fixed", "threads=1"]  # fmt: skip
 
 
-def test_two_workers_share_one_study(tmp_path):
+def test_two_workers_share_one_study(tmp_path, heli_exe):
     storage = f"journal:{tmp_path / 'journal.log'}"
-    args = [HELI, "tune", "--study", "smoke", "--storage", storage, "--trials", "1", "--frames", "300",
+    args = [heli_exe, "tune", "--study", "smoke", "--storage", storage, "--trials", "1", "--frames", "300",
             "--eval-every", "300", "--out", str(tmp_path / "runs"), *TINY]  # fmt: skip
-    env = {**os.environ, "MUJOCO_GL": "egl"}
     workers = [subprocess.Popen([*args, "--seed", str(i)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True, env=env) for i in range(2)]  # fmt: skip
+                                text=True) for i in range(2)]  # fmt: skip
     for w in workers:
         _, err = w.communicate(timeout=600)
         assert w.returncode == 0, err[-2000:]
@@ -45,9 +42,9 @@ def test_objectives_and_fixed_parsing():
         parse_fixed(["batch_size=big"])
 
 
-def test_tune_bad_input_is_one_line(tmp_path):
+def test_tune_bad_input_is_one_line(tmp_path, run_heli, heli_exe):
     r = run_heli("tune", "--fixed", "warp=9", "--trials", "1")
     assert r.returncode == 2 and "Traceback" not in r.stderr and "FIELD=VALUE" in r.stderr
     r = run_heli("tune", "--storage", "nosuchdb://x", "--trials", "1", "--out", str(tmp_path))
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert subprocess.run([HELI, "tune", "--help"], capture_output=True, text=True).returncode == 0
+    assert subprocess.run([heli_exe, "tune", "--help"], capture_output=True, text=True).returncode == 0

@@ -1,11 +1,12 @@
 """Off-screen video of flights: replay recorded states through the MuJoCo scene, render with EGL, write MP4.
 
 Rendering needs an OpenGL context without a display: MuJoCo's EGL backend, which Mesa provides in software
-(about 11 ms a 640x480 frame with models/scene.xml's cheap visual settings, DESIGN.md). This module sets
-MUJOCO_GL=egl and PYOPENGL_PLATFORM=egl (unless already set) before importing mujoco. mujoco picks its GL
-backend once, when first imported, so if anything imported mujoco (or dm_control, or heli_mj) earlier with
-another MUJOCO_GL, it cannot switch: set MUJOCO_GL=egl in the environment before starting Python, or import
-this module first. make_renderer turns a failing context into a RenderError naming the fix.
+(about 11 ms a 640x480 frame with models/scene.xml's cheap visual settings, docs/DESIGN.md). The package
+`viz` imports heli_mj first, which sets MUJOCO_GL=egl and PYOPENGL_PLATFORM=egl (unless already set) before
+mujoco loads. mujoco picks its GL backend once, when first imported, so if anything imported mujoco (or
+dm_control) earlier with another MUJOCO_GL, it cannot switch: set MUJOCO_GL=egl in the environment before
+starting Python, or import heli_mj (or viz) first. make_renderer turns a failing context into a RenderError
+naming the fix.
 
 Videos are H.264 (libx264, yuv420p) MP4 files written by imageio's ffmpeg plugin to a temporary file beside
 the target and moved into place only when complete, so an error leaves no partial file. By default a video
@@ -15,13 +16,9 @@ step; imageio-ffmpeg passes it to ffmpeg as the exact fraction 100/3).
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-
 import importlib
 import math
+import os
 import tempfile
 import time
 from collections.abc import Iterator, Sequence

@@ -23,12 +23,6 @@ Entities of one flight (prefix `p`), all on the timeline "sim_time" (a duration,
 from __future__ import annotations
 
 import os
-
-# Recording needs no OpenGL, but mujoco picks its GL backend once, at import: choose EGL here too so that a
-# later viz.render in the same process can still render off-screen (see viz/render.py).
-os.environ.setdefault("MUJOCO_GL", "egl")
-os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
