@@ -18,7 +18,7 @@ demo: setup
 	$(BIN)/heli demo
 
 test: setup
-	$(BIN)/python -m pytest
+	$(BIN)/pytest
 
 lint: setup
 	$(BIN)/ruff check .

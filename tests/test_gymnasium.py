@@ -1,0 +1,89 @@
+"""The Gymnasium adapter (heli_mj.gym): Gymnasium's and SB3's checkers, episode ends, seeding, SAC."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import heli_mj
+import heli_mj.gym as heli_gym
+
+# Gymnasium's checker warns about any unbounded Box; the dm_control observations are unbounded by design.
+UNBOUNDED = "Box observation space m"
+
+
+@pytest.mark.parametrize("task", heli_mj.TASKS)
+def test_every_task_passes_gymnasiums_checker(task):
+    env = gymnasium.make(heli_gym.ENV_IDS[task])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=False)
+    others = [str(w.message) for w in caught if UNBOUNDED not in str(w.message)]
+    assert others == []
+    env.close()
+
+
+def test_ids_cover_every_task_and_the_observation_is_the_dict_in_order():
+    assert sorted(heli_gym.ENV_IDS) == sorted(heli_mj.TASKS)
+    assert heli_gym.ENV_IDS["hover_wind"] == "heli_mj/HoverWind-v0"
+    env = gymnasium.make("heli_mj/Track-v0", task_kwargs={"random": 3}).unwrapped
+    obs, _ = env.reset(seed=5)
+    dm = heli_mj.load("track", task_kwargs={"random": 5}).reset().observation
+    np.testing.assert_array_equal(obs, np.concatenate(list(dm.values())))
+    assert env.observation_keys == tuple(dm) and env.observation_space.shape == obs.shape
+    assert env.action_space.shape == (4,)
+    assert gymnasium.make("heli_mj/Hover-v0", task_kwargs={"action_mode": "gains"}).action_space.shape == (
+        12,
+    )
+
+
+def test_seed_reaches_the_task_and_a_crash_terminates():
+    env = gymnasium.make("heli_mj/Recover-v0").unwrapped
+    first = [env.reset(seed=s)[0] for s in (1, 2, 1)]
+    np.testing.assert_array_equal(first[0], first[2])  # the upset is drawn from the seeded task
+    assert not np.array_equal(first[0], first[1])
+    env.reset(seed=0)
+    full_collective_down = np.array([-1.0, 0.0, 0.0, 0.0])
+    terminated = truncated = False
+    steps = 0
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(full_collective_down)
+        steps += 1
+    assert terminated and not truncated and info["discount"] == 0.0 and steps < 266
+
+
+def test_time_limit_truncates():
+    env = gymnasium.make("heli_mj/Hover-v0", task_kwargs={"start": (0, 0, 0)},
+                         environment_kwargs={"time_limit": 0.3}).unwrapped  # fmt: skip
+    env.reset(seed=0)
+    ends = [env.step(np.zeros(4))[2:4] for _ in range(10)]
+    assert ends[:-1] == [(False, False)] * 9 and ends[-1] == (False, True)
+
+
+def test_import_heli_mj_does_not_import_gymnasium():
+    code = "import sys, heli_mj; print('gymnasium' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
+
+
+def test_stable_baselines3_sac_trains_through_the_adapter():
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gymnasium.make("heli_mj/HoverWind-v0")
+    sb3_check_env(env.unwrapped, warn=False)
+    model = SAC("MlpPolicy", env, learning_starts=50, batch_size=32, buffer_size=1000, seed=0,
+                policy_kwargs={"net_arch": [16, 16]}, device="cpu")  # fmt: skip
+    model.learn(total_timesteps=300)
+    assert model.num_timesteps == 300
+    assert model.replay_buffer.size() == 300 and model.replay_buffer.observations.shape[-1] == 20
+    assert len(model.ep_info_buffer) >= 1  # at least one episode ended (crash or time limit) and was logged
+    assert np.isfinite(model.logger.name_to_value["train/critic_loss"])
+    action, _ = model.predict(env.reset(seed=1)[0], deterministic=True)
+    assert env.action_space.contains(action.astype(env.action_space.dtype))
