@@ -10,6 +10,7 @@ from collections.abc import Callable
 
 import mujoco
 import numpy as np
+from tqdm import tqdm
 
 import aero
 from heli_mj import Physics
@@ -25,11 +26,14 @@ def _rate(fn: Callable[[], int], min_time_s: float) -> float:
     return done / elapsed
 
 
-def bench_sim(repeats: int = 5, min_time_s: float = 0.5, pin_core: bool = True) -> dict:
+def bench_sim(
+    repeats: int = 5, min_time_s: float = 0.5, pin_core: bool = True, progress: bool = False
+) -> dict:
     """Steps per second of the RK45 reference, the MuJoCo host, a bare MuJoCo loop and the dm_control env.
 
     The measurements are interleaved over `repeats` rounds and the medians reported, so that the noise of
-    a shared machine hits all of them alike. With pin_core the process runs on one core.
+    a shared machine hits all of them alike. With pin_core the process runs on one core; progress shows a
+    bar (tqdm, stderr) over the rounds.
     """
     if pin_core and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
@@ -76,7 +80,7 @@ def bench_sim(repeats: int = 5, min_time_s: float = 0.5, pin_core: bool = True) 
     env_fn = _env_stepper(controls)
     if env_fn is not None:
         results["env_control_steps_per_s"] = []
-    for _ in range(repeats):
+    for _ in tqdm(range(repeats), desc="bench sim", unit="round", disable=not progress, leave=False):
         results["rk45_reference_control_steps_per_s"].append(_rate(reference, min_time_s))
         results["host_physics_steps_per_s"].append(_rate(hosted, min_time_s))
         results["bare_mujoco_physics_steps_per_s"].append(_rate(bare_loop, min_time_s))
@@ -188,10 +192,13 @@ def _plain_sac_update(obs_dim: int, act_dim: int, cfg, batch_size: int):
     return update
 
 
-def bench_train(repeats: int = 5, min_time_s: float = 2.0, compile_update: bool = False) -> dict:
+def bench_train(
+    repeats: int = 5, min_time_s: float = 2.0, compile_update: bool = False, progress: bool = False
+) -> dict:
     """SAC updates per second: TorchRL's SACLoss update (as `heli train` runs it) beside plain PyTorch.
 
-    Same networks (the `fast` preset's), batch and Adam; medians of interleaved rounds.
+    Same networks (the `fast` preset's), batch and Adam; medians of interleaved rounds (progress: a bar over
+    them, tqdm on stderr).
     """
     import torch
 
@@ -226,7 +233,7 @@ def bench_train(repeats: int = 5, min_time_s: float = 2.0, compile_update: bool 
         torchrl_update()
         plain_update()
     samples: dict[str, list[float]] = {"torchrl_updates_per_s": [], "plain_torch_updates_per_s": []}
-    for _ in range(repeats):
+    for _ in tqdm(range(repeats), desc="bench train", unit="round", disable=not progress, leave=False):
         samples["torchrl_updates_per_s"].append(_rate(torchrl_update, min_time_s))
         samples["plain_torch_updates_per_s"].append(_rate(plain_update, min_time_s))
     doc: dict = {k: statistics.median(v) for k, v in samples.items()}
@@ -244,7 +251,11 @@ def bench_train(repeats: int = 5, min_time_s: float = 2.0, compile_update: bool 
 
 
 def bench_batched(
-    ns: tuple[int, ...] = (1, 64, 512), repeats: int = 3, min_time_s: float = 0.5, pin_core: bool = True
+    ns: tuple[int, ...] = (1, 64, 512),
+    repeats: int = 3,
+    min_time_s: float = 0.5,
+    pin_core: bool = True,
+    progress: bool = False,
 ) -> dict:
     """Helicopter control steps per second (N x batch steps per second) of the batched simulator at each N.
 
@@ -252,7 +263,7 @@ def bench_batched(
     step (0.03 s = 10 physics steps of 3 ms), from a 16-state set every 64 control steps (as bench_sim's
     host loop). `batched_env_control_steps_per_s`: the TorchRL `BatchedHoverEnv("hover")`, `env.step` with
     the same controls as actions, reset every 64 steps. Interleaved over `repeats` rounds, medians reported;
-    with pin_core the process runs on one core (like bench_sim).
+    with pin_core the process runs on one core (like bench_sim); progress shows a bar over the rounds.
 
     Returns:
         {"batched_control_steps_per_s": {N: value}, "batched_env_control_steps_per_s": {N: value}}.
@@ -265,7 +276,7 @@ def bench_batched(
         "batched_control_steps_per_s": {n: [] for n in ns},
         "batched_env_control_steps_per_s": {n: [] for n in ns},
     }
-    for _ in range(repeats):
+    for _ in tqdm(range(repeats), desc="bench batched", unit="round", disable=not progress, leave=False):
         for n in ns:
             samples["batched_control_steps_per_s"][n].append(_rate(sim[n], min_time_s))
             samples["batched_env_control_steps_per_s"][n].append(_rate(env[n], min_time_s))

@@ -6,16 +6,23 @@ import statistics
 import time
 
 import torch
+from tqdm import tqdm
 
 from agents.sac import make_agent, make_collector, make_environment, preset_config
 
 
-def bench_collection(workers: tuple[int, ...] = (1, 2), frames: int = 6_000, repeats: int = 3) -> dict:
+def bench_collection(
+    workers: tuple[int, ...] = (1, 2), frames: int = 6_000, repeats: int = 3, progress: bool = False
+) -> dict:
     """Frames per second gathered by TorchRL's Collector (1) or MultiSyncCollector (>1), policy acting.
 
-    Each measurement collects `frames` frames after one warm-up batch; medians of `repeats`.
+    Each measurement collects `frames` frames after one warm-up batch; medians of `repeats`. progress shows
+    a bar (tqdm, stderr) over the measurements.
     """
     out: dict[str, dict[int, float]] = {"collection_frames_per_s": {}}
+    bar = tqdm(
+        total=len(workers) * repeats, desc="bench collection", unit="run", disable=not progress, leave=False
+    )
     for n in workers:
         cfg = preset_config("fast", workers=n, frames_per_batch=500)
         env = make_environment(cfg, seed=0)
@@ -31,5 +38,7 @@ def bench_collection(workers: tuple[int, ...] = (1, 2), frames: int = 6_000, rep
                     got += batch.numel()
             rates.append(got / (time.perf_counter() - start))
             collector.shutdown()
+            bar.update()
         out["collection_frames_per_s"][n] = statistics.median(rates)
+    bar.close()
     return out

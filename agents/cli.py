@@ -4,12 +4,26 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.metadata
 import importlib.util
 import sys
 
 
 class UserError(Exception):
     """A mistake in the command line or its inputs: reported in one line, exit status 2."""
+
+
+def _progress(args: argparse.Namespace) -> bool:
+    """Progress bars (tqdm, on stderr) unless --no-progress, or stderr is not a terminal (tqdm's convention)."""
+    return not args.no_progress and sys.stderr.isatty()
+
+
+def _version() -> str:
+    """The installed heli-mj version (package metadata)."""
+    try:
+        return importlib.metadata.version("heli-mj")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown (not installed)"
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -19,15 +33,20 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.what == "sim":
         from agents.bench import bench_batched
 
-        doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time)
-        doc.update(bench_batched(repeats=min(args.repeats, 3), min_time_s=args.min_time))
+        doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time, progress=_progress(args))
+        doc.update(
+            bench_batched(repeats=min(args.repeats, 3), min_time_s=args.min_time, progress=_progress(args))
+        )
     else:
         from agents.bench_collect import bench_collection
 
         doc = bench_train(
-            repeats=args.repeats, min_time_s=max(args.min_time, 1.0), compile_update=args.compile
+            repeats=args.repeats,
+            min_time_s=max(args.min_time, 1.0),
+            compile_update=args.compile,
+            progress=_progress(args),
         )
-        doc.update(bench_collection(repeats=min(args.repeats, 3)))
+        doc.update(bench_collection(repeats=min(args.repeats, 3), progress=_progress(args)))
     for key, value in doc.items():
         if key != "samples":
             print(f"{key:>38}: {value:,.2f}" if isinstance(value, float) else f"{key:>38}: {value}")
@@ -40,7 +59,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from agents.demo import main
 
-    return main(out_dir=args.out)
+    return main(out_dir=args.out, progress=_progress(args))
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
@@ -55,9 +74,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         raise UserError(f"--duration must be positive, got {args.duration}")
     task_kwargs = {"action_mode": args.action_mode} if args.action_mode else None
     try:
-        doc, _ = evaluate(
-            args.controller, args.task, seed=args.seed, duration_s=args.duration, task_kwargs=task_kwargs
-        )
+        doc, _ = evaluate(args.controller, args.task, seed=args.seed, duration_s=args.duration,
+                          task_kwargs=task_kwargs, progress=_progress(args))  # fmt: skip
     except CheckpointError as e:
         raise UserError(str(e)) from None
     except ValueError as e:
@@ -109,7 +127,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
             "--logger tensorboard needs the tensorboard package: .venv/bin/pip install tensorboard"
         )
     try:
-        summary = train(cfg, out, resume=state)
+        summary = train(cfg, out, resume=state, progress=_progress(args))
     except KeyboardInterrupt:
         print(
             f"heli train: interrupted; checkpoint saved in {out} (continue with --resume {out})",
@@ -135,14 +153,15 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
     try:
         fixed = parse_fixed(args.fixed or [])
-        base = preset_config(
-            args.preset, task=args.task, frames=args.frames, eval_every=args.eval_every or args.frames
-        )
+        base = preset_config(args.preset, task=args.task, frames=args.frames, eval_every=args.eval_every)
+        if base.eval_every <= 0:
+            raise ValueError(f"--eval-every must be positive, got {base.eval_every}")
     except ValueError as e:
         raise UserError(str(e)) from None
     out = args.out or f"runs/tune/{args.study}"
     try:
-        study = tune(args.study, args.storage, args.trials, out, base, fixed, seed=args.seed)
+        study = tune(args.study, args.storage, args.trials, out, base, fixed, seed=args.seed,
+                     progress=_progress(args))  # fmt: skip
     except KeyboardInterrupt:
         print("heli tune: interrupted; finished trials are in the study", file=sys.stderr)
         return 130
@@ -182,7 +201,7 @@ def _flights(args: argparse.Namespace) -> list:
     starts = None if args.start is None else [args.start]
     try:
         _, flights = evaluate(args.controller, args.task, seed=args.seed, duration_s=args.duration,
-                              keep_flights=True, starts=starts)  # fmt: skip
+                              keep_flights=True, starts=starts, progress=_progress(args))  # fmt: skip
     except CheckpointError as e:
         raise UserError(str(e)) from None
     except ValueError as e:
@@ -191,13 +210,20 @@ def _flights(args: argparse.Namespace) -> list:
 
 
 def _cmd_record(args: argparse.Namespace) -> int:
-    from viz.rerun_log import record_flights
+    from viz.rerun_log import open_command, open_viewer, record_flights, viewer_problem
 
     if not args.out.endswith(".rrd"):
         raise UserError(f"--out must be a .rrd file, got {args.out!r}")
     flights = _flights(args)
-    path = record_flights(flights, args.out, spawn=args.spawn)
-    print(f"recorded {len(flights)} flight(s) to {path}; open it with: .venv/bin/rerun {path}")
+    path = record_flights(flights, args.out, progress=_progress(args))
+    print(f"recorded {len(flights)} flight(s) to {path}; open it with: {open_command(path)}")
+    if args.spawn:
+        problem = viewer_problem()
+        if problem is None:
+            open_viewer(path)
+            print("opened it in the Rerun viewer")
+        else:
+            print(f"heli record: --spawn: {problem}; the recording is written, not shown", file=sys.stderr)
     return 0
 
 
@@ -214,10 +240,10 @@ def _cmd_render(args: argparse.Namespace) -> int:
     try:
         if len(flights) == 1:
             info = render_flight(flights[0], args.out, camera=args.camera, width=args.width or 640,
-                                 height=args.height or 480, fps=args.fps)  # fmt: skip
+                                 height=args.height or 480, fps=args.fps, progress=_progress(args))  # fmt: skip
         else:
-            info = render_flights_tiled(flights, args.out, tile_width=args.width or 320,
-                                        tile_height=args.height or 240, camera=args.camera, fps=args.fps)  # fmt: skip
+            info = render_flights_tiled(flights, args.out, tile_width=args.width or 320, tile_height=args.height or 240,
+                                        camera=args.camera, fps=args.fps, progress=_progress(args))  # fmt: skip
     except (RenderError, ValueError) as e:
         raise UserError(str(e)) from None
     print(f"wrote {info['path']}: {info['frames']} frames {info['width']}x{info['height']} at {info['fps']:.2f} fps; "
@@ -276,9 +302,16 @@ def build_parser() -> argparse.ArgumentParser:
         prog="heli",
         description="heli-mj: a MuJoCo small-scale helicopter, its dm_control domain and controllers.",
     )
+    parser.add_argument("--version", action="version", version=f"heli-mj {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--no-progress", action="store_true",
+                        help="no progress bars (they are shown on stderr when it is a terminal)")  # fmt: skip
 
-    bench = sub.add_parser(
+    def add(name: str, **kwargs) -> argparse.ArgumentParser:
+        return sub.add_parser(name, parents=[common], **kwargs)
+
+    bench = add(
         "bench",
         help="measure simulator and training speed",
         description="sim: control steps per second of the RK45 reference (the thesis's way), physics steps "
@@ -296,7 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--min-time", type=float, default=0.5, help="seconds per measurement (default 0.5)")
     bench.set_defaults(func=_cmd_bench)
 
-    ev = sub.add_parser(
+    ev = add(
         "eval",
         help="score a controller from the 27 starts",
         description="Fly one episode from each of the thesis's 27 start points and score it: success (no crash, "
@@ -315,7 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", metavar="FILE", help="write the results as JSON")
     ev.set_defaults(func=_cmd_eval)
 
-    tr = sub.add_parser(
+    tr = add(
         "train",
         help="train SAC (TorchRL) to hover",
         description="Soft Actor-Critic with TorchRL on the helicopter domain. Presets: 'fast' (tuned for a 2-core "
@@ -374,7 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
     tr.set_defaults(func=_cmd_train)
 
-    rec = sub.add_parser(
+    rec = add(
         "record",
         help="log flights to a Rerun recording",
         description="Fly a controller and log the flight(s) to a .rrd file with the Rerun SDK: the helicopter "
@@ -383,10 +416,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _flight_args(rec, "NED start offset in m (default: all 27 starts, one entity each)")
     rec.add_argument("--out", required=True, metavar="FILE.rrd", help="recording to write")
-    rec.add_argument("--spawn", action="store_true", help="also stream to a live viewer (needs a display)")
+    rec.add_argument("--spawn", action="store_true",
+                     help="also open the recording in the Rerun viewer (needs a display; without one, a note)")  # fmt: skip
     rec.set_defaults(func=_cmd_record)
 
-    ren = sub.add_parser(
+    ren = add(
         "render",
         help="render flights to MP4 off-screen (EGL)",
         description="Fly a controller and render the flight with MuJoCo off-screen through EGL to MP4, with a "
@@ -403,7 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ren.set_defaults(func=_cmd_render)
 
-    plot = sub.add_parser(
+    plot = add(
         "plot",
         help="PNG figures of a flight or a training run",
         description="States and controls against time for one flight (the thesis's figures 4.6 and 4.7; "
@@ -414,7 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--out", default="runs/figures", help="output folder (default runs/figures)")
     plot.set_defaults(func=_cmd_plot)
 
-    tu = sub.add_parser(
+    tu = add(
         "tune",
         help="Optuna hyperparameter search for SAC",
         description="Tune the SAC hyperparameters (lr, initial temperature, updates per frame, initial log-std, "
@@ -427,7 +461,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="journal:PATH, sqlite:///PATH, or a database URL (default journal:runs/tune/journal.log)")  # fmt: skip
     tu.add_argument("--trials", type=int, default=10, help="trials this worker runs (default 10)")
     tu.add_argument("--frames", type=int, default=60_000, help="frames per trial (default 60000)")
-    tu.add_argument("--eval-every", type=int, help="frames between evaluations in a trial (default 5000)")
+    tu.add_argument("--eval-every", type=int,
+                    help="frames between 27-start evaluations in a trial; the objectives come from the best one "
+                    "(default: the preset's, 5000 for fast)")  # fmt: skip
     tu.add_argument("--preset", default="fast", choices=["fast", "paper"], help="base configuration")
     tu.add_argument("--task", default="hover", help="task to train on (default hover)")
     tu.add_argument("--fixed", action="append", metavar="FIELD=VALUE",
@@ -436,7 +472,7 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--out", help="folder for the trials' runs (default runs/tune/STUDY)")
     tu.set_defaults(func=_cmd_tune)
 
-    demo = sub.add_parser(
+    demo = add(
         "demo",
         help="the README's main job",
         description="Evaluate the best controller available (the shipped SAC policy if present, else LQR) on "

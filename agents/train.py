@@ -55,12 +55,12 @@ def _policy_config(cfg: TrainConfig, env, obs_keys: list[str]) -> dict:
     }
 
 
-def _eval_policy(actor_net, policy_cfg: dict, cfg: TrainConfig) -> dict:
+def _eval_policy(actor_net, policy_cfg: dict, cfg: TrainConfig, progress: bool = False) -> dict:
     net = copy.deepcopy(actor_net).eval()
     policy = SACPolicy(net, policy_cfg["obs_keys"], np.asarray(policy_cfg["obs_scale"]), name="sac")
     doc, _ = evaluate(
         lambda env: policy, cfg.task, seed=cfg.seed, task_kwargs={"action_mode": cfg.action_mode,
-                                                                 "reward": cfg.reward}, progress=False
+                                                                 "reward": cfg.reward}, progress=progress
     )  # fmt: skip
     return doc
 
@@ -197,7 +197,9 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
         returns_csv.write_text("iteration,frames,episodes,mean_return,std_return,min_return,max_return\n")
     else:  # drop what a run killed after its last checkpoint logged, so the logs continue from the checkpoint
         _truncate_logs(out, counters["frames"])
-    pbar = tqdm.tqdm(total=cfg.frames, initial=counters["frames"], unit="frame", disable=not progress)
+    pbar = tqdm.tqdm(
+        total=cfg.frames, initial=counters["frames"], desc=out.name, unit="frame", disable=not progress
+    )
     num_updates = max(1, round(cfg.frames_per_batch * cfg.utd_ratio))
     next_eval = (counters["frames"] // cfg.eval_every + 1) * cfg.eval_every
     start_wall = time.perf_counter() - counters["wall_s"]
@@ -240,7 +242,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
             metrics["time/wall_s"] = counters["wall_s"]
             if counters["frames"] >= next_eval or counters["frames"] >= cfg.frames:
                 next_eval += cfg.eval_every
-                doc = _eval_policy(actor_net, policy_cfg, cfg)
+                doc = _eval_policy(actor_net, policy_cfg, cfg, progress)
                 s = doc["summary"]
                 record = {"frames": counters["frames"], "wall_s": counters["wall_s"], "summary": s}
                 with (out / "evals.jsonl").open("a") as f:

@@ -64,8 +64,13 @@ def objective_values(summary: dict) -> tuple[float, float]:
 
 
 def tune(study_name: str, storage_url: str, trials: int, out_dir: str | Path, base: TrainConfig, fixed: dict,
-         seed: int | None = None) -> optuna.Study:  # fmt: skip
-    """Run `trials` trials of the shared study in this process (one worker)."""
+         seed: int | None = None, progress: bool = False) -> optuna.Study:  # fmt: skip
+    """Run `trials` trials of the shared study in this process (one worker).
+
+    Each trial trains with `base.eval_every` frames between its 27-start evaluations; its objectives come
+    from the best of them (whose policy is the trial's policy_best.pt). progress: a bar (tqdm, stderr) per
+    trial, labelled with its run folder, and one per evaluation.
+    """
     study = optuna.create_study(
         study_name=study_name,
         storage=make_storage(storage_url),
@@ -79,7 +84,7 @@ def tune(study_name: str, storage_url: str, trials: int, out_dir: str | Path, ba
         cfg = suggest_config(trial, base, fixed)
         run = out / f"trial_{trial.number:04d}"
         trial.set_user_attr("run_dir", str(run))
-        summary = train(cfg, run, progress=False)
+        summary = train(cfg, run, progress=progress)
         trial.set_user_attr("first_27_of_27", summary["first_27_of_27"])
         return objective_values(summary)
 

@@ -33,9 +33,9 @@ def _fly_host(x0: np.ndarray, u: np.ndarray, duration_s: float, wind_ned=None) -
     return physics, physics.state()
 
 
-def _run_heli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
-    """Run `heli ARGS...` as a user would; capture its output as text."""
-    return subprocess.run([HELI, *args], capture_output=True, text=True, timeout=timeout)
+def _run_heli(*args: str, timeout: float = 600, cwd=None, env=None) -> subprocess.CompletedProcess:
+    """Run `heli ARGS...` as a user would (in folder cwd, with environment env); capture its output as text."""
+    return subprocess.run([HELI, *args], capture_output=True, text=True, timeout=timeout, cwd=cwd, env=env)
 
 
 @pytest.fixture(scope="session")
@@ -46,7 +46,7 @@ def fly_host() -> Callable[..., tuple[Physics, np.ndarray]]:
 
 @pytest.fixture(scope="session")
 def run_heli() -> Callable[..., subprocess.CompletedProcess]:
-    """run_heli(*args, timeout=600) -> the CompletedProcess of `heli ARGS...`."""
+    """run_heli(*args, timeout=600, cwd=None, env=None) -> the CompletedProcess of `heli ARGS...`."""
     return _run_heli
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -20,6 +22,37 @@ def test_record_one_start(tmp_path, run_heli):
     assert f"rerun {out}" in r.stdout
     check = subprocess.run([RERUN, "rrd", "verify", str(out)], capture_output=True, text=True, timeout=120)
     assert check.returncode == 0, check.stderr
+
+
+def test_record_spawn_without_a_display_says_so_and_writes_the_rrd(tmp_path, run_heli):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = run_heli("record", "--controller", "trim", "--start", "0,0,1", "--duration", "0.3",
+                 "--out", "sub/f.rrd", "--spawn", cwd=tmp_path, env=env)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stderr.strip().splitlines() == [
+        "heli record: --spawn: no display: $DISPLAY and $WAYLAND_DISPLAY are unset; the recording is written, "
+        "not shown"
+    ]
+    assert (tmp_path / "sub" / "f.rrd").stat().st_size > 0
+    viewer, rrd = shlex.split(r.stdout.split("open it with: ")[1])  # the hint, run from another folder
+    assert Path(viewer).is_absolute() and rrd == str(tmp_path / "sub" / "f.rrd")
+    check = subprocess.run(
+        [viewer, "rrd", "verify", rrd], capture_output=True, text=True, timeout=120, cwd="/"
+    )
+    assert check.returncode == 0, check.stderr
+
+
+def test_record_spawn_without_a_viewer_says_so(tmp_path, monkeypatch, capsys):
+    from agents import cli
+    from viz import rerun_log
+
+    monkeypatch.setattr(rerun_log.shutil, "which", lambda *a, **k: None)
+    out = tmp_path / "f.rrd"
+    code = cli.main(["record", "--controller", "trim", "--start", "0,0,1", "--duration", "0.1", "--out",
+                     str(out), "--spawn"])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 0 and len(err) == 1 and "--spawn: no Rerun viewer: `rerun` is neither on PATH" in err[0]
+    assert out.stat().st_size > 0
 
 
 def test_render_one_start(tmp_path, run_heli):

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
+from pathlib import Path
 
 import optuna
 import pytest
@@ -15,7 +17,7 @@ TINY = ["--fixed", "actor_hidden=16,16", "--fixed", "critic_hidden=16,16", "--fi
 
 def test_two_workers_share_one_study(tmp_path, heli_exe):
     storage = f"journal:{tmp_path / 'journal.log'}"
-    args = [heli_exe, "tune", "--study", "smoke", "--storage", storage, "--trials", "1", "--frames", "300",
+    args = [heli_exe, "tune", "--study", "smoke", "--storage", storage, "--trials", "1", "--frames", "600",
             "--eval-every", "300", "--out", str(tmp_path / "runs"), *TINY]  # fmt: skip
     workers = [subprocess.Popen([*args, "--seed", str(i)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True) for i in range(2)]  # fmt: skip
@@ -29,6 +31,25 @@ def test_two_workers_share_one_study(tmp_path, heli_exe):
     for t in complete:
         assert 0 <= t.values[0] <= 27 and t.values[1] > 0
         assert t.params["lr"] > 0 and "actor_hidden" not in t.params  # fixed fields are not searched
+        evals = [json.loads(line) for line in (Path(t.user_attrs["run_dir"]) / "evals.jsonl").open()]
+        assert [e["frames"] for e in evals] == [300, 600]  # every --eval-every frames, not only at the end
+        best = max(
+            evals, key=lambda e: (e["summary"]["success"], -(e["summary"]["max_settle_time_s"] or 1e9))
+        )
+        assert t.values[0] == best["summary"]["success"]
+
+
+def test_eval_every_defaults_to_the_presets(tmp_path, monkeypatch):
+    import agents.tune
+    from agents import cli
+
+    bases = []
+    monkeypatch.setattr(agents.tune, "tune", lambda *a, **k: bases.append(a[4]) or optuna.create_study())
+    storage = f"sqlite:///{tmp_path / 'x.db'}"
+    assert cli.main(["tune", "--frames", "20000", "--storage", storage, "--out", str(tmp_path)]) == 0
+    assert cli.main(["tune", "--frames", "20000", "--eval-every", "2500", "--storage", storage]) == 0
+    assert [b.eval_every for b in bases] == [5000, 2500] and bases[0].frames == 20000
+    assert cli.main(["tune", "--eval-every", "0", "--storage", storage]) == 2
 
 
 def test_objectives_and_fixed_parsing():

@@ -29,6 +29,7 @@ import imageio.v2 as imageio
 import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
+from tqdm import tqdm
 
 from heli_mj.flight import FlightRecord
 from heli_mj.frames import FLIP
@@ -258,6 +259,7 @@ def render_flight(
     height: int = 480,
     fps: float | None = None,
     overlay: bool = True,
+    progress: bool = False,
 ) -> dict:
     """Replay a flight through the MuJoCo scene and write it as an MP4, one frame per recorded sample.
 
@@ -269,6 +271,7 @@ def render_flight(
         height: frame height [px], even, at most 960.
         fps: frames per second of the video; None: 1 / control step (real time).
         overlay: draw time, position error and Euler angles in the top-left corner.
+        progress: show a progress bar (tqdm, stderr) over the frames.
 
     Returns:
         {"path", "frames", "width", "height", "fps", "seconds" (video length), "frames_per_s" (frames
@@ -285,7 +288,7 @@ def render_flight(
     render_s = 0.0
     with FlightScene(width, height, camera) as scene, atomic_video(out_path, fps) as writer:
         t0 = time.perf_counter()
-        for k in range(len(src)):
+        for k in tqdm(range(len(src)), desc="render", unit="frame", disable=not progress, leave=False):
             t1 = time.perf_counter()
             frame = scene.render(flight, int(src[k]))
             render_s += time.perf_counter() - t1
@@ -317,6 +320,7 @@ def render_flights_tiled(
     columns: int = 9,
     camera: str = "chase",
     fps: float | None = None,
+    progress: bool = False,
 ) -> dict:
     """Render several flights (e.g. the 27 starts) side by side as one MP4, one tile per flight.
 
@@ -332,6 +336,7 @@ def render_flights_tiled(
         columns: tiles per row.
         camera: "chase" or "fixed".
         fps: frames per second; None: 1 / control step of the first flight (real time).
+        progress: show a progress bar (tqdm, stderr) over the tiled frames.
 
     Returns:
         As render_flight, with "width" = columns * tile_width and "height" = rows * tile_height, plus
@@ -357,7 +362,7 @@ def render_flights_tiled(
     render_s = 0.0
     with FlightScene(tile_width, tile_height, camera) as scene, atomic_video(out_path, fps) as writer:
         t0 = time.perf_counter()
-        for k in range(n_frames):
+        for k in tqdm(range(n_frames), desc="render", unit="frame", disable=not progress, leave=False):
             for i, (flight, src) in enumerate(zip(flights, sources, strict=True)):
                 if i in last:
                     tile = last[i]

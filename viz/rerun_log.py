@@ -23,6 +23,10 @@ Entities of one flight (prefix `p`), all on the timeline "sim_time" (a duration,
 from __future__ import annotations
 
 import os
+import shlex
+import shutil
+import subprocess
+import sys
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -33,6 +37,7 @@ import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+from tqdm import tqdm
 
 from aero import INPUT_NAMES, STATE_NAMES, HeliParams
 from heli_mj.flight import AERO_FIELDS, FlightRecord
@@ -78,48 +83,48 @@ def flight_prefix(index: int) -> str:
 
 def record_flights(
     flights: Sequence[FlightRecord],
-    path: str | Path | None,
-    spawn: bool = False,
+    path: str | Path,
     application_id: str = "heli-mj",
-) -> Path | None:
-    """Log flights into one Rerun recording: an .rrd file (written atomically), a spawned viewer, or both.
+    progress: bool = False,
+) -> Path:
+    """Log flights into one Rerun recording, an .rrd file written atomically.
 
     Args:
         flights: the flights, each logged under flight_prefix(i).
-        path: the .rrd to write; None for none. The data goes to a temporary file in the same folder first
-            and replaces path only once it is complete, so a failure leaves no half-written .rrd.
-        spawn: also spawn a Rerun viewer and stream to it (needs a display).
+        path: the .rrd to write. The data goes to a temporary file in the same folder first and replaces
+            path only once it is complete, so a failure leaves no half-written .rrd.
         application_id: the Rerun application id.
+        progress: show a progress bar (tqdm, stderr) over the flights.
 
     Returns:
-        The written path, or None when path is None.
+        The written path.
 
     Raises:
-        ValueError: no flights, or neither a path nor spawn.
-        RuntimeError: with spawn, the viewer did not take the data (no display?); no file is left either.
+        ValueError: no path or no flights.
     """
-    if path is None and not spawn:
-        raise ValueError("record_flights needs a path to write or spawn=True")
+    if path is None:
+        raise ValueError("record_flights needs a path to write")
     if not flights:
         raise ValueError("record_flights needs at least one flight")
     prefixes = [flight_prefix(i) for i in range(len(flights))]
     blueprint = make_blueprint(prefixes)
     rec = rr.RecordingStream(application_id)
-    out = Path(path) if path is not None else None
-    tmp = _temp_path(out) if out is not None else None
+    out = Path(path)
+    tmp = _temp_path(out)
     try:
-        _connect(rec, tmp, spawn)
+        rec.set_sinks(rr.FileSink(str(tmp)))
         rec.send_blueprint(blueprint)
         _log_world(rec)
-        for prefix, flight in zip(prefixes, flights, strict=True):
+        bar = tqdm(zip(prefixes, flights, strict=True), total=len(flights), desc="record", unit="flight",
+                   disable=not progress, leave=False)  # fmt: skip
+        for prefix, flight in bar:
             log_flight(rec, flight, prefix, label=len(flights) > 1)
-        _flush(rec, spawn)
+        rec.flush(timeout_sec=30.0)
         rec.disconnect()
-        if tmp is not None:
-            os.chmod(tmp, 0o644)  # mkstemp made it private
-            os.replace(tmp, out)
+        os.chmod(tmp, 0o644)  # mkstemp made it private
+        os.replace(tmp, out)
     finally:
-        if tmp is not None and tmp.exists():
+        if tmp.exists():
             rec.disconnect()
             tmp.unlink()
     return out
@@ -133,27 +138,45 @@ def _temp_path(path: Path) -> Path:
     return Path(name)
 
 
-def _flush(rec: rr.RecordingStream, spawn: bool, timeout_s: float = 30.0) -> None:
-    """Wait until every message reached its sink; a viewer that never listened fails with a clear error."""
-    try:
-        rec.flush(timeout_sec=timeout_s)
-    except RuntimeError as err:
-        if not spawn:
-            raise
-        raise RuntimeError(
-            f"the spawned Rerun viewer did not take the data within {timeout_s:.0f} s: {err}"
-        ) from err
+# -- viewer -------------------------------------------------------------------------------------------------
 
 
-def _connect(rec: rr.RecordingStream, file: Path | None, spawn: bool) -> None:
-    """Attach the sinks: a file, a freshly spawned viewer, or both."""
-    sinks = []
-    if spawn:
-        rec.spawn(connect=False)
-        sinks.append(rr.GrpcSink())
-    if file is not None:
-        sinks.append(rr.FileSink(str(file)))
-    rec.set_sinks(*sinks)
+def viewer_executable() -> Path | None:
+    """The Rerun viewer: `rerun` on PATH, else the one the rerun-sdk package installed beside this Python."""
+    found = shutil.which("rerun") or shutil.which("rerun", path=str(Path(sys.executable).parent))
+    return Path(found).absolute() if found else None
+
+
+def viewer_problem() -> str | None:
+    """Why a Rerun viewer cannot be opened here (no viewer executable, or no display), or None."""
+    if viewer_executable() is None:
+        return f"no Rerun viewer: `rerun` is neither on PATH nor in {Path(sys.executable).parent}"
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        return "no display: $DISPLAY and $WAYLAND_DISPLAY are unset"
+    return None
+
+
+def open_command(path: str | Path) -> str:
+    """A shell command that opens the recording in the Rerun viewer from any folder (absolute paths)."""
+    viewer = viewer_executable() or Path("rerun")
+    return f"{shlex.quote(str(viewer))} {shlex.quote(str(Path(path).absolute()))}"
+
+
+def open_viewer(path: str | Path) -> subprocess.Popen:
+    """Start the Rerun viewer on the recording, detached from this process.
+
+    Raises:
+        RuntimeError: viewer_problem() names a reason the viewer cannot run here.
+    """
+    problem = viewer_problem()
+    if problem is not None:
+        raise RuntimeError(problem)
+    return subprocess.Popen(
+        [str(viewer_executable()), str(Path(path).absolute())],
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )  # fmt: skip
 
 
 # -- blueprint ----------------------------------------------------------------------------------------------

@@ -1,0 +1,77 @@
+"""Progress bars (tqdm on stderr, only on a terminal, --no-progress) and `heli --version`."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import sys
+
+import pytest
+
+from agents import cli
+
+RENDER = ["render", "--controller", "trim", "--start", "0,0,1", "--duration", "0.1", "--width", "64",
+          "--height", "48"]  # fmt: skip
+
+
+def test_version(run_heli):
+    r = run_heli("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"heli-mj {importlib.metadata.version('heli-mj')}"
+
+
+@pytest.mark.parametrize("command", ["bench sim", "eval", "train", "record --out x.rrd", "render --out x.mp4",
+                                     "plot", "tune", "demo"])  # fmt: skip
+def test_every_command_takes_no_progress(command):
+    args = cli.build_parser().parse_args([*command.split(), "--no-progress"])
+    assert args.no_progress and not cli._progress(args)
+
+
+def _terminal(monkeypatch) -> None:
+    """The stderr capsys installed claims to be a terminal, as in an interactive shell (call in the test:
+    capsys installs its stream for each test phase)."""
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+
+
+def test_render_and_record_show_their_phases_on_a_terminal(tmp_path, capsys, monkeypatch):
+    _terminal(monkeypatch)
+    assert cli.main([*RENDER, "--out", str(tmp_path / "f.mp4")]) == 0
+    err = capsys.readouterr().err
+    assert (
+        "eval trim on hover:" in err and "render:" in err and "0/5" in err
+    )  # 4 steps of 0.03 s + the first sample
+    assert cli.main(["record", *RENDER[1:-4], "--out", str(tmp_path / "f.rrd")]) == 0
+    assert "record:" in capsys.readouterr().err
+
+
+def test_no_bars_with_no_progress_or_off_a_terminal(tmp_path, capsys, monkeypatch):
+    assert cli.main([*RENDER, "--out", str(tmp_path / "a.mp4")]) == 0  # capsys's stderr is no terminal
+    assert capsys.readouterr().err == ""
+    _terminal(monkeypatch)
+    assert cli.main([*RENDER, "--out", str(tmp_path / "b.mp4"), "--no-progress"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_bench_shows_its_rounds(capsys):
+    from agents.bench import bench_batched, bench_sim
+
+    doc = bench_sim(repeats=2, min_time_s=0.01, pin_core=False, progress=True)
+    assert len(doc["samples"]["host_physics_steps_per_s"]) == 2
+    bench_batched(ns=(1,), repeats=1, min_time_s=0.01, pin_core=False, progress=True)
+    err = capsys.readouterr().err
+    assert "bench sim:" in err and "0/2" in err and "bench batched:" in err
+
+
+def test_training_evaluations_show_progress(monkeypatch):
+    from agents import train
+    from agents.sac import preset_config
+
+    seen = []
+    monkeypatch.setattr(train, "evaluate", lambda *a, **k: (seen.append(k["progress"]), ({}, []))[1])
+    cfg = preset_config("fast")
+    train._eval_policy(_TinyNet(), {"obs_keys": [], "obs_scale": []}, cfg, progress=True)
+    train._eval_policy(_TinyNet(), {"obs_keys": [], "obs_scale": []}, cfg)
+    assert seen == [True, False]
+
+
+class _TinyNet:
+    def eval(self):
+        return self
