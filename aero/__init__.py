@@ -1,4 +1,4 @@
-"""Pure-numpy flight dynamics of a small single-rotor helicopter (MODEL.md): NED inertial, FRD body, SI.
+"""Pure-numpy flight dynamics of a small single-rotor helicopter (docs/MODEL.md): NED inertial, FRD body, SI.
 
 Every term takes Python floats or numpy arrays with leading batch axes.
 """

@@ -1,4 +1,4 @@
-"""Tip-path-plane and stabilizer-bar flapping dynamics (thesis 3.13-3.20, MODEL.md)."""
+"""Tip-path-plane and stabilizer-bar flapping dynamics (thesis 3.13-3.20, docs/MODEL.md)."""
 
 from __future__ import annotations
 

@@ -6,7 +6,10 @@ from aero.params import HeliParams
 
 
 def fuselage_force(u_r, v_r, w_r, main_induced_velocity, params: HeliParams):
-    """Fuselage drag (X_fus, Y_fus, Z_fus) at the CG in FRD [N] (MODEL.md: downwash w_r - K_lambda V_i)."""
+    """Fuselage drag (X_fus, Y_fus, Z_fus) at the CG in FRD [N], in the downwash w_r - K_lambda V_i.
+
+    (3.38)-(3.41) with the downwash sign of docs/MODEL.md.
+    """
     w_f = w_r - params.downwash_factor * main_induced_velocity
     speed = (u_r * u_r + v_r * v_r + w_f * w_f) ** 0.5
     half_rho_v = 0.5 * params.air_density_kgpm3 * speed
@@ -20,7 +23,7 @@ def fuselage_force(u_r, v_r, w_r, main_induced_velocity, params: HeliParams):
 def empennage_force(u_r, v_r, w_r, q, r, main_induced_velocity, tail_induced_velocity, params: HeliParams):
     """Vertical fin side force Y_vt and horizontal stabilizer force Z_ht in FRD [N].
 
-    The restoring form of the minimum-complexity model (MODEL.md); both oppose the local flow and vanish
+    The restoring form of the minimum-complexity model (docs/MODEL.md); both oppose the local flow and vanish
     when the areas are 0 (the default).
     """
     half_rho = 0.5 * params.air_density_kgpm3

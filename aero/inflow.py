@@ -1,4 +1,4 @@
-"""Induced velocity of the main and tail rotors (thesis 3.49-3.62, MODEL.md)."""
+"""Induced velocity of the main and tail rotors (thesis 3.49-3.62, docs/MODEL.md)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def inflow_ratio(climb_ratio, model: str = "exact"):
 
 
 def induced_velocity(hover_velocity, axial_velocity, inplane_speed, model: str = "exact"):
-    """Rotor induced velocity V_i = V_h v_a(V_a) / sqrt(1 + mu_bar^2) (3.49 with MODEL.md's V_h) [m/s].
+    """Rotor induced velocity V_i = V_h v_a(V_a) / sqrt(1 + mu_bar^2) (3.49 with docs/MODEL.md's V_h) [m/s].
 
     Args:
         hover_velocity: V_h, the hover induced velocity [m/s]; its sign sets the sign of the result.

@@ -1,7 +1,7 @@
-"""Model parameters of the Evolution-EX small-scale helicopter (MODEL.md, thesis nomenclature).
+"""Model parameters of the Evolution-EX small-scale helicopter (docs/MODEL.md, thesis nomenclature).
 
 One frozen dataclass holds every number of the model; derived constants are cached properties.
-Where the thesis text, its original code and MODEL.md differ, the field's comment says which was chosen.
+Where the thesis text, its original code and docs/MODEL.md differ, the field's comment says which was chosen.
 """
 
 from __future__ import annotations
@@ -13,18 +13,19 @@ from functools import cached_property
 
 @dataclass(frozen=True)
 class HeliParams:
-    """Physical parameters, SI units. Defaults are MODEL.md's values.
+    """Physical parameters, SI units. Defaults are docs/MODEL.md's values.
 
-    Sources: "thesis" = the nomenclature table of thesis.txt; "code" = the thesis's original code as
-    MODEL.md reports it; "MODEL.md" = a value MODEL.md resolves where the thesis is silent or wrong.
+    Sources: "thesis" = the nomenclature table of the thesis; "code" = the thesis's original code as
+    docs/MODEL.md reports it; "docs/MODEL.md" = a value docs/MODEL.md resolves where the thesis is silent
+    or wrong.
     """
 
     # Rigid body.
     mass_kg: float = 11.5  # m, thesis
-    gravity_mps2: float = 9.81  # g, MODEL.md (not in thesis)
+    gravity_mps2: float = 9.81  # g, docs/MODEL.md (not in thesis)
     ixx_kgm2: float = 0.3  # thesis
     iyy_kgm2: float = 1.6  # thesis
-    izz_kgm2: float = 1.9  # MODEL.md; thesis prints 2.0, which violates Ixx + Iyy >= Izz
+    izz_kgm2: float = 1.9  # docs/MODEL.md; thesis prints 2.0, which violates Ixx + Iyy >= Izz
     # Air and main rotor.
     air_density_kgpm3: float = 1.107  # rho, thesis
     rotor_speed_radps: float = 115.0  # Omega, thesis
@@ -49,11 +50,11 @@ class HeliParams:
     fuselage_area_y_m2: float = 0.83  # S_y, thesis
     fuselage_area_z_m2: float = 0.51  # S_z, thesis
     # Empennage (3.34)-(3.37): the thesis gives equations but no values and its code has none: off by default.
-    fin_area_m2: float = 0.0  # S_vt, MODEL.md (off)
+    fin_area_m2: float = 0.0  # S_vt, docs/MODEL.md (off)
     fin_x_m: float = -1.1  # x_vt, fin centre of pressure x from CG (FRD); unused while S_vt = 0
     fin_z_m: float = -0.1  # z_vt, fin centre of pressure z from CG (FRD); unused while S_vt = 0
     fin_lift_slope_per_rad: float = 2.0  # C_La_vt; unused while S_vt = 0
-    stab_area_m2: float = 0.0  # S_ht, MODEL.md (off)
+    stab_area_m2: float = 0.0  # S_ht, docs/MODEL.md (off)
     stab_x_m: float = -0.9  # x_ht, stabilizer centre of pressure x from CG (FRD); unused while S_ht = 0
     stab_lift_slope_per_rad: float = 2.0  # C_La_ht; unused while S_ht = 0
     # Flapping and stabilizer bar.
@@ -146,7 +147,7 @@ class HeliParams:
 
     @cached_property
     def hover_collective_rad(self) -> float:
-        """d_col giving T = m g at mu = 0 with lambda_0 = V_h v_a(0) / (Omega R) (MODEL.md) [rad]."""
+        """d_col giving T = m g at mu = 0 with lambda_0 = V_h v_a(0) / (Omega R) (docs/MODEL.md) [rad]."""
         from aero.inflow import inflow_ratio
 
         lam0 = self.hover_induced_velocity_mps * float(inflow_ratio(0.0, self.inflow)) / self.tip_speed_mps
@@ -157,7 +158,7 @@ class HeliParams:
 
     @cached_property
     def hover_torque_nm(self) -> float:
-        """Q_h: main-rotor torque at mu = 0, T = m g, d_col = hover_collective_rad (MODEL.md) [N m]."""
+        """Q_h: main-rotor torque at mu = 0, T = m g, d_col = hover_collective_rad (docs/MODEL.md) [N m]."""
         from aero.inflow import inflow_ratio
 
         lam0 = self.hover_induced_velocity_mps * float(inflow_ratio(0.0, self.inflow)) / self.tip_speed_mps
@@ -169,7 +170,7 @@ class HeliParams:
 
     @cached_property
     def tail_hover_induced_velocity_mps(self) -> float:
-        """V_htr = -sqrt(Q_h / (|x_tr| 2 rho pi R_tr^2)) (3.56 as MODEL.md resolves it) [m/s]."""
+        """V_htr = -sqrt(Q_h / (|x_tr| 2 rho pi R_tr^2)) (3.56 as docs/MODEL.md resolves it) [m/s]."""
         return -math.sqrt(
             self.hover_torque_nm
             / (abs(self.tail_arm_m) * 2 * self.air_density_kgpm3 * math.pi * self.tail_radius_m**2)

@@ -1,4 +1,4 @@
-"""The 16-state reference ODE (MODEL.md): aero wrench + 6-DOF rigid body in NED/FRD, batched."""
+"""The 16-state reference ODE (docs/MODEL.md): aero wrench + 6-DOF rigid body in NED/FRD, batched."""
 
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ def aero_outputs(
 def state_derivative(
     x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray | None = None, params: HeliParams = HeliParams()
 ) -> np.ndarray:
-    """dx/dt of the 16-state model (MODEL.md state order), batched over leading axes.
+    """dx/dt of the 16-state model (docs/MODEL.md state order), batched over leading axes.
 
     Args:
         x: state (..., 16) in the order of STATE_NAMES.

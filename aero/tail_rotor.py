@@ -1,4 +1,4 @@
-"""Tail rotor thrust (thesis 3.30-3.33, 3.55-3.59 as MODEL.md resolves them)."""
+"""Tail rotor thrust (thesis 3.30-3.33, 3.55-3.59 as docs/MODEL.md resolves them)."""
 
 from __future__ import annotations
 

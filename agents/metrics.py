@@ -1,4 +1,4 @@
-"""Evaluation metrics for one flight and a set of flights (DESIGN.md "Evaluation (what 'it hovers' means)").
+"""Evaluation metrics for one flight and a set of flights (docs/DESIGN.md, "Evaluation").
 
 Every value returned is a plain Python float, int, bool, list or None (never a numpy type, never NaN), so the
 dicts can go straight into the `heli eval --json` document.

@@ -19,7 +19,7 @@ class FlightRecord:
         task: task name.
         start_ned: the start offset from the set-point (3,) [m].
         time_s: (n + 1,) [s].
-        state: (n + 1, 16) MODEL.md states (u v w p q r phi theta psi x y z a b c d), NED/FRD, SI.
+        state: (n + 1, 16) docs/MODEL.md states (u v w p q r phi theta psi x y z a b c d), NED/FRD, SI.
         setpoint_ned: (n + 1, 3) the set-point (moving for `track`) [m].
         wind_ned: (n + 1, 3) [m/s].
         controls: (n, 4) applied U = (d_col, d_lat, d_lon, d_ped) [rad].

@@ -1,4 +1,4 @@
-"""NED/FRD <-> MuJoCo (z-up world, x-forward/y-left/z-up body): one rotation of pi about x (MODEL.md).
+"""NED/FRD <-> MuJoCo (z-up world, x-forward/y-left/z-up body): one rotation of pi about x (docs/MODEL.md).
 
 P = diag(1, -1, -1) maps NED to the MuJoCo world and FRD to the MuJoCo body; R_mujoco = P R_ned P.
 """

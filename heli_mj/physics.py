@@ -111,7 +111,7 @@ class Physics(engine.Physics):
     def _apply_aero(self) -> None:
         """Write the aero wrench (world frame, at the CG) and advance the flapping by one Euler step.
 
-        Plain floats, not numpy: for one helicopter this is about 10x faster (DESIGN.md).
+        Plain floats, not numpy: for one helicopter this is about 10x faster (docs/DESIGN.md).
         Relies on mj_step1 having run for the current qpos/qvel (dm_control's legacy step order).
         """
         ud = self._userdata.tolist()
@@ -136,7 +136,7 @@ class Physics(engine.Physics):
         self._userdata[_WIND] = wind_ned_mps
 
     def set_state(self, state16: np.ndarray) -> None:
-        """Set the full 16-state of MODEL.md (u v w p q r phi theta psi x y z a b c d) and recompute."""
+        """Set the full 16-state of docs/MODEL.md (u v w p q r phi theta psi x y z a b c d) and recompute."""
         x = np.asarray(state16, dtype=float)
         if x.shape != (16,) or not np.all(np.isfinite(x)):
             raise ValueError(f"state must be 16 finite values, got shape {x.shape}")
@@ -182,7 +182,7 @@ class Physics(engine.Physics):
         return self._userdata[_WIND].copy()
 
     def state(self) -> np.ndarray:
-        """The 16-state of MODEL.md: u v w p q r phi theta psi x y z a b c d."""
+        """The 16-state of docs/MODEL.md: u v w p q r phi theta psi x y z a b c d."""
         return np.concatenate(
             [
                 self.velocity_body(),

@@ -1,7 +1,8 @@
 <!--
   Evolution-EX small-scale helicopter (thesis "Low-level control of small scale helicopter using Soft
-  Actor-Critic method", MODEL.md). Mass and inertia: MODEL.md (Izz 1.9, not the thesis's 2.0, which no rigid
-  body has); a test checks them against aero.HeliParams. MuJoCo hosts only the rigid body: the rotor and
+  Actor-Critic method", docs/MODEL.md; models/README.md gives the source of every number). Mass and
+  inertia: docs/MODEL.md (Izz 1.9, not the thesis's 2.0, which no rigid body has); a test checks them
+  against aero.HeliParams. MuJoCo hosts only the rigid body: the rotor and
   fuselage aerodynamics come from the `aero` package through xfrc_applied, so density="0" and
   viscosity="0" keep MuJoCo from adding drag of its own.
   Frames: MuJoCo world is z-up; the NED hover set-point is the site "setpoint". The body frame is x forward,
@@ -95,7 +96,7 @@
     <general name="pedal" joint="root" gear="0 0 0 0 0 0" ctrlrange="-0.6 0.4"/>
   </actuator>
 
-  <!-- Hover trim of MODEL.md (exact inflow): roll phi = -0.048584 rad (NED), i.e. a MuJoCo rotation of
+  <!-- Hover trim of docs/MODEL.md (exact inflow): roll phi = -0.048584 rad (NED), i.e. a MuJoCo rotation of
        -0.048584 rad about x; flapping 0; controls d_col = 0.119266, d_ped = -0.142737 rad. -->
   <keyframe>
     <key name="hover" qpos="0 0 5 0.99970494 -0.02429 0 0"

@@ -54,7 +54,7 @@ def test_linearised_eigenvalues_match_model_md(trim):
     a, b = aero.linearize(*trim)
     assert a.shape == (16, 16) and b.shape == (16, 4)
     eig = np.linalg.eigvals(a[np.ix_(NON_POSITION, NON_POSITION)])
-    # 1e-3, widened to half a unit of the last digit MODEL.md prints (it gives -0.54, -1.23 to 2 decimals).
+    # 1e-3, widened to half a unit of the last digit docs/MODEL.md prints (-0.54, -1.23: 2 decimals).
     decimals = np.array([2, 2, 2, 2, 2, 2, 2, 2, 3, 3, 3, 3, 3])
     tol = np.maximum(1e-3, 0.5 * 10.0**-decimals) + 1e-9
     for e, t in zip(MODEL_MD_EIGENVALUES, tol, strict=True):
@@ -76,7 +76,7 @@ def test_linearize_batches_and_is_the_jacobian(trim):
 
 
 def test_fit_inflow_makes_hover_heave_unstable():
-    """MODEL.md: the regression fit (3.61) gives a heave eigenvalue near +0.10 1/s."""
+    """docs/MODEL.md: the regression fit (3.61) gives a heave eigenvalue near +0.10 1/s."""
     params = aero.HeliParams(inflow="fit")
     a, _ = aero.linearize(*aero.hover_trim(params), params=params)
     eig = np.linalg.eigvals(a[np.ix_(NON_POSITION, NON_POSITION)])

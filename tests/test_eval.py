@@ -30,7 +30,7 @@ def test_lqr_succeeds_from_all_27_starts_settling_near_2_s(lqr_hover):
 def test_lqr_hover_wind_is_reported():
     doc, _ = evaluate("lqr", "hover_wind", progress=False)
     assert len(doc["episodes"]) == 27
-    assert doc["summary"]["success"] >= 20  # DESIGN.md's numpy LQR held 26/27; ours is reported in the README
+    assert doc["summary"]["success"] >= 20  # its numpy prototype held 26/27 (docs/DESIGN.md)
 
 
 def test_trim_is_the_floor_failing_most_starts_without_crashing():

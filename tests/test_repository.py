@@ -1,0 +1,90 @@
+"""The repository explains itself: cited docs exist, links resolve, one home for MUJOCO_GL, a LICENSE."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+_SKIP_DIRS = {".venv", "runs", ".git", "build", "__pycache__", ".pytest_cache", ".ruff_cache"}
+
+
+def _git(*args: str) -> subprocess.CompletedProcess | None:
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        return None
+    return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True)
+
+
+def _files(*suffixes: str) -> list[Path]:
+    """The repository's files with these suffixes (tracked and untracked-not-ignored, or a walk)."""
+    listed = _git("ls-files", "--cached", "--others", "--exclude-standard")
+    if listed is not None and listed.returncode == 0:
+        paths = [ROOT / line for line in listed.stdout.splitlines()]
+    else:
+        paths = [p for p in ROOT.rglob("*") if not _SKIP_DIRS & set(p.relative_to(ROOT).parts)]
+    return sorted(p for p in paths if p.suffix in suffixes and p.is_file())
+
+
+SOURCES = _files(".py", ".xml", ".md", ".txt", ".toml")
+
+
+def _rel(path: Path) -> str:
+    return path.relative_to(ROOT).as_posix()
+
+
+def test_every_cited_docs_path_exists():
+    cited = {(_rel(f), m) for f in SOURCES for m in re.findall(r"(?<![\w.])docs/[\w./-]*\w", f.read_text())}
+    assert cited, "the code and README cite docs/"
+    assert sorted(c for c in cited if not (ROOT / c[1]).exists()) == []
+    assert (ROOT / "docs" / "MODEL.md").is_file() and (ROOT / "docs" / "DESIGN.md").is_file()
+
+
+def test_model_and_design_references_point_into_docs():
+    bare = re.compile(r"(?<![/\w])(MODEL|DESIGN)\.md")
+    offenders = [
+        f"{_rel(f)}:{n}"
+        for f in SOURCES
+        if not _rel(f).startswith("docs/") and f != Path(__file__).resolve()
+        for n, line in enumerate(f.read_text().splitlines(), 1)
+        if bare.search(line)
+    ]
+    assert offenders == [], "bare MODEL.md/DESIGN.md references: " + ", ".join(offenders)
+
+
+def test_relative_markdown_links_resolve():
+    broken = []
+    for f in _files(".md"):
+        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", f.read_text()):
+            if "://" not in target and not (f.parent / target).exists():
+                broken.append(f"{_rel(f)} -> {target}")
+    assert broken == []
+
+
+def test_mujoco_gl_is_chosen_in_one_place():
+    setters = [
+        f"{_rel(f)}:{n}"
+        for f in _files(".py")
+        if f != Path(__file__).resolve()
+        for n, line in enumerate(f.read_text().splitlines(), 1)
+        if re.search(r"""["'](MUJOCO_GL|PYOPENGL_PLATFORM)["']\s*[\]:,)]""", line)
+    ]
+    assert setters == ["heli_mj/__init__.py:15", "heli_mj/__init__.py:16"]
+    assert "MUJOCO_GL" not in (ROOT / "Makefile").read_text()
+
+
+def test_license_is_the_apache_2_text_pyproject_names():
+    assert re.search(r'^license = "Apache-2.0"$', (ROOT / "pyproject.toml").read_text(), flags=re.M)
+    text = (ROOT / "LICENSE").read_text()
+    assert "Apache License" in text and "Version 2.0, January 2004" in text
+    assert "END OF TERMS AND CONDITIONS" in text and len(text.splitlines()) > 150
+
+
+def test_mujoco_log_is_untracked_and_ignored():
+    if _git("status") is None:
+        pytest.skip("not a git checkout")
+    assert _git("ls-files", "MUJOCO_LOG.TXT").stdout == ""
+    assert _git("check-ignore", "-q", "MUJOCO_LOG.TXT").returncode == 0
