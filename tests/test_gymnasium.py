@@ -87,3 +87,13 @@ def test_stable_baselines3_sac_trains_through_the_adapter():
     assert np.isfinite(model.logger.name_to_value["train/critic_loss"])
     action, _ = model.predict(env.reset(seed=1)[0], deterministic=True)
     assert env.action_space.contains(action.astype(env.action_space.dtype))
+
+
+def test_rgb_array_render_and_the_module_prefix_id():
+    env = gymnasium.make("heli_mj.gym:heli_mj/Hover-v0", render_mode="rgb_array", width=64, height=48)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 5
+    assert gymnasium.make("heli_mj/Hover-v0").unwrapped.render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        heli_gym.HelicopterEnv(render_mode="human")
