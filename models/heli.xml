@@ -34,7 +34,17 @@
   </default>
 
   <asset>
-    <material name="body_paint" rgba="0.85 0.18 0.12 1" specular="0.4" shininess="0.5"/>
+    <!-- self, effector, target (+ _default, _highlight): the materials dm_control's reward visualisation
+         blends from default to highlight as the reward rises (suite.base.Task, visualize_reward=True). -->
+    <material name="self" rgba="0.85 0.18 0.12 1" specular="0.4" shininess="0.5"/>
+    <material name="self_default" rgba="0.85 0.18 0.12 1"/>
+    <material name="self_highlight" rgba="0.15 0.7 0.3 1"/>
+    <material name="effector" rgba="0.15 0.15 0.17 1"/>
+    <material name="effector_default" rgba="0.15 0.15 0.17 1"/>
+    <material name="effector_highlight" rgba="0.15 0.7 0.3 1"/>
+    <material name="target" rgba="0.1 0.9 0.2 0.6"/>
+    <material name="target_default" rgba="0.1 0.9 0.2 0.6"/>
+    <material name="target_highlight" rgba="0.3 1 0.3 0.9"/>
     <material name="dark" rgba="0.15 0.15 0.17 1"/>
     <material name="metal" rgba="0.6 0.62 0.65 1" specular="0.6"/>
     <material name="canopy" rgba="0.2 0.35 0.5 0.8" specular="0.8"/>
@@ -42,26 +52,26 @@
   </asset>
 
   <worldbody>
-    <site name="setpoint" pos="0 0 5" size="0.05" rgba="0.1 0.9 0.2 0.6" group="1"/>
+    <site name="setpoint" pos="0 0 5" size="0.05" material="target" group="1"/>
     <camera name="fixed" pos="0 -8 5.5" xyaxes="1 0 0 0 0.06 1"/>
     <body name="heli" pos="0 0 5" childclass="heli">
       <freejoint name="root"/>
       <inertial pos="0 0 0" mass="11.5" diaginertia="0.3 1.6 1.9"/>
       <camera name="chase" mode="trackcom" pos="-4 0 1.5" xyaxes="0 -1 0 0.35 0 1"/>
       <geom name="fuselage" class="visual" type="ellipsoid" size="0.45 0.15 0.2" pos="0.05 0 0"
-        material="body_paint"/>
+        material="self"/>
       <geom name="canopy" class="visual" type="ellipsoid" size="0.2 0.11 0.12" pos="0.3 0 0.08"
         material="canopy"/>
       <geom name="tail_boom" class="visual" type="capsule" size="0.03" fromto="-0.3 0 0.05 -1.22 0 0"
-        material="body_paint"/>
+        material="self"/>
       <geom name="fin" class="visual" type="box" size="0.1 0.005 0.12" pos="-1.12 0 0.1" euler="0 -0.3 0"
-        material="body_paint"/>
+        material="self"/>
       <geom name="mast" class="visual" type="cylinder" size="0.015" fromto="0 0 0.15 0 0 0.34" material="metal"/>
       <geom name="main_rotor_disc" class="rotor_disc" size="0.95 0.004" pos="0 0 0.34"/>
       <geom name="main_blade_1" class="visual" type="box" size="0.47 0.041 0.003" pos="0.48 0 0.34"
-        material="dark"/>
+        material="effector"/>
       <geom name="main_blade_2" class="visual" type="box" size="0.47 0.041 0.003" pos="-0.48 0 0.34"
-        material="dark"/>
+        material="effector"/>
       <geom name="flybar" class="visual" type="capsule" size="0.006" fromto="0 -0.35 0.29 0 0.35 0.29"
         material="metal"/>
       <geom name="flybar_paddle_left" class="visual" type="box" size="0.04 0.04 0.003" pos="0 0.37 0.29"
