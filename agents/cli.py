@@ -31,12 +31,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from agents.io import write_json
 
     if args.what == "sim":
-        from agents.bench import bench_batched
+        from agents.bench import bench_batched, bench_eval
 
         doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time, progress=_progress(args))
         doc.update(
             bench_batched(repeats=min(args.repeats, 3), min_time_s=args.min_time, progress=_progress(args))
         )
+        doc.update(bench_eval(repeats=min(args.repeats, 3), progress=_progress(args)))
     else:
         from agents.bench_collect import bench_collection
 
@@ -74,8 +75,10 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         raise UserError(f"--duration must be positive, got {args.duration}")
     task_kwargs = {"action_mode": args.action_mode} if args.action_mode else None
     try:
-        doc, _ = evaluate(args.controller, args.task, seed=args.seed, duration_s=args.duration,
-                          task_kwargs=task_kwargs, progress=_progress(args))  # fmt: skip
+        doc, _ = evaluate(
+            args.controller, args.task, seed=args.seed, duration_s=args.duration, task_kwargs=task_kwargs,
+            batched=not args.sequential, progress=_progress(args),
+        )  # fmt: skip
     except CheckpointError as e:
         raise UserError(str(e)) from None
     except ValueError as e:
@@ -346,6 +349,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--action-mode", choices=["direct", "gains"], help="override the task's action mode")
     ev.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    ev.add_argument(
+        "--sequential",
+        action="store_true",
+        help="fly the starts one by one through dm_control instead of all at once in the batched "
+        "environment (same flights and figures, about 10x slower)",
+    )
     ev.set_defaults(func=_cmd_eval)
 
     tr = add(
@@ -394,6 +403,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--target-entropy", dest="target_entropy", type=float,
                     help="SAC target entropy (default: minus the action dimension)")  # fmt: skip
     tr.add_argument("--workers", type=int, help="environment processes for collection (default 1)")
+    tr.add_argument(
+        "--envs",
+        type=int,
+        help="helicopters flown together in one batched environment per collection step (default 1: the "
+        "dm_control env); frames_per_batch is split across them",
+    )
     tr.add_argument("--init-log-std", dest="init_log_std", type=float,
                     help="start the policy with this log-std and its mean near trim")  # fmt: skip
     tr.add_argument(

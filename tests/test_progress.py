@@ -36,7 +36,7 @@ def test_render_and_record_show_their_phases_on_a_terminal(tmp_path, capsys, mon
     assert cli.main([*RENDER, "--out", str(tmp_path / "f.mp4")]) == 0
     err = capsys.readouterr().err
     assert (
-        "eval trim on hover:" in err and "render:" in err and "0/5" in err
+        "eval trim on hover" in err and "render:" in err and "0/5" in err
     )  # 4 steps of 0.03 s + the first sample
     assert cli.main(["record", *RENDER[1:-4], "--out", str(tmp_path / "f.rrd")]) == 0
     assert "record:" in capsys.readouterr().err
