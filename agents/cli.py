@@ -92,6 +92,58 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_robust(args: argparse.Namespace) -> int:
+    from agents.io import write_json
+    from agents.policy import CheckpointError
+    from agents.robust import format_robust, robust
+
+    try:
+        doc = robust(args.controller, count=args.count, seed=args.seed, spread=args.spread,
+                     factors=args.factors, progress=_progress(args))  # fmt: skip
+    except CheckpointError as e:
+        raise UserError(str(e)) from None
+    except ValueError as e:
+        raise UserError(str(e).splitlines()[0]) from None
+    print(format_robust(doc))
+    if args.json:
+        write_json(args.json, doc)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from agents.export import bench_inference, export_onnx
+    from agents.policy import CheckpointError
+
+    if not args.controller.startswith("sac:"):
+        raise UserError(
+            f"--controller must be sac:PATH (a policy file of heli train), got {args.controller!r}"
+        )
+    if not args.out.endswith(".onnx"):
+        raise UserError(f"--out must be an .onnx file, got {args.out!r}")
+    try:
+        info = export_onnx(args.controller[4:], args.out)
+    except CheckpointError as e:
+        raise UserError(str(e)) from None
+    except OSError as e:
+        raise UserError(f"cannot write {args.out}: {e.strerror or e}") from None
+    except RuntimeError as e:
+        raise UserError(str(e).splitlines()[0]) from None
+    print(
+        f"wrote {info['path']}: {info['parameters']:,} parameters, {info['bytes']:,} bytes; onnxruntime "
+        f"matches torch to {info['max_abs_error']:.1e} on {info['observations']:,} random observations"
+    )
+    print(f"fly it with: heli eval --controller onnx:{info['path']}")
+    if args.bench:
+        doc = bench_inference(args.controller[4:], args.out)
+        print(f"median time per step, batch 1, one core ({doc['rounds']} interleaved rounds; a shared "
+              "machine is noisy):")  # fmt: skip
+        for key, value in doc.items():
+            if key not in ("samples", "rounds"):
+                print(f"{key:>34}: {value:,.2f}")
+    return 0
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -279,7 +331,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _flight_args(p: argparse.ArgumentParser, start_help: str) -> None:
-    p.add_argument("--controller", default="lqr", help="trim, lqr, or sac:PATH (default lqr)")
+    p.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
     p.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
     p.add_argument("--start", type=_start, metavar="X,Y,Z", help=start_help)
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
@@ -340,7 +392,9 @@ def build_parser() -> argparse.ArgumentParser:
         "error, overshoot, control effort, chatter and return. Prints a table; --json writes the document.",
     )
     ev.add_argument(
-        "--controller", default="lqr", help="trim, lqr, or sac:PATH to a policy file (default lqr)"
+        "--controller",
+        default="lqr",
+        help="trim, lqr, sac:PATH to a policy file or onnx:PATH to an exported one (default lqr)",
     )
     ev.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
     ev.add_argument("--seed", type=int, default=0, help="base seed for wind and upsets (default 0)")
@@ -356,6 +410,48 @@ def build_parser() -> argparse.ArgumentParser:
         "environment (same flights and figures, about 10x slower)",
     )
     ev.set_defaults(func=_cmd_eval)
+
+    rob = add(
+        "robust",
+        help="the robustness benchmark: N airframes x 27 starts with servos, sensors and gusty wind",
+        description="Fly COUNT airframes, each drawn within +-SPREAD of nominal (mass, inertia, lift slopes, rotor "
+        "speed, flapping time constant, hub stiffness, drag areas, blade pitch offsets), from the 27 starts of "
+        "hover, with servo actuators (lag, rate limit, one step of delay), typical sensors (GNSS/IMU noise, one "
+        "step of delay) and gusty weather (steady 0-5 m/s plus light Dryden turbulence), all as one batched "
+        "environment. The defaults are the published benchmark (README 'Robustness'). --factors flies one factor "
+        "alone.",
+    )
+    rob.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
+    rob.add_argument("--count", type=int, default=20, help="airframes (default 20)")
+    rob.add_argument("--seed", type=int, default=0, help="seed of the airframes, wind and noise (default 0)")
+    rob.add_argument(
+        "--spread", type=float, default=0.2, help="airframe spread, fraction of nominal (default 0.2)"
+    )
+    rob.add_argument(
+        "--factors",
+        default="all",
+        choices=["all", "actuators", "sensors", "airframes", "weather"],
+        help="which models are on (default all)",
+    )
+    rob.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    rob.set_defaults(func=_cmd_robust)
+
+    ex = add(
+        "export",
+        help="export a SAC policy to ONNX",
+        description="Write the deterministic actor of a policy file as ONNX: input 'observation', the raw flat "
+        "observation (N, obs_dim) float32 in SI units (the scaling is in the graph), output 'action' (N, a) in "
+        "[-1, 1]; the metadata names the task, action mode and observation entries. The export is checked "
+        "against torch before it is written. Fly it with heli eval --controller onnx:FILE.onnx.",
+    )
+    ex.add_argument("--controller", required=True, metavar="sac:PATH", help="the policy file to export")
+    ex.add_argument("--out", required=True, metavar="FILE.onnx", help="ONNX file to write")
+    ex.add_argument(
+        "--bench",
+        action="store_true",
+        help="then time one step (batch 1, one core) in onnxruntime beside torch: medians of interleaved rounds",
+    )
+    ex.set_defaults(func=_cmd_export)
 
     tr = add(
         "train",

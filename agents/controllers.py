@@ -38,21 +38,6 @@ class Controller(Protocol):
     def act(self, observation: dict) -> np.ndarray: ...
 
 
-def observation_state(observation: dict) -> np.ndarray:
-    """The 16-state (docs/MODEL.md order) relative to the set-point, from a `helicopter` observation
-    (one, or a batch along leading axes)."""
-    return np.concatenate(
-        [
-            observation["velocity_body"],
-            observation["angular_velocity"],
-            observation["euler"],
-            observation["position_error"],
-            observation["flapping"],
-        ],
-        axis=-1,
-    )
-
-
 def task_definition(env) -> TaskDefinition:
     """The task definition of a dm_control `helicopter` environment or a batched environment."""
     return env.task.definition if hasattr(env, "task") and hasattr(env.task, "definition") else env.definition
@@ -103,7 +88,7 @@ class LQRController:
         return self.act(time_step.observation)
 
     def act(self, observation: dict) -> np.ndarray:
-        x = observation_state(observation)
+        x = rules.observed_state(observation)
         if "reference_velocity" in observation:
             rot = aero.rotation_body_to_ned(x[..., EULER])
             x[..., VELOCITY_B] -= (np.asarray(observation["reference_velocity"])[..., None, :] @ rot)[
@@ -114,11 +99,11 @@ class LQRController:
 
 
 def make_controller(spec: str, env) -> Controller:
-    """A controller from its command-line name: "trim", "lqr" or "sac:PATH".
+    """A controller from its command-line name: "trim", "lqr", "sac:PATH" or "onnx:PATH" (`heli export`).
 
     Raises:
         ValueError: for an unknown name, or a controller that does not fit the environment's action mode.
-        agents.policy.CheckpointError: for a missing or unreadable SAC checkpoint.
+        agents.policy.CheckpointError: for a missing or unreadable SAC checkpoint or ONNX policy.
     """
     definition = task_definition(env)
     if spec == "trim":
@@ -136,4 +121,8 @@ def make_controller(spec: str, env) -> Controller:
         from agents.policy import load_policy
 
         return load_policy(spec[4:], env)
-    raise ValueError(f"unknown controller {spec!r}; choose trim, lqr or sac:PATH")
+    if spec.startswith("onnx:"):
+        from agents.onnx_policy import load_onnx_policy
+
+        return load_onnx_policy(spec[5:], env)
+    raise ValueError(f"unknown controller {spec!r}; choose trim, lqr, sac:PATH or onnx:PATH")

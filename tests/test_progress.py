@@ -19,7 +19,7 @@ def test_version(run_heli):
 
 
 @pytest.mark.parametrize("command", ["bench sim", "eval", "train", "record --out x.rrd", "render --out x.mp4",
-                                     "plot", "tune", "demo"])  # fmt: skip
+                                     "plot", "tune", "demo", "robust", "export --controller sac:x.pt --out x.onnx"])  # fmt: skip
 def test_every_command_takes_no_progress(command):
     args = cli.build_parser().parse_args([*command.split(), "--no-progress"])
     assert args.no_progress and not cli._progress(args)
