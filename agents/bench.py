@@ -10,6 +10,7 @@ from collections.abc import Callable
 
 import mujoco
 import numpy as np
+from tqdm import tqdm
 
 import aero
 from aero.state import POSITION_NED
@@ -26,11 +27,14 @@ def _rate(fn: Callable[[], int], min_time_s: float) -> float:
     return done / elapsed
 
 
-def bench_sim(repeats: int = 5, min_time_s: float = 0.5, pin_core: bool = True) -> dict:
+def bench_sim(
+    repeats: int = 5, min_time_s: float = 0.5, pin_core: bool = True, progress: bool = False
+) -> dict:
     """Steps per second of the RK45 reference, the MuJoCo host, a bare MuJoCo loop and the dm_control env.
 
     The measurements are interleaved over `repeats` rounds and the medians reported, so that the noise of
-    a shared machine hits all of them alike. With pin_core the process runs on one core.
+    a shared machine hits all of them alike. With pin_core the process runs on one core; progress shows a
+    bar (tqdm, stderr) over the rounds.
     """
     if pin_core and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
@@ -77,7 +81,7 @@ def bench_sim(repeats: int = 5, min_time_s: float = 0.5, pin_core: bool = True) 
     env_fn = _env_stepper(controls)
     if env_fn is not None:
         results["env_control_steps_per_s"] = []
-    for _ in range(repeats):
+    for _ in tqdm(range(repeats), desc="bench sim", unit="round", disable=not progress, leave=False):
         results["rk45_reference_control_steps_per_s"].append(_rate(reference, min_time_s))
         results["host_physics_steps_per_s"].append(_rate(hosted, min_time_s))
         results["bare_mujoco_physics_steps_per_s"].append(_rate(bare_loop, min_time_s))
@@ -215,13 +219,17 @@ def spread_report(samples: dict[str, list[float]]) -> dict:
 
 
 def bench_train(
-    repeats: int = 5, min_time_s: float = 2.0, compile_update: bool = False, threads: int = 1
+    repeats: int = 5,
+    min_time_s: float = 2.0,
+    compile_update: bool = False,
+    threads: int = 1,
+    progress: bool = False,
 ) -> dict:
     """SAC updates per second: TorchRL's SACLoss update (as `heli train` runs it) beside plain PyTorch.
 
     Same networks (the `fast` preset's), batch and Adam, `threads` torch threads (the training default);
     medians of interleaved rounds, with each figure's range and a warning when the rounds disagree by more
-    than BUSY_SPREAD.
+    than BUSY_SPREAD. progress: a bar (tqdm, stderr) over the rounds.
     """
     import torch
 
@@ -259,7 +267,7 @@ def bench_train(
         torchrl_update()
         plain_update()
     samples: dict[str, list[float]] = {"torchrl_updates_per_s": [], "plain_torch_updates_per_s": []}
-    for _ in range(repeats):
+    for _ in tqdm(range(repeats), desc="bench train", unit="round", disable=not progress, leave=False):
         samples["torchrl_updates_per_s"].append(_rate(torchrl_update, min_time_s))
         samples["plain_torch_updates_per_s"].append(_rate(plain_update, min_time_s))
     doc: dict = {k: statistics.median(v) for k, v in samples.items()}
@@ -278,7 +286,11 @@ def bench_train(
 
 
 def bench_batched(
-    ns: tuple[int, ...] = (1, 64, 512), repeats: int = 3, min_time_s: float = 0.5, pin_core: bool = True
+    ns: tuple[int, ...] = (1, 64, 512),
+    repeats: int = 3,
+    min_time_s: float = 0.5,
+    pin_core: bool = True,
+    progress: bool = False,
 ) -> dict:
     """Helicopter control steps per second (N x batch steps per second) of the batched stack at each N,
     beside the single dm_control env and MuJoCo's own floor, interleaved in the same rounds.
@@ -288,7 +300,8 @@ def bench_batched(
     the TorchRL `BatchedHelicopterEnv("hover")` (plus TensorDicts), and `bare_mujoco_batched_...` a bare
     `mj_step` loop on the same N-helicopter model with no aero at all (the floor). `single_env_...` is the
     dm_control `hover` env, one helicopter. Every loop resets every 64 control steps. Medians over
-    `repeats` rounds; with pin_core the process runs on one core (like bench_sim).
+    `repeats` rounds; with pin_core the process runs on one core (like bench_sim); progress shows
+    a bar (tqdm, stderr) over the rounds.
 
     Returns:
         {key: {N: value}} for the batched keys, the single env's figure, the ratios
@@ -306,7 +319,7 @@ def bench_batched(
     single = _env_stepper(controls[:, 0])
     samples = {key: {n: [] for n in ns} for key in steppers}
     single_samples: list[float] = []
-    for _ in range(repeats):
+    for _ in tqdm(range(repeats), desc="bench batched", unit="round", disable=not progress, leave=False):
         single_samples.append(_rate(single, min_time_s))
         for key, per_n in steppers.items():
             for n, fn in per_n.items():
@@ -329,12 +342,15 @@ def bench_batched(
     return doc
 
 
-def bench_eval(task: str = "hover", repeats: int = 3) -> dict:
-    """Wall-clock [s] of the 27-start `heli eval --controller lqr`, batched vs sequential, interleaved."""
+def bench_eval(task: str = "hover", repeats: int = 3, progress: bool = False) -> dict:
+    """Wall-clock [s] of the 27-start `heli eval --controller lqr`, batched vs sequential, interleaved.
+
+    progress: a bar (tqdm, stderr) over the rounds.
+    """
     from agents.evaluate import evaluate
 
     times: dict[str, list[float]] = {"eval_batched_s": [], "eval_sequential_s": []}
-    for _ in range(repeats):
+    for _ in tqdm(range(repeats), desc="bench eval", unit="round", disable=not progress, leave=False):
         for key, batched in (("eval_batched_s", True), ("eval_sequential_s", False)):
             start = time.perf_counter()
             evaluate("lqr", task, progress=False, batched=batched)

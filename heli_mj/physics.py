@@ -132,7 +132,7 @@ class Physics(engine.Physics):
     def _apply_aero(self) -> None:
         """Write the aero wrench (world frame, at the CG) and advance the flapping by one Euler step.
 
-        Plain floats, not numpy: for one helicopter this is about 10x faster (DESIGN.md).
+        Plain floats, not numpy: for one helicopter this is about 10x faster (docs/DESIGN.md).
         Relies on mj_step1 having run for the current qpos/qvel (dm_control's legacy step order).
         """
         ud = self._userdata.tolist()

@@ -3,10 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,13 +14,6 @@ from agents.controllers import LQRController, make_controller
 from agents.evaluate import evaluate, format_table
 from agents.policy import CheckpointError, build_actor_net, load_policy, save_policy
 from heli_mj.flight import AERO_FIELDS, fly
-
-HELI = str(Path(sys.executable).with_name("heli"))
-
-
-def run_heli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
-    env = {**os.environ, "MUJOCO_GL": "egl", "PYOPENGL_PLATFORM": "egl"}
-    return subprocess.run([HELI, *args], capture_output=True, text=True, timeout=timeout, env=env)
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +31,7 @@ def test_lqr_succeeds_from_all_27_starts_settling_near_2_s(lqr_hover):
 def test_lqr_hover_wind_is_reported():
     doc, _ = evaluate("lqr", "hover_wind", progress=False)
     assert len(doc["episodes"]) == 27
-    assert doc["summary"]["success"] >= 20  # DESIGN.md's numpy LQR held 26/27; ours is reported in the README
+    assert doc["summary"]["success"] >= 20  # its numpy prototype held 26/27 (docs/DESIGN.md)
 
 
 def test_trim_is_the_floor_failing_most_starts_without_crashing():
@@ -101,7 +90,7 @@ def test_sac_policy_file_round_trip(tmp_path):
         load_policy(path, gains_env)
 
 
-def test_eval_cli_writes_the_contract_json(tmp_path):
+def test_eval_cli_writes_the_contract_json(tmp_path, run_heli):
     path = tmp_path / "e.json"
     r = run_heli("eval", "--controller", "trim", "--task", "hover", "--duration", "3", "--json", str(path))
     assert r.returncode == 0, r.stderr
@@ -125,7 +114,7 @@ def test_eval_cli_writes_the_contract_json(tmp_path):
         (["--duration", "-1"], "--duration"),
     ],
 )
-def test_eval_cli_bad_input_is_one_line_no_traceback(tmp_path, args, message):
+def test_eval_cli_bad_input_is_one_line_no_traceback(tmp_path, args, message, run_heli):
     corrupt = tmp_path / "c.pt"
     corrupt.write_bytes(b"\x80\x02not a checkpoint")
     args = [a.replace("CORRUPT", str(corrupt)) for a in args]
@@ -181,7 +170,7 @@ def test_batched_and_sequential_evaluations_agree(task):
             np.testing.assert_allclose(fb.aero[name], fs.aero[name], rtol=0, atol=1e-6)
 
 
-def test_eval_sequential_flag_gives_the_same_json(tmp_path):
+def test_eval_sequential_flag_gives_the_same_json(tmp_path, run_heli):
     docs = []
     for flag in ([], ["--sequential"]):
         path = tmp_path / f"eval{len(flag)}.json"

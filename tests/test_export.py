@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -78,9 +77,8 @@ def test_onnx_controller_checks_the_environment(exported):
 def test_heli_eval_onnx_gives_the_same_flights_as_the_pt(exported, tmp_path):
     path, _ = exported
     doc_path = tmp_path / "onnx_eval.json"
-    env = {**os.environ, "MUJOCO_GL": "egl", "PYOPENGL_PLATFORM": "egl"}
     r = subprocess.run([HELI, "eval", "--controller", f"onnx:{path}", "--task", "hover", "--json",
-                        str(doc_path)], capture_output=True, text=True, timeout=600, env=env)  # fmt: skip
+                        str(doc_path)], capture_output=True, text=True, timeout=600)  # fmt: skip
     assert r.returncode == 0, r.stderr
     onnx_doc = json.loads(doc_path.read_text())
     pt_doc, _ = evaluate(f"sac:{SHIPPED}", "hover", progress=False)

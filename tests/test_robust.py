@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 from agents.robust import FACTORS, robust, robust_summary
-from tests.test_eval import run_heli
 
 
-def test_robust_cli_writes_the_documented_json(tmp_path):
+def test_robust_cli_writes_the_documented_json(tmp_path, run_heli):
     out = tmp_path / "robust.json"
     r = run_heli("robust", "--controller", "lqr", "--count", "2", "--seed", "3", "--json", str(out))
     assert r.returncode == 0, r.stderr[-2000:]
@@ -63,6 +62,6 @@ def test_robust_summary_statistics():
     (["--controller", "pid"], "unknown controller"),
     (["--controller", "sac:/nonexistent.pt"], "no checkpoint"),
 ])  # fmt: skip
-def test_robust_bad_input_is_one_line(args, message):
+def test_robust_bad_input_is_one_line(args, message, run_heli):
     r = run_heli("robust", *args)
     assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr

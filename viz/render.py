@@ -1,11 +1,12 @@
 """Off-screen video of flights: replay recorded states through the MuJoCo scene, render with EGL, write MP4.
 
 Rendering needs an OpenGL context without a display: MuJoCo's EGL backend, which Mesa provides in software
-(about 11 ms a 640x480 frame with models/scene.xml's cheap visual settings, DESIGN.md). This module sets
-MUJOCO_GL=egl and PYOPENGL_PLATFORM=egl (unless already set) before importing mujoco. mujoco picks its GL
-backend once, when first imported, so if anything imported mujoco (or dm_control, or heli_mj) earlier with
-another MUJOCO_GL, it cannot switch: set MUJOCO_GL=egl in the environment before starting Python, or import
-this module first. make_renderer turns a failing context into a RenderError naming the fix.
+(about 11 ms a 640x480 frame with models/scene.xml's cheap visual settings, docs/DESIGN.md). The package
+`viz` imports heli_mj first, which sets MUJOCO_GL=egl and PYOPENGL_PLATFORM=egl (unless already set) before
+mujoco loads. mujoco picks its GL backend once, when first imported, so if anything imported mujoco (or
+dm_control) earlier with another MUJOCO_GL, it cannot switch: set MUJOCO_GL=egl in the environment before
+starting Python, or import heli_mj (or viz) first. make_renderer turns a failing context into a RenderError
+naming the fix.
 
 Videos are H.264 (libx264, yuv420p) MP4 files written by imageio's ffmpeg plugin to a temporary file beside
 the target and moved into place only when complete, so an error leaves no partial file. By default a video
@@ -15,13 +16,9 @@ step; imageio-ffmpeg passes it to ffmpeg as the exact fraction 100/3).
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-
 import importlib
 import math
+import os
 import tempfile
 import time
 from collections.abc import Iterator, Sequence
@@ -32,6 +29,7 @@ import imageio.v2 as imageio
 import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
+from tqdm import tqdm
 
 from aero.state import EULER
 from heli_mj.flight import FlightRecord
@@ -262,6 +260,7 @@ def render_flight(
     height: int = 480,
     fps: float | None = None,
     overlay: bool = True,
+    progress: bool = False,
 ) -> dict:
     """Replay a flight through the MuJoCo scene and write it as an MP4, one frame per recorded sample.
 
@@ -273,6 +272,7 @@ def render_flight(
         height: frame height [px], even, at most 960.
         fps: frames per second of the video; None: 1 / control step (real time).
         overlay: draw time, position error and Euler angles in the top-left corner.
+        progress: show a progress bar (tqdm, stderr) over the frames.
 
     Returns:
         {"path", "frames", "width", "height", "fps", "seconds" (video length), "frames_per_s" (frames
@@ -289,7 +289,7 @@ def render_flight(
     render_s = 0.0
     with FlightScene(width, height, camera) as scene, atomic_video(out_path, fps) as writer:
         t0 = time.perf_counter()
-        for k in range(len(src)):
+        for k in tqdm(range(len(src)), desc="render", unit="frame", disable=not progress, leave=False):
             t1 = time.perf_counter()
             frame = scene.render(flight, int(src[k]))
             render_s += time.perf_counter() - t1
@@ -321,6 +321,7 @@ def render_flights_tiled(
     columns: int = 9,
     camera: str = "chase",
     fps: float | None = None,
+    progress: bool = False,
 ) -> dict:
     """Render several flights (e.g. the 27 starts) side by side as one MP4, one tile per flight.
 
@@ -336,6 +337,7 @@ def render_flights_tiled(
         columns: tiles per row.
         camera: "chase" or "fixed".
         fps: frames per second; None: 1 / control step of the first flight (real time).
+        progress: show a progress bar (tqdm, stderr) over the tiled frames.
 
     Returns:
         As render_flight, with "width" = columns * tile_width and "height" = rows * tile_height, plus
@@ -361,7 +363,7 @@ def render_flights_tiled(
     render_s = 0.0
     with FlightScene(tile_width, tile_height, camera) as scene, atomic_video(out_path, fps) as writer:
         t0 = time.perf_counter()
-        for k in range(n_frames):
+        for k in tqdm(range(n_frames), desc="render", unit="frame", disable=not progress, leave=False):
             for i, (flight, src) in enumerate(zip(flights, sources, strict=True)):
                 if i in last:
                     tile = last[i]
