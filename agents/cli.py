@@ -467,7 +467,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--resume DIR continues.",
     )
     tr.add_argument(
-        "--preset", default="fast", choices=["fast", "paper", "quick", "robust"], help="base configuration (default fast)"
+        "--preset",
+        default="fast",
+        choices=["fast", "paper", "quick", "robust"],
+        help="base configuration (default fast)",
     )
     tr.add_argument("--task", help="helicopter task to train on (default hover)")
     tr.add_argument("--action-mode", dest="action_mode", choices=["direct", "gains"], help="action mode")
@@ -582,7 +585,9 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--eval-every", type=int,
                     help="frames between 27-start evaluations in a trial; the objectives come from the best one "
                     "(default: the preset's, 5000 for fast)")  # fmt: skip
-    tu.add_argument("--preset", default="fast", choices=["fast", "paper", "quick", "robust"], help="base configuration")
+    tu.add_argument(
+        "--preset", default="fast", choices=["fast", "paper", "quick", "robust"], help="base configuration"
+    )
     tu.add_argument("--task", default="hover", help="task to train on (default hover)")
     tu.add_argument("--fixed", action="append", metavar="FIELD=VALUE",
                     help="fix a heli train option instead of searching it, e.g. --fixed batch_size=256")  # fmt: skip

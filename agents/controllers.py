@@ -20,7 +20,7 @@ from aero.state import EULER, POSITION_NED, STATE_SIZE, VELOCITY_B
 from heli_mj import rules
 from heli_mj.tasks import TaskDefinition, hover_trim
 
-# LQR weights (DESIGN.md's tested design): state u v w, p q r, phi theta psi, x y z, a b c d.
+# LQR weights (docs/DESIGN.md: the tested design): state u v w, p q r, phi theta psi, x y z, a b c d.
 LQR_STATE_WEIGHTS = np.array([1, 1, 1, 1, 1, 1, 1, 1, 5, 20, 20, 20, 0.1, 0.1, 0.1, 0.1], dtype=float)
 LQR_INPUT_WEIGHT = 50.0  # R = 50 I, per rad^2
 # For tasks with a moving reference (`track`) the position weights are 100, not 20: the stiffer position

@@ -1,4 +1,4 @@
-"""The 27-start evaluation harness behind `heli eval` (DESIGN.md "Evaluation")."""
+"""The 27-start evaluation harness behind `heli eval` (docs/DESIGN.md "Evaluation")."""
 
 from __future__ import annotations
 

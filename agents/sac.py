@@ -134,12 +134,21 @@ PRESETS = {
         eval_every=5_000,
     ),
 }
-PRESETS["quick"] = dict(PRESETS["fast"], envs=16, frames_per_batch=256, eval_every=4_096, stop_on_success=True)
+PRESETS["quick"] = dict(
+    PRESETS["fast"], envs=16, frames_per_batch=256, eval_every=4_096, stop_on_success=True
+)
 """A hover in a minute (README "Training"): `fast` collecting from 16 batched helicopters, a cheap batched
 evaluation every 4,096 frames, stopping at the first 27/27."""
 ROBUST_TASK_OPTIONS = {"actuators": "servo", "sensors": "typical", "airframe": 0.2, "wind": "gusty"}
 """The robustness benchmark's models (`heli robust`), randomised in training by the `robust` preset."""
-PRESETS["robust"] = dict(PRESETS["fast"], envs=16, frames_per_batch=256, task_options=ROBUST_TASK_OPTIONS, frames=150_000, eval_every=8_192)
+PRESETS["robust"] = dict(
+    PRESETS["fast"],
+    envs=16,
+    frames_per_batch=256,
+    task_options=ROBUST_TASK_OPTIONS,
+    frames=150_000,
+    eval_every=8_192,
+)
 
 
 def set_threads(threads: int) -> None:
@@ -176,7 +185,12 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
         from agents.torchrl_env import BatchedHelicopterEnv
 
         base = BatchedHelicopterEnv(
-            cfg.task, seeds=seed, n=cfg.envs, action_mode=cfg.action_mode, reward=cfg.reward, **cfg.task_options
+            cfg.task,
+            seeds=seed,
+            n=cfg.envs,
+            action_mode=cfg.action_mode,
+            reward=cfg.reward,
+            **cfg.task_options,
         )
     else:
         base = DMControlEnv(

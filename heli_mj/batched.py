@@ -123,7 +123,7 @@ class BatchedHelicopter:
 
     Args:
         n: number of helicopters.
-        params: aero parameters (default MODEL.md's).
+        params: aero parameters (default docs/MODEL.md's).
         xml_path: the single-helicopter MJCF (models/heli.xml).
         visual: full body copies with geoms (for rendering; slower), see `build_model`.
     """
@@ -238,7 +238,7 @@ class BatchedHelicopter:
         self._wind[:, idx] = np.broadcast_to(np.asarray(wind_ned_mps, dtype=float), (len(idx), 3)).T
 
     def set_state(self, index: Index, state16: np.ndarray) -> None:
-        """Set the 16-state of MODEL.md (u v w p q r phi theta psi x y z a b c d) of the indexed helicopters.
+        """Set the 16-state of docs/MODEL.md (u v w p q r phi theta psi x y z a b c d) of the indexed helicopters.
 
         Args:
             index: int, slice, indices, boolean mask of length N, or None (all).

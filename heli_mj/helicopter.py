@@ -190,10 +190,15 @@ def register() -> None:
     if suite._DOMAINS.get("helicopter") is module:
         return
     suite._DOMAINS["helicopter"] = module
-    tasks = tuple(("helicopter", name) for name in SUITE)
-    bench = tuple(("helicopter", name) for name in SUITE.tagged("benchmarking"))
-    suite.ALL_TASKS = tuple(t for t in suite.ALL_TASKS if t[0] != "helicopter") + tasks
-    suite.BENCHMARKING = tuple(t for t in suite.BENCHMARKING if t[0] != "helicopter") + bench
+    ours = {
+        "ALL_TASKS": tuple(("helicopter", name) for name in SUITE),
+        "BENCHMARKING": tuple(("helicopter", name) for name in SUITE.tagged("benchmarking")),
+        "NO_REWARD_VIZ": tuple(("helicopter", name) for name in SUITE.tagged("no_reward_visualization")),
+    }
+    ours["EXTRA"] = tuple(t for t in ours["ALL_TASKS"] if t not in ours["BENCHMARKING"])
+    ours["REWARD_VIZ"] = tuple(t for t in ours["ALL_TASKS"] if t not in ours["NO_REWARD_VIZ"])
+    for name, tasks in ours.items():  # dm_control's lists, with the helicopter's as its tags say
+        setattr(suite, name, tuple(t for t in getattr(suite, name) if t[0] != "helicopter") + tasks)
     suite.TASKS_BY_DOMAIN = {**suite.TASKS_BY_DOMAIN, "helicopter": tuple(SUITE)}
 
 
