@@ -5,21 +5,29 @@ BIN := $(VENV)/bin
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: setup demo test lint bench clean
+.PHONY: setup postgres demo test lint bench clean
 
 $(BIN)/heli: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet --constraint constraints.txt torch==2.13.0
-	$(BIN)/pip install --quiet --constraint constraints.txt -e '.[dev]'
+	$(BIN)/pip install --quiet --constraint constraints.txt -e '.[dev,postgresql]'
 	touch $(BIN)/heli
 
 setup: $(BIN)/heli
 
+# The PostgreSQL server binaries for the tuning test (tests/test_tune_postgres.py starts a throw-away server
+# on 127.0.0.1): Debian's postgresql package where they are missing, when root with apt-get.
+postgres:
+	@ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || command -v initdb >/dev/null 2>&1 || \
+	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq postgresql >/dev/null; } || \
+	  echo "no PostgreSQL server binaries (need root and apt-get): the PostgreSQL test will be skipped"
+
 demo: setup
 	$(BIN)/heli demo
 
-test: setup
+test: setup postgres
 	$(BIN)/python -m pytest
 
 lint: setup

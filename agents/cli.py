@@ -16,6 +16,72 @@ class UserError(Exception):
     """A mistake in the command line or its inputs: reported in one line, exit status 2."""
 
 
+def _seed(text: str) -> int:
+    from agents.checks import MAX_SEED, check_seed
+
+    try:
+        return check_seed(int(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer in 0..{MAX_SEED}, got {text!r}") from None
+
+
+def _duration(text: str) -> float:
+    from agents.checks import MAX_DURATION_S, check_duration
+
+    try:
+        return check_duration(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a finite number of seconds in (0, {MAX_DURATION_S:g}], got {text!r}"
+        ) from None
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    from agents.checks import check_float
+
+    try:
+        return check_float(text, "value", 0.0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a finite positive number, got {text!r}") from None
+
+
+def _out_file(suffix: str | None = None):
+    """An argparse type for an output file: the right suffix, not a folder, in a folder that can be written."""
+
+    def convert(text: str) -> str:
+        from agents.checks import check_output_file
+
+        if suffix and not text.endswith(suffix):
+            raise argparse.ArgumentTypeError(f"must be a {suffix} file, got {text!r}")
+        try:
+            check_output_file(text, "")
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e).strip()) from None
+        return text
+
+    return convert
+
+
+def _out_dir(text: str) -> str:
+    from agents.checks import check_output_dir
+
+    try:
+        check_output_dir(text, "")
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e).strip()) from None
+    return text
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from agents.bench import bench_sim, bench_train
     from agents.io import write_json
@@ -55,8 +121,6 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
-    if args.duration is not None and not args.duration > 0:
-        raise UserError(f"--duration must be positive, got {args.duration}")
     task_kwargs = {"action_mode": args.action_mode} if args.action_mode else None
     try:
         doc, _ = evaluate(
@@ -78,6 +142,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from agents.checks import check_output_dir
+    from agents.io import write_failure
     from agents.policy import CheckpointError
     from agents.sac import TrainConfig, preset_config
     from agents.train import load_run, train
@@ -94,8 +160,18 @@ def _cmd_train(args: argparse.Namespace) -> int:
             cfg, state = load_run(run)
         except CheckpointError as e:
             raise UserError(str(e)) from None
+        done = state["counters"]["frames"]
         if args.frames is not None:
-            cfg.frames = args.frames
+            if args.frames <= done:
+                raise UserError(
+                    f"--frames {args.frames}: the run in {run} already has {done} frames; ask for more"
+                )
+            try:
+                cfg = dataclasses.replace(cfg, frames=args.frames)
+            except ValueError as e:
+                raise UserError(str(e)) from None
+        elif cfg.frames <= done:
+            raise UserError(f"the run in {run} is complete ({done} frames); ask for more with --frames")
         out = run
     else:
         try:
@@ -104,6 +180,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
             raise UserError(str(e)) from None
         state = None
         out = Path(args.out or f"runs/sac_{cfg.task}_{cfg.preset}_seed{cfg.seed}")
+        try:
+            check_output_dir(out)
+        except ValueError as e:
+            raise UserError(str(e)) from None
         if (out / "checkpoint.pt").exists():
             raise UserError(
                 f"{out} already holds a run; continue it with --resume {out} or pick another --out"
@@ -122,6 +202,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
         return 130
     except ValueError as e:
         raise UserError(str(e)) from None
+    except OSError as e:  # a full disk, a folder that became unwritable: every file is written atomically
+        kept = f"the last checkpoint in {out} is intact: resume with --resume {out}" if (
+            out / "checkpoint.pt").is_file() else "no checkpoint was written"  # fmt: skip
+        print(f"heli train: error: {write_failure(e)}; {kept}", file=sys.stderr)
+        return 1
     best = summary["best"]["summary"] or {}
     first = summary["first_27_of_27"]
     print(
@@ -134,28 +219,33 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from agents.sac import preset_config
-    from agents.tune import parse_fixed, tune
+    from agents.checks import check_output_dir
+    from agents.sac import check_task, preset_config
+    from agents.tune import StorageError, make_storage, parse_fixed, shown_url, tune
 
     try:
         fixed = parse_fixed(args.fixed or [])
         base = preset_config(
             args.preset, task=args.task, frames=args.frames, eval_every=args.eval_every or args.frames
         )
-    except ValueError as e:
+        check_task(dataclasses.replace(base, **fixed))  # every trial's fixed part, checked once up front
+        out = check_output_dir(args.out or f"runs/tune/{args.study}")
+        storage = make_storage(args.storage, heartbeat_s=args.heartbeat)
+    except (ValueError, StorageError) as e:
         raise UserError(str(e)) from None
-    out = args.out or f"runs/tune/{args.study}"
     try:
-        study = tune(args.study, args.storage, args.trials, out, base, fixed, seed=args.seed)
+        study = tune(args.study, storage, args.trials, out, base, fixed, seed=args.seed)
     except KeyboardInterrupt:
-        print("heli tune: interrupted; finished trials are in the study", file=sys.stderr)
+        print("heli tune: interrupted; the trials that finished are in the study", file=sys.stderr)
         return 130
-    except Exception as e:  # storage errors (bad URL, unreachable database) are user-facing
-        if type(e).__module__.startswith(("optuna", "sqlalchemy")) or isinstance(e, ValueError):
-            raise UserError(f"{type(e).__name__}: {str(e).splitlines()[0]}") from None
+    except StorageError as e:
+        raise UserError(str(e)) from None
+    except Exception as e:  # the database went away or refused mid-study
+        if type(e).__module__.startswith(("optuna", "sqlalchemy")):
+            raise UserError(f"{type(e).__name__}: {(str(e).splitlines() or [''])[0]}") from None
         raise
     done = [t for t in study.trials if t.state.name == "COMPLETE"]
-    print(f"study {args.study!r} in {args.storage}: {len(done)} complete trials")
+    print(f"study {args.study!r} in {shown_url(args.storage)}: {len(done)} complete trials")
     for t in study.best_trials:
         print(f"  trial {t.number}: success {t.values[0]:.0f}/27, max settle {t.values[1]:.2f} s, {t.params}")
     return 0
@@ -181,8 +271,6 @@ def _flights(args: argparse.Namespace) -> list:
 
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
-    if args.duration is not None and not args.duration > 0:
-        raise UserError(f"--duration must be positive, got {args.duration}")
     starts = None if args.start is None else [args.start]
     try:
         _, flights = evaluate(args.controller, args.task, seed=args.seed, duration_s=args.duration,
@@ -197,8 +285,6 @@ def _flights(args: argparse.Namespace) -> list:
 def _cmd_record(args: argparse.Namespace) -> int:
     from viz.rerun_log import record_flights
 
-    if not args.out.endswith(".rrd"):
-        raise UserError(f"--out must be a .rrd file, got {args.out!r}")
     flights = _flights(args)
     path = record_flights(flights, args.out, spawn=args.spawn)
     print(f"recorded {len(flights)} flight(s) to {path}; open it with: .venv/bin/rerun {path}")
@@ -208,8 +294,6 @@ def _cmd_record(args: argparse.Namespace) -> int:
 def _cmd_render(args: argparse.Namespace) -> int:
     from viz.render import RenderError, check_size, render_flight, render_flights_tiled
 
-    if not args.out.endswith(".mp4"):
-        raise UserError(f"--out must be an .mp4 file, got {args.out!r}")
     try:
         check_size(args.width or 640, args.height or 480)
     except ValueError as e:
@@ -257,9 +341,9 @@ def _flight_args(p: argparse.ArgumentParser, start_help: str) -> None:
     p.add_argument("--controller", default="lqr", help="trim, lqr, or sac:PATH (default lqr)")
     p.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
     p.add_argument("--start", type=_start, metavar="X,Y,Z", help=start_help)
-    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--seed", type=_seed, default=0, help="base seed (default 0)")
     p.add_argument(
-        "--duration", type=float, metavar="S", help="episode length in seconds (default: the task's)"
+        "--duration", type=_duration, metavar="S", help="episode length in seconds (default: the task's)"
     )
 
 
@@ -295,9 +379,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("what", choices=["sim", "train"], help="what to benchmark")
     bench.add_argument("--compile", action="store_true", help="train: torch.compile the TorchRL update")
-    bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
-    bench.add_argument("--repeats", type=int, default=5, help="interleaved rounds (default 5)")
-    bench.add_argument("--min-time", type=float, default=0.5, help="seconds per measurement (default 0.5)")
+    bench.add_argument("--json", metavar="FILE", type=_out_file(), help="also write the figures as JSON")
+    bench.add_argument("--repeats", type=_positive_int, default=5, help="interleaved rounds (default 5)")
+    bench.add_argument(
+        "--min-time", type=_positive_float, default=0.5, help="seconds per measurement (default 0.5)"
+    )
     bench.set_defaults(func=_cmd_bench)
 
     ev = sub.add_parser(
@@ -311,12 +397,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller", default="lqr", help="trim, lqr, or sac:PATH to a policy file (default lqr)"
     )
     ev.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
-    ev.add_argument("--seed", type=int, default=0, help="base seed for wind and upsets (default 0)")
+    ev.add_argument("--seed", type=_seed, default=0, help="base seed for wind and upsets (default 0)")
     ev.add_argument(
-        "--duration", type=float, metavar="S", help="episode length in seconds (default: the task's)"
+        "--duration", type=_duration, metavar="S", help="episode length in seconds (default: the task's)"
     )
     ev.add_argument("--action-mode", choices=["direct", "gains"], help="override the task's action mode")
-    ev.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    ev.add_argument("--json", metavar="FILE", type=_out_file(), help="write the results as JSON")
     ev.set_defaults(func=_cmd_eval)
 
     tr = sub.add_parser(
@@ -338,7 +424,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--reward", choices=["thesis", "shaped", "tolerance"], help="training reward (see README)"
     )
     tr.add_argument("--frames", type=int, help="total environment frames (on --resume: the new total)")
-    tr.add_argument("--seed", type=int, help="seed of networks, environment and evaluation (default 0)")
+    tr.add_argument("--seed", type=_seed, help="seed of networks, environment and evaluation (default 0)")
     tr.add_argument("--out", help="run folder (default runs/sac_TASK_PRESET_seedN)")
     tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
     tr.add_argument(
@@ -386,7 +472,9 @@ def build_parser() -> argparse.ArgumentParser:
         "controls, each reward term and the rotor quantities over simulation time. Open with `rerun FILE.rrd`.",
     )
     _flight_args(rec, "NED start offset in m (default: all 27 starts, one entity each)")
-    rec.add_argument("--out", required=True, metavar="FILE.rrd", help="recording to write")
+    rec.add_argument(
+        "--out", required=True, metavar="FILE.rrd", type=_out_file(".rrd"), help="recording to write"
+    )
     rec.add_argument("--spawn", action="store_true", help="also stream to a live viewer (needs a display)")
     rec.set_defaults(func=_cmd_record)
 
@@ -398,12 +486,14 @@ def build_parser() -> argparse.ArgumentParser:
         "(--width/--height are then the tile size).",
     )
     _flight_args(ren, "NED start offset in m (default: all 27 starts, tiled)")
-    ren.add_argument("--out", required=True, metavar="FILE.mp4", help="video to write")
+    ren.add_argument(
+        "--out", required=True, metavar="FILE.mp4", type=_out_file(".mp4"), help="video to write"
+    )
     ren.add_argument("--camera", default="chase", choices=["chase", "fixed"], help="camera (default chase)")
     ren.add_argument("--width", type=int, help="frame width in pixels, even (default 640; tiles 320)")
     ren.add_argument("--height", type=int, help="frame height in pixels, even (default 480; tiles 240)")
     ren.add_argument(
-        "--fps", type=float, default=None, help="frame rate (default: one frame per 0.03 s step)"
+        "--fps", type=_positive_float, default=None, help="frame rate (default: one frame per 0.03 s step)"
     )
     ren.set_defaults(func=_cmd_render)
 
@@ -415,7 +505,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _flight_args(plot, "NED start offset in m (default 0,0,1)")
     plot.add_argument("--run", metavar="DIR", help="plot the training curve of this heli train run instead")
-    plot.add_argument("--out", default="runs/figures", help="output folder (default runs/figures)")
+    plot.add_argument(
+        "--out", default="runs/figures", type=_out_dir, help="output folder (default runs/figures)"
+    )
     plot.set_defaults(func=_cmd_plot)
 
     tu = sub.add_parser(
@@ -429,14 +521,17 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--study", default="sac_hover", help="study name (default sac_hover)")
     tu.add_argument("--storage", default="journal:runs/tune/journal.log",
                     help="journal:PATH, sqlite:///PATH, or a database URL (default journal:runs/tune/journal.log)")  # fmt: skip
-    tu.add_argument("--trials", type=int, default=10, help="trials this worker runs (default 10)")
+    tu.add_argument("--trials", type=_positive_int, default=10, help="trials this worker runs (default 10)")
     tu.add_argument("--frames", type=int, default=60_000, help="frames per trial (default 60000)")
     tu.add_argument("--eval-every", type=int, help="frames between evaluations in a trial (default 5000)")
     tu.add_argument("--preset", default="fast", choices=["fast", "paper"], help="base configuration")
     tu.add_argument("--task", default="hover", help="task to train on (default hover)")
     tu.add_argument("--fixed", action="append", metavar="FIELD=VALUE",
                     help="fix a heli train option instead of searching it, e.g. --fixed batch_size=256")  # fmt: skip
-    tu.add_argument("--seed", type=int, help="sampler seed")
+    tu.add_argument("--seed", type=_seed, help="sampler seed")
+    tu.add_argument("--heartbeat", type=_positive_int, default=60, metavar="S",
+                    help="database storages: seconds between a worker's heartbeats; a trial silent for 3 "
+                    "heartbeats (its worker died) is failed and retried once (default 60)")  # fmt: skip
     tu.add_argument("--out", help="folder for the trials' runs (default runs/tune/STUDY)")
     tu.set_defaults(func=_cmd_tune)
 
@@ -461,6 +556,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"heli {args.command}: interrupted", file=sys.stderr)
         return 130
+    except OSError as e:  # a full disk or an unwritable file: every output is written atomically
+        from agents.io import write_failure
+
+        print(f"heli {args.command}: error: {write_failure(e)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -1,15 +1,36 @@
-"""Small file helpers: atomic writes, so an interrupted run never leaves a half-written file."""
+"""Small file helpers: atomic writes, so an interrupted run or a full disk never leaves a half-written file."""
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
+from typing import BinaryIO
 
 
-def write_atomic(path: str | os.PathLike, data: bytes) -> None:
-    """Write bytes to path through a temporary file in the same folder and a rename."""
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename in folder durable (where the platform lets a folder be opened)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_file(path: str | os.PathLike) -> Iterator[BinaryIO]:
+    """A binary file to write that appears at path only once complete: a temporary file in the same folder,
+    flushed and fsynced, then os.replace'd over path. On any error (a full disk, Ctrl-C) the temporary
+    file is removed and path keeps its old content."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -18,15 +39,37 @@ def write_atomic(path: str | os.PathLike, data: bytes) -> None:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual permissions
         with os.fdopen(fd, "wb") as f:
-            f.write(data)
+            yield f
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    _fsync_dir(path.parent)
+
+
+def write_atomic(path: str | os.PathLike, data: bytes) -> None:
+    """Write bytes to path through a temporary file in the same folder and a rename."""
+    with atomic_file(path) as f:
+        f.write(data)
 
 
 def write_json(path: str | os.PathLike, doc: object) -> None:
     """Write a JSON document atomically (indented, trailing newline)."""
     write_atomic(path, (json.dumps(doc, indent=2) + "\n").encode())
+
+
+def sha256_file(path: str | os.PathLike, chunk_bytes: int = 1 << 20) -> str:
+    """The SHA-256 of a file's content, as hex, read in chunks of chunk_bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        while chunk := f.read(chunk_bytes):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def write_failure(e: OSError) -> str:
+    """One line for a failed write: what could not be written and why (disk full, permission, ...)."""
+    where = f" {e.filename}" if e.filename else ""
+    return f"cannot write{where}: {e.strerror or e}"

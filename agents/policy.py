@@ -79,25 +79,49 @@ class SACPolicy:
         return torch.tanh(loc).numpy().astype(float)
 
 
-def load_policy(path: str | Path, env=None) -> SACPolicy:
-    """Load a policy file; check it fits env's action mode and observation if env is given.
+def _policy_net(path: str | Path, doc: dict) -> tuple[torch.nn.Module, dict]:
+    """The actor MLP of a policy document and its checked config.
 
     Raises:
-        CheckpointError: missing, corrupt, or not a policy file, or a policy for another action space.
+        CheckpointError: a config of the wrong shape, weights that do not fit it, or non-finite weights.
+    """
+    cfg = doc.get("config")
+    try:
+        if not isinstance(cfg, dict):
+            raise TypeError("config is not a mapping")
+        obs_dim, action_dim = int(cfg["obs_dim"]), int(cfg["action_dim"])
+        hidden = tuple(int(n) for n in cfg["hidden"])
+        keys = [str(k) for k in cfg["obs_keys"]]
+        scale = np.asarray(cfg["obs_scale"], dtype=float)
+        if min(obs_dim, action_dim, *hidden) < 1 or not keys:
+            raise ValueError("sizes must be positive and obs_keys not empty")
+        if scale.shape != (obs_dim,) or not np.all(np.isfinite(scale)) or np.any(scale == 0):
+            raise ValueError(f"obs_scale must be {obs_dim} finite non-zero numbers")
+    except (KeyError, TypeError, ValueError) as e:
+        raise CheckpointError(f"{path}: malformed policy config ({type(e).__name__}: {e})") from None
+    net = build_actor_net(obs_dim, action_dim, hidden)
+    try:
+        net.load_state_dict(doc["actor"])
+    except (KeyError, RuntimeError, TypeError, AttributeError) as e:
+        raise CheckpointError(f"{path}: policy does not match its config: {str(e).splitlines()[0]}") from None
+    bad = [name for name, t in net.state_dict().items() if not torch.isfinite(t).all()]
+    if bad:
+        raise CheckpointError(f"{path}: policy has non-finite weights (NaN or inf) in {', '.join(bad)}")
+    return net.eval(), {**cfg, "obs_keys": keys, "obs_scale": scale}
+
+
+def load_policy(path: str | Path, env=None) -> SACPolicy:
+    """Load a policy file; check it fits env's actions and observations if env is given.
+
+    Raises:
+        CheckpointError: missing, corrupt, or not a policy file; a malformed config, weights that do not
+            fit it or are not finite; a policy for another action space or observation size.
     """
     doc = read_checkpoint(path)
     if not isinstance(doc, dict) or doc.get("format") != POLICY_FORMAT:
         raise CheckpointError(f"{path} is not a heli-mj policy file (expected format {POLICY_FORMAT})")
-    cfg = doc["config"]
-    try:
-        net = build_actor_net(int(cfg["obs_dim"]), int(cfg["action_dim"]), tuple(cfg["hidden"]))
-        net.load_state_dict(doc["actor"])
-    except (KeyError, RuntimeError, TypeError) as e:
-        raise CheckpointError(f"{path}: policy does not match its config: {str(e).splitlines()[0]}") from None
-    net.eval()
-    policy = SACPolicy(
-        net, list(cfg["obs_keys"]), np.asarray(cfg["obs_scale"], dtype=float), name=f"sac:{path}"
-    )
+    net, cfg = _policy_net(path, doc)
+    policy = SACPolicy(net, cfg["obs_keys"], cfg["obs_scale"], name=f"sac:{path}")
     if env is not None:
         n_act = env.action_spec().shape[0]
         if n_act != int(cfg["action_dim"]):
@@ -105,7 +129,13 @@ def load_policy(path: str | Path, env=None) -> SACPolicy:
                 f"{path} was trained for {cfg['action_dim']} actions ({cfg.get('action_mode')}), "
                 f"this environment has {n_act}"
             )
-        missing = [k for k in policy.keys if k not in env.observation_spec()]
+        spec = env.observation_spec()
+        missing = [k for k in policy.keys if k not in spec]
         if missing:
             raise CheckpointError(f"{path} needs observations {missing} that task {env.task.name!r} lacks")
+        size = sum(int(np.prod(spec[k].shape)) for k in policy.keys)
+        if size != int(cfg["obs_dim"]):
+            raise CheckpointError(
+                f"{path} takes a {cfg['obs_dim']}-element observation, this task's {policy.keys} make {size}"
+            )
     return policy

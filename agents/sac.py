@@ -33,7 +33,8 @@ from torchrl.modules import ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SoftUpdate, group_optimizers
 from torchrl.objectives.sac import SACLoss
 
-import heli_mj  # noqa: F401 - registers the domain with dm_control
+import heli_mj  # registers the domain with dm_control
+from agents.checks import check_float, check_int, check_seed
 from agents.policy import build_actor_net
 
 # Scale each observation entry is divided by before it reaches the networks (its unit in brackets):
@@ -85,6 +86,46 @@ class TrainConfig:
     workers: int = 1  # environment processes collecting frames (TorchRL MultiSyncCollector when > 1)
     extra: dict = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Check every field (ValueError naming the flag and the bad value); called on construction."""
+        flag = {f.name: "--" + f.name.replace("_", "-") for f in dataclasses.fields(self)}
+        if self.preset not in PRESETS:
+            raise ValueError(f"unknown preset {self.preset!r}; choose one of {', '.join(PRESETS)}")
+        if self.task not in heli_mj.TASKS:
+            raise ValueError(f"unknown task {self.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+        for name, allowed in CHOICES.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(
+                    f"{flag[name]} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}"
+                )
+        check_seed(self.seed, flag["seed"])
+        for name in ("frames", "frames_per_batch", "batch_size", "buffer_size", "eval_every", "workers"):
+            check_int(getattr(self, name), flag[name], 1)
+        for name in ("init_random_frames", "threads"):
+            check_int(getattr(self, name), flag[name], 0)
+        if self.buffer_size < self.frames_per_batch:
+            raise ValueError(
+                f"--buffer-size ({self.buffer_size}) must hold at least one collection "
+                f"(--frames-per-batch {self.frames_per_batch})"
+            )
+        for name in ("actor_hidden", "critic_hidden"):
+            sizes = getattr(self, name)
+            if not sizes or not all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in sizes):
+                raise ValueError(f"{flag[name]} must be positive layer sizes, got {sizes!r}")
+        for name in ("utd_ratio", "lr", "alpha_init", "reward_scale"):
+            check_float(getattr(self, name), flag[name], 0.0)
+        check_float(self.gamma, flag["gamma"], 0.0, 1.0)
+        check_float(self.tau, flag["tau"], 0.0, 1.0)
+        check_float(self.log_std_min, flag["log_std_min"], -math.inf)
+        check_float(self.log_std_max, flag["log_std_max"], self.log_std_min)
+        if self.init_log_std is not None:
+            check_float(self.init_log_std, flag["init_log_std"], -math.inf)
+        if self.target_entropy != "auto":
+            check_float(self.target_entropy, flag["target_entropy"], -math.inf)
+
     def to_json(self) -> dict:
         d = dataclasses.asdict(self)
         d["actor_hidden"] = list(self.actor_hidden)
@@ -98,6 +139,13 @@ class TrainConfig:
         d["critic_hidden"] = tuple(d["critic_hidden"])
         return cls(**d)
 
+
+CHOICES = {
+    "alpha_schedule": ("auto", "thesis"),
+    "logger": ("csv", "tensorboard"),
+}
+"""The allowed values of TrainConfig's own string fields (action_mode and reward are the task's: the
+task constructor checks them, see check_task)."""
 
 PRESETS = {
     # The thesis's table 4.1 and section 4.1.1.
@@ -140,6 +188,12 @@ def preset_config(preset: str, **overrides) -> TrainConfig:
         raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     values = {**PRESETS[preset], **{k: v for k, v in overrides.items() if v is not None}}
     return TrainConfig(preset=preset, **values)
+
+
+def check_task(cfg: TrainConfig) -> None:
+    """Build cfg's task once, so the task constructor rejects a bad action_mode or reward (ValueError)
+    before anything is written or trained."""
+    heli_mj.load(cfg.task, task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward})
 
 
 def observation_keys(env: DMControlEnv) -> list[str]:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import copy
 import io
 import json
-import shutil
 import signal
 import time
 from pathlib import Path
@@ -23,7 +22,9 @@ from torchrl.record.loggers import get_logger
 
 from agents.evaluate import evaluate
 from agents.io import write_atomic, write_json
+from agents.logs import RETURNS_HEADER, cut_back, returns_row
 from agents.policy import CheckpointError, SACPolicy, read_checkpoint, save_policy
+from agents.replay import check_replay, load_replay, prune_replay, replay_name, save_replay
 from agents.sac import (
     TrainConfig,
     make_agent,
@@ -38,7 +39,8 @@ from agents.sac import (
     thesis_alpha,
 )
 
-TRAIN_FORMAT = "heli-mj-train/1"
+TRAIN_FORMAT = "heli-mj-train/2"
+"""Checkpoint format; 2 records the replay file (name, size, SHA-256) it goes with."""
 
 
 def _policy_config(cfg: TrainConfig, env, obs_keys: list[str]) -> dict:
@@ -71,44 +73,47 @@ def _score(summary: dict) -> tuple:
     return (summary["success"], -(settle if settle is not None else 1e9))
 
 
-def _save_checkpoint(out: Path, state: dict, replay_buffer) -> None:
-    """checkpoint.pt (atomic) and replay/ (written beside, then swapped in)."""
-    tmp = out / "replay.tmp"
-    shutil.rmtree(tmp, ignore_errors=True)
-    replay_buffer.dumps(tmp)
-    (tmp / "frames.txt").write_text(str(state["counters"]["frames"]))
-    old = out / "replay.old"
-    shutil.rmtree(old, ignore_errors=True)
-    if (out / "replay").exists():
-        (out / "replay").rename(old)
-    tmp.rename(out / "replay")
-    shutil.rmtree(old, ignore_errors=True)
+def _save_checkpoint(out: Path, state: dict, replay_buffer, previous: dict | None) -> dict:
+    """Write the replay file, then checkpoint.pt that records it (both atomic), then drop older replay files.
+
+    A failure at any point (a full disk) leaves the previous checkpoint and its replay file as they were.
+    Returns the replay record now in checkpoint.pt.
+    """
+    frames = state["counters"]["frames"]
+    record = previous
+    if previous is None or previous["file"] != replay_name(frames):
+        record = save_replay(replay_buffer, out, frames)
     buf = io.BytesIO()
-    torch.save(state, buf)
-    write_atomic(out / "checkpoint.pt", buf.getvalue())
-
-
-def _truncate_logs(out: Path, frames: int) -> None:
-    """Keep the rows of returns.csv and evals.jsonl up to `frames` (the checkpoint's frame count)."""
-    returns_csv = out / "returns.csv"
-    head, *rows = returns_csv.read_text().splitlines()
-    kept = [r for r in rows if int(r.split(",")[1]) <= frames]
-    write_atomic(returns_csv, ("\n".join([head, *kept]) + "\n").encode())
-    evals = out / "evals.jsonl"
-    if evals.exists():
-        lines = [ln for ln in evals.read_text().splitlines() if json.loads(ln)["frames"] <= frames]
-        write_atomic(evals, "".join(f"{ln}\n" for ln in lines).encode())
+    torch.save({**state, "replay": record}, buf)
+    try:
+        write_atomic(out / "checkpoint.pt", buf.getvalue())
+    except BaseException:
+        if record is not previous:
+            (out / record["file"]).unlink(missing_ok=True)
+        raise
+    prune_replay(out, keep=record["file"])
+    return record
 
 
 def load_run(run_dir: Path) -> tuple[TrainConfig, dict]:
-    """The config and training checkpoint of a run folder (for --resume)."""
+    """The config and training checkpoint of a run folder (for --resume), its replay file checked.
+
+    Raises:
+        CheckpointError: not a run folder, a corrupt checkpoint, or a missing or damaged replay buffer.
+    """
     try:
         cfg = TrainConfig.from_json(json.loads((run_dir / "config.json").read_text()))
     except (OSError, ValueError, TypeError, KeyError) as e:
         raise CheckpointError(f"{run_dir} is not a heli train run folder (config.json: {e})") from None
     state = read_checkpoint(run_dir / "checkpoint.pt")
-    if not isinstance(state, dict) or state.get("format") != TRAIN_FORMAT:
+    if not isinstance(state, dict) or not str(state.get("format", "")).startswith("heli-mj-train/"):
         raise CheckpointError(f"{run_dir / 'checkpoint.pt'} is not a heli train checkpoint")
+    if state["format"] != TRAIN_FORMAT:
+        raise CheckpointError(
+            f"{run_dir / 'checkpoint.pt'} was written by another heli-mj version ({state['format']}, this one "
+            f"reads {TRAIN_FORMAT}); start a new run"
+        )
+    check_replay(run_dir, state["replay"])
     return cfg, state
 
 
@@ -135,16 +140,18 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     Ctrl-C (SIGINT) finishes the current iteration, saves a checkpoint and raises KeyboardInterrupt.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "config.json", cfg.to_json())
+    counters = {"frames": 0, "iteration": 0, "updates": 0, "wall_s": 0.0}
+    if resume is not None:
+        counters.update(resume["counters"])
+    remaining = cfg.frames - counters["frames"]
+    if remaining <= 0:
+        raise ValueError(f"the run already has {counters['frames']} frames; ask for more with --frames")
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)  # networks and exploration; the environments are seeded by set_seed
 
-    # Environment, agent, loss, optimiser, replay buffer.
-    counters = {"frames": 0, "iteration": 0, "updates": 0, "wall_s": 0.0}
-    if resume is not None:
-        counters.update(resume["counters"])
+    # Environment (its task constructor checks action mode and reward), agent, loss, optimiser, replay
+    # buffer: all built, and a resumed run's state loaded, before anything is written.
     env = make_environment(cfg, seed=cfg.seed + counters["iteration"])
     obs_keys = observation_keys(env.base_env)
     policy_cfg = _policy_config(cfg, env, obs_keys)
@@ -154,20 +161,25 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     replay_buffer = make_replay_buffer(cfg)
     best = {"score": None, "summary": None}
     first_success = None
+    replay_record = None
     if resume is not None:
         loss.load_state_dict(resume["loss"])
         optimizer.load_state_dict(resume["optimizer"])
         torch.set_rng_state(resume["torch_rng"])
         best = resume["best"]
         first_success = resume.get("first_success")
-        replay_dir = out / "replay"
-        if replay_dir.exists() and (replay_dir / "frames.txt").read_text() == str(counters["frames"]):
-            replay_buffer.loads(replay_dir)
+        replay_record = resume["replay"]
+        load_replay(replay_buffer, out, replay_record)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "config.json", cfg.to_json())
+    returns_csv = out / "returns.csv"
+    if resume is None or not returns_csv.exists():
+        write_atomic(returns_csv, RETURNS_HEADER.encode())
+    # Drop what was logged after the checkpoint (a killed run's rows and torn lines, or a failed fresh
+    # start's), so that the logs continue from the checkpoint.
+    cut_back(out, counters["frames"])
 
     # Collector: whatever is left of the run, random actions until init_random_frames.
-    remaining = cfg.frames - counters["frames"]
-    if remaining <= 0:
-        raise ValueError(f"the run already has {counters['frames']} frames; ask for more with --frames")
     random_frames = max(0, cfg.init_random_frames - len(replay_buffer))
     collector = make_collector(
         cfg, env, actor, remaining, random_frames, seed=cfg.seed + counters["iteration"]
@@ -178,7 +190,8 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     if cfg.compile:
         update = torch.compile(update)
 
-    def save(final: bool = False) -> None:
+    def save() -> None:
+        nonlocal replay_record
         save_policy(out / "policy_last.pt", actor_net, policy_cfg)
         state = {
             "format": TRAIN_FORMAT,
@@ -190,13 +203,8 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
             "best": best,
             "first_success": first_success,
         }
-        _save_checkpoint(out, state, replay_buffer)
+        replay_record = _save_checkpoint(out, state, replay_buffer, replay_record)
 
-    returns_csv = out / "returns.csv"
-    if resume is None or not returns_csv.exists():
-        returns_csv.write_text("iteration,frames,episodes,mean_return,std_return,min_return,max_return\n")
-    else:  # drop what a run killed after its last checkpoint logged, so the logs continue from the checkpoint
-        _truncate_logs(out, counters["frames"])
     pbar = tqdm.tqdm(total=cfg.frames, initial=counters["frames"], unit="frame", disable=not progress)
     num_updates = max(1, round(cfg.frames_per_batch * cfg.utd_ratio))
     next_eval = (counters["frames"] // cfg.eval_every + 1) * cfg.eval_every
@@ -231,10 +239,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
                 metrics["train/episode_return"] = last_return
                 metrics["train/episode_length"] = float(batch["next", "step_count"][done].float().mean())
                 with returns_csv.open("a") as f:
-                    f.write(
-                        f"{counters['iteration']},{counters['frames']},{len(ep_returns)},{ep_returns.mean():.4f},"
-                        f"{ep_returns.std(unbiased=False):.4f},{ep_returns.min():.4f},{ep_returns.max():.4f}\n"
-                    )
+                    f.write(returns_row(counters["iteration"], counters["frames"], ep_returns))
             counters["wall_s"] = time.perf_counter() - start_wall
             metrics["time/frames_per_s"] = counters["frames"] / max(counters["wall_s"], 1e-9)
             metrics["time/wall_s"] = counters["wall_s"]
@@ -266,7 +271,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
         interrupt.restore()
         pbar.close()
         collector.shutdown()
-    save(final=True)
+    save()
     summary = {
         "frames": counters["frames"],
         "updates": counters["updates"],

@@ -9,10 +9,15 @@ takes (`sqlite:///runs/tune.db`, `postgresql://user:pass@host/db`, `mysql://...`
 from __future__ import annotations
 
 import dataclasses
+import logging
+import random
+import time
+import warnings
 from pathlib import Path
 
 import optuna
 
+from agents.checks import check_output_file
 from agents.sac import TrainConfig, preset_config
 from agents.train import train
 
@@ -20,19 +25,96 @@ NO_SETTLE_PENALTY_S = 10.0
 """The settle-time objective of a trial that never settled everywhere [s] (longer than any episode)."""
 
 
-def make_storage(url: str) -> optuna.storages.BaseStorage | str:
-    """An Optuna storage from a URL: `journal:PATH` (journal file) or an RDB URL such as sqlite:///x.db."""
+class StorageError(Exception):
+    """A storage that cannot be opened or reached: reported in one line (the URL's password hidden)."""
+
+
+STORAGE_ATTEMPTS = 8
+"""Tries at opening a database storage before giving up (workers starting together race to create the
+schema; the losers of the race see an integrity or operational error and try again)."""
+STALE_HEARTBEATS = 3
+"""A RUNNING trial whose worker has missed this many heartbeats is failed and retried."""
+STALE_RETRIES = 2
+"""Times a trial of a dead worker is retried (Optuna's RetryHeartbeatStaleTrialCallback)."""
+
+
+def shown_url(url: str) -> str:
+    """The URL with its password hidden, for messages."""
+    try:
+        from sqlalchemy.engine import make_url
+
+        return make_url(url).render_as_string(hide_password=True)
+    except Exception:
+        return url.split("@")[-1] if "@" in url else url
+
+
+def _open_rdb(url: str, heartbeat_s: int) -> optuna.storages.RDBStorage:
+    """RDBStorage with a heartbeat, retried while workers that start together race to create the schema."""
+    import sqlalchemy.exc
+
+    rng = random.Random()
+    for attempt in range(STORAGE_ATTEMPTS):
+        try:
+            with warnings.catch_warnings():  # the heartbeat is marked experimental
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                return optuna.storages.RDBStorage(
+                    url,
+                    engine_kwargs={"connect_args": {"timeout": 60}} if url.startswith("sqlite") else {},
+                    heartbeat_interval=heartbeat_s,
+                    grace_period=STALE_HEARTBEATS * heartbeat_s,
+                    heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(
+                        max_retry=STALE_RETRIES
+                    ),
+                )
+        except ImportError:
+            raise StorageError(
+                f"--storage {shown_url(url)}: no database driver for it; for PostgreSQL install the extra: "
+                ".venv/bin/pip install -e '.[postgresql]'"
+            ) from None
+        except (
+            sqlalchemy.exc.IntegrityError,
+            sqlalchemy.exc.OperationalError,
+            sqlalchemy.exc.ProgrammingError,
+        ) as e:
+            if attempt == STORAGE_ATTEMPTS - 1:
+                raise StorageError(
+                    f"--storage {shown_url(url)}: {type(e).__name__}: {_first_line(e)}"
+                ) from None
+            time.sleep(min(2.0, 0.1 * 2**attempt) * (0.5 + rng.random()))
+        except (sqlalchemy.exc.SQLAlchemyError, ValueError) as e:
+            raise StorageError(f"--storage {shown_url(url)}: {type(e).__name__}: {_first_line(e)}") from None
+    raise AssertionError("unreachable")
+
+
+def _first_line(e: BaseException) -> str:
+    return (str(getattr(e, "orig", None) or e).strip().splitlines() or [type(e).__name__])[0]
+
+
+def make_storage(url: str, heartbeat_s: int = 60) -> optuna.storages.BaseStorage:
+    """An Optuna storage from a URL: `journal:PATH` (journal file) or an RDB URL such as sqlite:///x.db.
+
+    Database storages get Optuna's heartbeat: every heartbeat_s [s] a worker marks its trial alive, and a
+    trial silent for STALE_HEARTBEATS heartbeats (its worker was killed) is failed and retried up to
+    STALE_RETRIES times. A journal file has no heartbeat in Optuna: a dead worker's trial stays RUNNING.
+
+    Raises:
+        StorageError: a path that cannot be made, a missing driver, an unreachable or broken database.
+    """
+    for prefix in ("journal:", "sqlite:///"):
+        if url.startswith(prefix):
+            try:
+                path = check_output_file(url.removeprefix(prefix), f"--storage {prefix}")
+                path.parent.mkdir(parents=True, exist_ok=True)
+            except (ValueError, OSError) as e:
+                raise StorageError(str(e) if isinstance(e, ValueError) else f"--storage {url}: {e}") from None
     if url.startswith("journal:"):
-        path = Path(url.removeprefix("journal:"))
-        path.parent.mkdir(parents=True, exist_ok=True)
         from optuna.storages.journal import JournalFileBackend
 
-        return optuna.storages.JournalStorage(JournalFileBackend(str(path)))
-    if url.startswith("sqlite:///"):
-        Path(url.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
-    return optuna.storages.RDBStorage(
-        url, engine_kwargs={"connect_args": {"timeout": 60}} if "sqlite" in url else {}
-    )
+        try:
+            return optuna.storages.JournalStorage(JournalFileBackend(url.removeprefix("journal:")))
+        except OSError as e:
+            raise StorageError(f"--storage {url}: {e.strerror or e}") from None
+    return _open_rdb(url, heartbeat_s)
 
 
 def suggest_config(trial: optuna.Trial, base: TrainConfig, fixed: dict) -> TrainConfig:
@@ -63,27 +145,51 @@ def objective_values(summary: dict) -> tuple[float, float]:
     )
 
 
-def tune(study_name: str, storage_url: str, trials: int, out_dir: str | Path, base: TrainConfig, fixed: dict,
-         seed: int | None = None) -> optuna.Study:  # fmt: skip
-    """Run `trials` trials of the shared study in this process (one worker)."""
+class _QuietInterrupt(logging.Filter):
+    """Drops Optuna's report of a trial that failed because of Ctrl-C or a failed write (a warning with the
+    traceback): the CLI says it in one line. Attached to the logger of optuna.study._optimize, which writes that report."""
+
+    interrupted = False
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not self.interrupted
+
+
+def tune(study_name: str, storage: optuna.storages.BaseStorage, trials: int, out_dir: str | Path,
+         base: TrainConfig, fixed: dict, seed: int | None = None) -> optuna.Study:  # fmt: skip
+    """Run `trials` trials of the shared study in this process (one worker).
+
+    Ctrl-C stops the running trial at the end of its iteration (its run folder keeps a checkpoint), marks
+    it failed, and raises KeyboardInterrupt.
+    """
     study = optuna.create_study(
         study_name=study_name,
-        storage=make_storage(storage_url),
+        storage=storage,
         directions=["maximize", "minimize"],
         sampler=optuna.samplers.TPESampler(seed=seed),
         load_if_exists=True,
     )
     out = Path(out_dir)
+    quiet = _QuietInterrupt()
 
     def objective(trial: optuna.Trial) -> tuple[float, float]:
         cfg = suggest_config(trial, base, fixed)
         run = out / f"trial_{trial.number:04d}"
         trial.set_user_attr("run_dir", str(run))
-        summary = train(cfg, run, progress=False)
+        try:
+            summary = train(cfg, run, progress=False)
+        except (KeyboardInterrupt, OSError):  # the CLI reports these in one line
+            quiet.interrupted = True
+            raise
         trial.set_user_attr("first_27_of_27", summary["first_27_of_27"])
         return objective_values(summary)
 
-    study.optimize(objective, n_trials=trials)
+    logger = logging.getLogger("optuna.study._optimize")
+    logger.addFilter(quiet)
+    try:
+        study.optimize(objective, n_trials=trials)
+    finally:
+        logger.removeFilter(quiet)
     return study
 
 

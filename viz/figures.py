@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import io
 from pathlib import Path
 
@@ -13,19 +12,17 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from aero import INPUT_NAMES, STATE_NAMES
+from agents.io import write_atomic
+from agents.logs import read_returns
 
 
 def _save(fig, path: str | Path) -> Path:
     """Save a figure as PNG atomically (temporary name, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(buf.getvalue())
-    tmp.replace(path)
-    return path
+    write_atomic(path, buf.getvalue())
+    return Path(path)
 
 
 def plot_training_curve(returns_csv: str | Path, out_png: str | Path, window: int = 10) -> Path:
@@ -38,11 +35,10 @@ def plot_training_curve(returns_csv: str | Path, out_png: str | Path, window: in
         window: rows pooled into each plotted point (with short collections an iteration finishes at most
             one episode, so the spread is taken over the episodes of `window` consecutive iterations).
     """
-    with open(returns_csv) as f:
-        rows = list(csv.DictReader(f))
+    rows = read_returns(returns_csv)  # ValueError naming a malformed line
     if not rows:
         raise ValueError(f"{returns_csv} has no finished episodes to plot")
-    frames = np.array([float(r["frames"]) for r in rows])
+    frames = np.array([r["frames"] for r in rows])
     n = np.array([float(r["episodes"]) for r in rows])
     mean = np.array([float(r["mean_return"]) for r in rows])
     second = np.array([float(r["std_return"]) ** 2 for r in rows]) + mean**2  # E[R^2] per row

@@ -1,0 +1,91 @@
+"""Checks of the values a user hands in (command-line flags, config fields, output paths).
+
+Each check raises ValueError with one line that names the bad value, so the CLI can print it as it is.
+The argparse wrappers in agents/cli.py and TrainConfig's own validation both call these, so each rule
+lives here once.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+SEEDS_PER_BASE = 1000
+"""Seed stride of the 27-start evaluation: start i of base seed s is seeded s * SEEDS_PER_BASE + i."""
+MAX_SEED = (2**32 - 1 - 26) // SEEDS_PER_BASE
+"""Largest base seed [-]: numpy's RandomState takes 0 .. 2**32 - 1 and the evaluation seeds start i (0..26)
+with seed * 1000 + i, so a base seed above 4,294,967 would overflow on the last starts."""
+MAX_DURATION_S = 3600.0
+"""Longest episode a user may ask for [s] (one simulated hour, 120,000 control steps per start)."""
+
+
+def check_seed(seed: int, name: str = "--seed") -> int:
+    """A base seed in 0 .. MAX_SEED."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"{name} must be an integer in 0..{MAX_SEED}, got {seed!r}")
+    return seed
+
+
+def check_int(value: int, name: str, minimum: int) -> int:
+    """An integer >= minimum."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        what = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    return value
+
+
+def check_float(value: float, name: str, low: float, high: float = math.inf, low_open: bool = True) -> float:
+    """A finite number in (low, high] (or [low, high] with low_open=False)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    inside = (v > low if low_open else v >= low) and v <= high
+    if not (math.isfinite(v) and inside):
+        if high == math.inf:
+            where = "" if low == -math.inf else f" {'>' if low_open else '>='} {low:g}"
+        else:
+            where = f" in {'(' if low_open else '['}{low:g}, {high:g}]"
+        raise ValueError(f"{name} must be a finite number{where}, got {value!r}")
+    return v
+
+
+def check_duration(duration_s: float, name: str = "--duration") -> float:
+    """An episode length in (0, MAX_DURATION_S] seconds."""
+    return check_float(duration_s, name, 0.0, MAX_DURATION_S)
+
+
+def _nearest_existing(path: Path) -> Path:
+    path = path.absolute()
+    while not path.exists():
+        path = path.parent
+    return path
+
+
+def _writable_dir(folder: Path, name: str, target: Path) -> None:
+    if not folder.is_dir():
+        raise ValueError(f"{name} {target}: {folder} is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"{name} {target}: cannot write in {folder} (permission denied or read-only)")
+
+
+def check_output_file(path: str | os.PathLike, name: str = "--out") -> Path:
+    """A file path that can be written: not a folder, inside a folder that exists or can be made.
+
+    Nothing is created here; the file is written later, atomically.
+    """
+    p = Path(path)
+    if str(path).endswith(os.sep) or p.is_dir():
+        raise ValueError(f"{name} {path} is a folder; give a file name")
+    _writable_dir(_nearest_existing(p.parent), name, p)
+    return p
+
+
+def check_output_dir(path: str | os.PathLike, name: str = "--out") -> Path:
+    """A folder path that can be written into: an existing folder, or one that can be made."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"{name} {path} is a file, not a folder")
+    _writable_dir(_nearest_existing(p), name, p)
+    return p
