@@ -16,6 +16,13 @@ class UserError(Exception):
     """A mistake in the command line or its inputs: reported in one line, exit status 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors in one line (the usage is one --help away), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _seed(text: str) -> int:
     from agents.checks import MAX_SEED, check_seed
 
@@ -205,7 +212,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     except OSError as e:  # a full disk, a folder that became unwritable: every file is written atomically
         kept = f"the last checkpoint in {out} is intact: resume with --resume {out}" if (
             out / "checkpoint.pt").is_file() else "no checkpoint was written"  # fmt: skip
-        print(f"heli train: error: {write_failure(e)}; {kept}", file=sys.stderr)
+        print(f"heli train: error: {write_failure(e, out)}; {kept}", file=sys.stderr)
         return 1
     best = summary["best"]["summary"] or {}
     first = summary["first_27_of_27"]
@@ -360,7 +367,7 @@ def _int_list(text: str) -> list[int]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="heli",
         description="heli-mj: a MuJoCo small-scale helicopter, its dm_control domain and controllers.",
     )

@@ -44,8 +44,13 @@ def save_replay(replay_buffer: ReplayBuffer, run_dir: str | Path, frames: int) -
     name = replay_name(frames)
     path = Path(run_dir) / name
     doc = {"format": REPLAY_FORMAT, "rows": rows, "writer": replay_buffer.writer.state_dict(), "data": data}
-    with atomic_file(path) as f:
-        torch.save(doc, f)
+    try:
+        with atomic_file(path) as f:
+            torch.save(doc, f)
+    except RuntimeError as e:  # torch's zip writer reports a failed write (ENOSPC) as its own RuntimeError
+        if isinstance(e.__context__, OSError):
+            raise OSError(e.__context__.errno, e.__context__.strerror, str(path)) from None
+        raise
     return {"file": name, "bytes": path.stat().st_size, "sha256": sha256_file(path), "rows": rows}
 
 

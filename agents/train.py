@@ -8,6 +8,7 @@ and summary.json.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import io
 import json
@@ -93,6 +94,14 @@ def _save_checkpoint(out: Path, state: dict, replay_buffer, previous: dict | Non
         raise
     prune_replay(out, keep=record["file"])
     return record
+
+
+def _close_logger(logger) -> None:
+    """Close the TorchRL CSV logger's files now: after a failed write (a full disk) closing flushes again and
+    fails; here that is ignored (the error is already being reported), not printed at exit by __del__."""
+    for f in getattr(getattr(logger, "experiment", None), "files", {}).values():
+        with contextlib.suppress(OSError):
+            f.close()
 
 
 def load_run(run_dir: Path) -> tuple[TrainConfig, dict]:
@@ -271,6 +280,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
         interrupt.restore()
         pbar.close()
         collector.shutdown()
+        _close_logger(logger)
     save()
     summary = {
         "frames": counters["frames"],

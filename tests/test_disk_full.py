@@ -1,0 +1,80 @@
+"""`heli train` on a disk that fills up: one line, exit 1, no partial files, and the last checkpoint with its
+replay buffer still consistent and resumable. A real full file system: a small tmpfs (needs root and
+mount; skipped elsewhere)."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import pytest
+import torch
+
+from agents.replay import check_replay
+from tests.test_eval import run_heli
+from tests.test_resume_checks import one_line_error
+from tests.test_train import TINY
+
+
+@contextlib.contextmanager
+def small_disk(size: str):
+    """A tmpfs of `size` (mount's units, e.g. 600k), unmounted at the end whatever happens."""
+    folder = Path(tempfile.mkdtemp(prefix="heli_full_"))
+    try:
+        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
+                           capture_output=True, text=True)  # fmt: skip
+        if r.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()}")
+        try:
+            yield folder
+        finally:
+            subprocess.run(["umount", "-l", str(folder)], check=False)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+pytestmark = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("mount") is None, reason="needs root")
+
+
+def leftovers(run: Path) -> list[Path]:
+    """Temporary files a failed write would leave (agents.io.atomic_file names them .NAME.XXXX.tmp)."""
+    return [p for p in run.rglob("*") if p.name.endswith(".tmp") or p.name.endswith(".tmp.mp4")]
+
+
+def test_disk_full_mid_run_keeps_the_last_checkpoint_resumable(tmp_path):
+    with small_disk("400k") as disk:
+        out = disk / "run"
+        r = run_heli("train", "--frames", "6000", "--eval-every", "300", "--out", str(out), *TINY)
+        assert r.returncode == 1, r.stderr[-2000:]
+        line = one_line_error(r)
+        assert line.startswith("heli train: error: cannot write ") and "No space left on device" in line
+        assert f"the last checkpoint in {out} is intact: resume with --resume {out}" in line
+        assert leftovers(out) == []
+        state = torch.load(out / "checkpoint.pt", weights_only=True)
+        saved = state["counters"]["frames"]
+        assert 300 <= saved < 6000 and saved % 300 == 0
+        check_replay(out, state["replay"])  # the replay file the checkpoint names, intact
+        assert [p.name for p in (out / "replay").iterdir()] == [Path(state["replay"]["file"]).name]
+        moved = Path(shutil.copytree(out, tmp_path / "run"))
+    r = run_heli("train", "--resume", str(moved), "--frames", str(saved + 300))
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert torch.load(moved / "checkpoint.pt", weights_only=True)["counters"]["frames"] == saved + 300
+
+
+def test_disk_full_at_the_first_checkpoint_is_one_line():
+    """Room for the logs and the policy files but not the first replay file: no SIGBUS, no partial file."""
+    with small_disk("100k") as disk:
+        out = disk / "run"
+        r = run_heli("train", "--frames", "600", "--eval-every", "300", "--out", str(out), *TINY)
+        assert r.returncode == 1, r.stderr[-2000:]
+        line = one_line_error(r)
+        assert line == (
+            f"heli train: error: cannot write {out}/replay/replay_0000000300.pt: No space left on device; "
+            "no checkpoint was written"
+        )
+        assert leftovers(out) == [] and list((out / "replay").iterdir()) == []
+        assert not (out / "checkpoint.pt").exists()

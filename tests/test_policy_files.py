@@ -1,0 +1,95 @@
+"""Policy files that do not fit (wrong observation size, malformed config, NaN weights) are refused in one
+line by every command that flies a controller, before anything is written."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+import torch
+
+import heli_mj
+from agents.policy import POLICY_FORMAT, CheckpointError, build_actor_net, load_policy, save_policy
+from tests.test_user_errors import heli
+
+
+def _good(env) -> tuple[torch.nn.Module, dict]:
+    keys = list(env.observation_spec())
+    obs_dim = sum(int(np.prod(env.observation_spec()[k].shape)) for k in keys)
+    torch.manual_seed(0)
+    net = build_actor_net(obs_dim, 4, (8, 8))
+    cfg = {"obs_dim": obs_dim, "action_dim": 4, "hidden": [8, 8], "obs_keys": keys,
+           "obs_scale": [1.0] * obs_dim, "action_mode": "direct", "task": "hover"}  # fmt: skip
+    return net, cfg
+
+
+def _write_bad(kind: str, path, env) -> None:
+    net, cfg = _good(env)
+    if kind == "obs_size":  # a consistent file, but for a 5-element observation
+        cfg = {**cfg, "obs_dim": 5, "obs_keys": cfg["obs_keys"][:1], "obs_scale": [1.0] * 5}
+        net = build_actor_net(5, 4, (8, 8))
+    elif kind == "no_hidden":
+        del cfg["hidden"]
+    elif kind == "bad_hidden":
+        cfg["hidden"] = "wide"
+    elif kind == "bad_scale":
+        cfg["obs_scale"] = [0.0] * cfg["obs_dim"]
+    elif kind == "config_list":
+        torch.save({"format": POLICY_FORMAT, "config": [1, 2], "actor": net.state_dict()}, path)
+        return
+    elif kind == "nan":
+        with torch.no_grad():
+            next(net.parameters())[0, 0] = float("nan")
+    save_policy(path, net, cfg)
+
+
+KINDS = {
+    "obs_size": "takes a 5-element observation",
+    "no_hidden": "malformed policy config (KeyError",
+    "bad_hidden": "malformed policy config (ValueError",
+    "bad_scale": "obs_scale must be",
+    "config_list": "malformed policy config (TypeError",
+    "nan": "non-finite weights (NaN or inf) in 0.weight",
+}
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_load_policy_refuses(tmp_path, kind):
+    env = heli_mj.load("hover")
+    path = tmp_path / "p.pt"
+    _write_bad(kind, path, env)
+    with pytest.raises(CheckpointError, match=re.escape(KINDS[kind])):
+        load_policy(path, env)
+
+
+def test_good_policy_still_loads(tmp_path):
+    env = heli_mj.load("hover")
+    net, cfg = _good(env)
+    save_policy(tmp_path / "p.pt", net, cfg)
+    assert load_policy(tmp_path / "p.pt", env)(env.reset()).shape == (4,)
+
+
+COMMANDS = {
+    "eval": ["eval", "--json", "OUT/e.json"],
+    "record": ["record", "--out", "OUT/f.rrd"],
+    "render": ["render", "--start", "0,0,1", "--out", "OUT/f.mp4"],
+    "plot": ["plot", "--out", "OUT/figures"],
+}
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+@pytest.mark.parametrize("kind", ["obs_size", "bad_hidden", "nan"])
+def test_every_command_refuses_a_bad_policy_in_one_line(capsys, tmp_path, command, kind):
+    policy = tmp_path / "bad.pt"
+    _write_bad(kind, policy, heli_mj.load("hover"))
+    out = tmp_path / "out"
+    argv = [a.replace("OUT", str(out)) for a in COMMANDS[command]]
+    rc, lines, _ = heli(capsys, *argv, "--controller", f"sac:{policy}", "--duration", "0.3")
+    assert rc == 2
+    assert (
+        len(lines) == 1
+        and lines[0].startswith(f"heli {command}: error: {policy}")
+        and KINDS[kind] in lines[0]
+    )
+    assert not out.exists()

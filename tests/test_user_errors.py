@@ -1,0 +1,126 @@
+"""Bad input to every `heli` command ends in one line naming the bad value and a non-zero exit, and writes
+nothing: argparse errors, config checks, output paths, and write failures found only at the end."""
+
+from __future__ import annotations
+
+import errno
+import json
+from pathlib import Path
+
+import pytest
+
+from agents.cli import main
+
+
+def heli(capsys, *argv: str) -> tuple[int, list[str], str]:
+    """Run the CLI in this process: (exit status, the non-empty stderr lines, stdout)."""
+    try:
+        rc = main(list(argv))
+    except SystemExit as e:  # argparse
+        rc = e.code
+    out, err = capsys.readouterr()
+    return rc, [ln for ln in err.splitlines() if ln.strip() and "%|" not in ln], out
+
+
+def tree(folder: Path) -> dict:
+    """Every path under folder with its content (files) or None (folders)."""
+    return {p: (p.read_bytes() if p.is_file() else None) for p in sorted(folder.rglob("*"))}
+
+
+@pytest.fixture
+def places(tmp_path) -> dict:
+    """A file and a folder to aim outputs at, and the state of tmp_path before the command."""
+    (tmp_path / "a_file").write_text("keep me\n")
+    (tmp_path / "a_dir.json").mkdir()
+    (tmp_path / "a_dir.mp4").mkdir()
+    (tmp_path / "a_dir.rrd").mkdir()
+    return {"FILE": str(tmp_path / "a_file"), "DIR": str(tmp_path)}
+
+
+CASES = [
+    # seeds outside numpy's RandomState range once the evaluation adds its 27 start offsets
+    (["eval", "--seed", "-1"], "--seed: expected an integer in 0..4294967, got '-1'"),
+    (["eval", "--seed", "4294968"], "got '4294968'"),
+    (["render", "--seed", "-5", "--out", "DIR/v.mp4"], "--seed"),
+    (["train", "--seed", "99999999999", "--out", "DIR/run"], "--seed"),
+    (["tune", "--seed", "-1", "--out", "DIR/t"], "--seed"),
+    # durations that never finish or mean nothing
+    (
+        ["eval", "--duration", "inf"],
+        "--duration: expected a finite number of seconds in (0, 3600], got 'inf'",
+    ),
+    (["record", "--duration", "nan", "--out", "DIR/r.rrd"], "got 'nan'"),
+    (["plot", "--duration", "0"], "--duration"),
+    # outputs that are folders, or inside a file
+    (["eval", "--json", "DIR/a_dir.json"], "is a folder; give a file name"),
+    (["eval", "--json", "FILE/x.json"], "is not a folder"),
+    (["render", "--out", "DIR/a_dir.mp4"], "is a folder"),
+    (["record", "--out", "FILE/x.rrd"], "is not a folder"),
+    (["plot", "--out", "FILE"], "is a file, not a folder"),
+    (["train", "--out", "FILE"], "is a file, not a folder"),
+    (["bench", "sim", "--json", "DIR/a_dir.json"], "is a folder"),
+    (["tune", "--out", "FILE", "--trials", "1"], "is a file, not a folder"),
+    # train options
+    (["train", "--task", "nope", "--out", "DIR/run"], "unknown task 'nope'"),
+    (["train", "--frames", "0", "--out", "DIR/run"], "--frames must be a positive integer, got 0"),
+    (
+        ["train", "--frames-per-batch", "0", "--out", "DIR/run"],
+        "--frames-per-batch must be a positive integer",
+    ),
+    (["train", "--batch-size", "0", "--out", "DIR/run"], "--batch-size must be a positive integer, got 0"),
+    (["train", "--eval-every", "0", "--out", "DIR/run"], "--eval-every must be a positive integer, got 0"),
+    (["train", "--buffer-size", "0", "--out", "DIR/run"], "--buffer-size must be a positive integer, got 0"),
+    (["train", "--threads", "-1", "--out", "DIR/run"], "--threads must be an integer >= 0, got -1"),
+    (["train", "--lr", "nan", "--out", "DIR/run"], "--lr must be a finite number > 0, got nan"),
+    (["train", "--gamma", "1.5", "--out", "DIR/run"], "--gamma must be a finite number in (0, 1]"),
+    (["train", "--buffer-size", "50", "--out", "DIR/run"], "must hold at least one collection"),
+    # tune options and storages
+    (["tune", "--task", "nope", "--out", "DIR/t"], "unknown task 'nope'"),
+    (["tune", "--frames", "0", "--out", "DIR/t"], "--frames must be a positive integer, got 0"),
+    (["tune", "--trials", "0"], "--trials: expected a positive integer, got '0'"),
+    (["tune", "--fixed", "reward=fancy", "--out", "DIR/t"], "reward must be one of"),
+    (["tune", "--fixed", "batch_size=0", "--out", "DIR/t"], "--batch-size must be a positive integer"),
+    (["tune", "--storage", "sqlite:///FILE/x.db", "--out", "DIR/t"], "is not a folder"),
+    (["tune", "--storage", "journal:DIR", "--out", "DIR/t"], "is a folder"),
+    (["tune", "--storage", "nosuchdb://x", "--out", "DIR/t"], "--storage nosuchdb://x"),
+    (["bench", "sim", "--repeats", "0"], "--repeats: expected a positive integer"),
+]
+
+
+@pytest.mark.parametrize("argv, message", CASES, ids=[" ".join(c[0]) for c in CASES])
+def test_bad_input_is_one_line_and_writes_nothing(capsys, places, tmp_path, argv, message):
+    argv = [a.replace("FILE", places["FILE"]).replace("DIR", places["DIR"]) for a in argv]
+    before = tree(tmp_path)
+    rc, lines, _ = heli(capsys, *argv)
+    assert rc == 2
+    assert len(lines) == 1 and "Traceback" not in lines[0], lines
+    assert lines[0].startswith(f"heli {argv[0]}: error: ") and message in lines[0], lines
+    assert tree(tmp_path) == before  # nothing written, nothing half-written, no run folder
+
+
+def test_write_failure_at_the_end_is_one_line(capsys, tmp_path, monkeypatch):
+    """A --json that fails only when written (a full disk) says so in one line, exit 1, no file left."""
+    import agents.io
+
+    def full(path, data):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(agents.io, "write_atomic", full)
+    out = tmp_path / "e.json"
+    rc, lines, stdout = heli(capsys, "eval", "--controller", "trim", "--duration", "0.3", "--json", str(out))
+    assert rc == 1
+    assert lines == [f"heli eval: error: cannot write {out}: No space left on device"]
+    assert "success" in stdout  # the results were printed before the write failed
+    assert not any(tmp_path.iterdir())
+
+
+def test_atomic_file_keeps_the_old_content_when_the_write_fails(tmp_path):
+    from agents.io import atomic_file, write_json
+
+    path = tmp_path / "doc.json"
+    write_json(path, {"old": True})
+    with pytest.raises(OSError, match="No space"), atomic_file(path) as f:
+        f.write(b'{"new": tr')
+        raise OSError(errno.ENOSPC, "No space left on device")
+    assert json.loads(path.read_text()) == {"old": True}
+    assert [p.name for p in tmp_path.iterdir()] == ["doc.json"]  # no temporary left behind
