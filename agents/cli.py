@@ -290,10 +290,19 @@ def _flights(args: argparse.Namespace) -> list:
 
 
 def _cmd_record(args: argparse.Namespace) -> int:
+    os.environ.setdefault(
+        "RUST_LOG", "off"
+    )  # the Rerun SDK's own log lines; its errors reach us as exceptions
+    from agents.io import disk_full_note
     from viz.rerun_log import record_flights
 
     flights = _flights(args)
-    path = record_flights(flights, args.out, spawn=args.spawn)
+    try:
+        path = record_flights(flights, args.out, spawn=args.spawn)
+    except RuntimeError as e:  # the Rerun SDK's failed write (a full disk), or a viewer that never came
+        why = f"{str(e).splitlines()[0]}{disk_full_note(args.out)}"
+        print(f"heli record: error: cannot write {args.out}: {why}", file=sys.stderr)
+        return 1
     print(f"recorded {len(flights)} flight(s) to {path}; open it with: .venv/bin/rerun {path}")
     return 0
 

@@ -6,6 +6,7 @@ import contextlib
 import hashlib
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -32,9 +33,11 @@ def atomic_file(path: str | os.PathLike) -> Iterator[BinaryIO]:
     flushed and fsynced, then os.replace'd over path. On any error (a full disk, Ctrl-C) the temporary
     file is removed and path keeps its old content."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    made = [p for p in path.parents if not p.exists()]  # the folders this write creates, deepest first
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual permissions
@@ -43,8 +46,14 @@ def atomic_file(path: str | os.PathLike) -> Iterator[BinaryIO]:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+    except BaseException as e:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+        for folder in made:  # leave no empty folders behind either
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        if isinstance(e, OSError) and e.filename is None:  # a failed write() names no file: name it
+            raise OSError(e.errno, e.strerror, str(path)) from e
         raise
     _fsync_dir(path.parent)
 
@@ -74,3 +83,12 @@ def write_failure(e: OSError, folder: str | os.PathLike | None = None) -> str:
     why (disk full, permission, ...)."""
     where = f" {e.filename}" if e.filename else (f" in {folder}" if folder else "")
     return f"cannot write{where}: {e.strerror or e}"
+
+
+def disk_full_note(path: str | os.PathLike) -> str:
+    """ "; the disk is full" when path's file system has under 1 MiB free, else "": for tools (ffmpeg, the
+    Rerun SDK) whose own error on a full disk does not say so."""
+    try:
+        return "; the disk is full" if shutil.disk_usage(Path(path).parent).free < 2**20 else ""
+    except OSError:
+        return ""

@@ -78,3 +78,32 @@ def test_disk_full_at_the_first_checkpoint_is_one_line():
         )
         assert leftovers(out) == [] and list((out / "replay").iterdir()) == []
         assert not (out / "checkpoint.pt").exists()
+
+
+def fill(disk: Path) -> None:
+    """Write a filler file until the disk is full."""
+    with contextlib.suppress(OSError), (disk / "filler").open("wb") as f:
+        while True:
+            f.write(b"\0" * 4096)
+            f.flush()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["eval", "--controller", "trim", "--json", "DISK/out/e.json"],
+        ["render", "--start", "0,0,1", "--width", "320", "--height", "240", "--out", "DISK/v.mp4"],
+        ["record", "--start", "0,0,1", "--out", "DISK/r.rrd"],
+        ["plot", "--out", "DISK/figures"],
+    ],
+    ids=lambda argv: argv[0],
+)
+def test_full_disk_output_is_one_line_and_leaves_nothing(argv):
+    with small_disk("64k") as disk:
+        fill(disk)
+        r = run_heli(*[a.replace("DISK", str(disk)) for a in argv], "--duration", "0.3")
+        assert r.returncode == 1, r.stderr[-2000:]
+        line = one_line_error(r)
+        assert line.startswith(f"heli {argv[0]}: error: cannot write {disk}/")
+        assert "No space left on device" in line or "the disk is full" in line
+        assert [p.name for p in disk.iterdir()] == ["filler"]  # no partial file, no empty folder

@@ -124,3 +124,30 @@ def test_atomic_file_keeps_the_old_content_when_the_write_fails(tmp_path):
         raise OSError(errno.ENOSPC, "No space left on device")
     assert json.loads(path.read_text()) == {"old": True}
     assert [p.name for p in tmp_path.iterdir()] == ["doc.json"]  # no temporary left behind
+
+
+def _returns(run: Path, tail: str) -> None:
+    from agents.logs import RETURNS_HEADER
+
+    run.mkdir()
+    rows = "".join(f"{i},{100 * i},1,{10.0 * i},0.0,{10.0 * i},{10.0 * i}\n" for i in range(1, 5))
+    (run / "returns.csv").write_text(RETURNS_HEADER + rows + tail)
+
+
+def test_plot_run_with_a_short_row_is_one_line(capsys, tmp_path):
+    _returns(tmp_path / "run", "5,500,1\n6,600,1,60.0,0.0,60.0,60.0\n")
+    rc, lines, _ = heli(capsys, "plot", "--run", str(tmp_path / "run"), "--out", str(tmp_path / "fig"))
+    assert rc == 2 and len(lines) == 1
+    assert lines[0] == (
+        f"heli plot: error: {tmp_path / 'run' / 'returns.csv'} line 6: expected 7 numbers "
+        "(iteration,frames,episodes,mean_return,std_return,min_return,max_return), got '5,500,1'"
+    )
+    assert not (tmp_path / "fig").exists()
+
+
+def test_plot_run_skips_a_torn_last_line(capsys, tmp_path):
+    """A run being written (or killed) mid-line: the finished rows are plotted."""
+    _returns(tmp_path / "run", "5,500,1,5")
+    rc, lines, _ = heli(capsys, "plot", "--run", str(tmp_path / "run"), "--out", str(tmp_path / "fig"))
+    assert rc == 0, lines
+    assert (tmp_path / "fig" / "training_curve.png").stat().st_size > 1000

@@ -20,6 +20,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
+import errno
 import importlib
 import math
 import tempfile
@@ -33,6 +34,7 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from agents.io import disk_full_note
 from heli_mj.flight import FlightRecord
 from heli_mj.frames import FLIP
 from heli_mj.physics import Physics
@@ -239,18 +241,41 @@ def atomic_video(out_path: str | Path, fps: float) -> Iterator:
     try:
         writer = imageio.get_writer(
             tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", pixelformat="yuv420p",
-            macro_block_size=2, ffmpeg_log_level="error",
+            macro_block_size=2, ffmpeg_log_level="quiet",
         )  # fmt: skip
         try:
             yield writer
+        except OSError as e:  # ffmpeg quit (a full disk): imageio says so in many lines
+            why = f"ffmpeg stopped ({str(e).splitlines()[0]}){disk_full_note(out)}"
+            raise OSError(errno.EIO, why, str(out)) from None
         finally:
             writer.close()
+        _check_video(tmp, out)
         os.chmod(tmp, 0o644)  # mkstemp made it private
         os.replace(tmp, out)
         done = True
     finally:
         if not done:
             tmp.unlink(missing_ok=True)
+
+
+def _check_video(tmp: Path, out: Path) -> None:
+    """Read the finished video's header back: ffmpeg does not report a failed write of its index (the moov
+    atom, written last) to imageio, which would leave an unplayable file.
+
+    Raises:
+        OSError: the video cannot be read back.
+    """
+    import imageio_ffmpeg
+
+    try:
+        frames = imageio_ffmpeg.read_frames(str(tmp))
+        next(frames)
+        frames.close()
+    except (OSError, RuntimeError, StopIteration):
+        raise OSError(
+            errno.EIO, f"ffmpeg could not finish the video{disk_full_note(out)}", str(out)
+        ) from None
 
 
 def render_flight(
