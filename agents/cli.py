@@ -547,7 +547,7 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--seed", type=_seed, help="sampler seed")
     tu.add_argument("--heartbeat", type=_positive_int, default=60, metavar="S",
                     help="database storages: seconds between a worker's heartbeats; a trial silent for 3 "
-                    "heartbeats (its worker died) is failed and retried once (default 60)")  # fmt: skip
+                    "heartbeats (its worker died) is failed and retried, at most twice (default 60)")  # fmt: skip
     tu.add_argument("--out", help="folder for the trials' runs (default runs/tune/STUDY)")
     tu.set_defaults(func=_cmd_tune)
 

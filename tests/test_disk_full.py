@@ -21,11 +21,11 @@ from tests.test_train import TINY
 
 
 @contextlib.contextmanager
-def small_disk(size: str):
+def small_disk(size: str, options: str = ""):
     """A tmpfs of `size` (mount's units, e.g. 600k), unmounted at the end whatever happens."""
     folder = Path(tempfile.mkdtemp(prefix="heli_full_"))
     try:
-        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
+        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}{options}", "tmpfs", str(folder)],
                            capture_output=True, text=True)  # fmt: skip
         if r.returncode != 0:
             pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()}")
@@ -107,3 +107,24 @@ def test_full_disk_output_is_one_line_and_leaves_nothing(argv):
         assert line.startswith(f"heli {argv[0]}: error: cannot write {disk}/")
         assert "No space left on device" in line or "the disk is full" in line
         assert [p.name for p in disk.iterdir()] == ["filler"]  # no partial file, no empty folder
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["eval", "--json", "RO/e.json"],
+        ["render", "--out", "RO/sub/v.mp4"],
+        ["record", "--out", "RO/r.rrd"],
+        ["plot", "--out", "RO/figures"],
+        ["train", "--out", "RO/run"],
+        ["tune", "--out", "RO/runs"],
+    ],
+    ids=lambda argv: argv[0],
+)
+def test_read_only_output_is_refused_before_any_work(capsys, argv):
+    from tests.test_user_errors import heli
+
+    with small_disk("64k", ",ro") as disk:
+        rc, lines, _ = heli(capsys, *[a.replace("RO", str(disk)) for a in argv])
+    assert rc == 2 and len(lines) == 1, lines
+    assert f"cannot write in {disk} (permission denied or read-only)" in lines[0]
