@@ -76,7 +76,7 @@ def test_disk_full_at_the_first_checkpoint_is_one_line():
             f"heli train: error: cannot write {out}/replay/replay_0000000300.pt: No space left on device; "
             "no checkpoint was written"
         )
-        assert leftovers(out) == [] and list((out / "replay").iterdir()) == []
+        assert leftovers(out) == [] and not (out / "replay").exists()  # nor the folder made for it
         assert not (out / "checkpoint.pt").exists()
 
 
