@@ -65,7 +65,7 @@ def _nearest_existing(path: Path) -> Path:
 
 def _writable_dir(folder: Path, name: str, target: Path) -> None:
     if not folder.is_dir():
-        raise ValueError(f"{name} {target}: {folder} is not a folder")
+        raise ValueError(f"{name} {target}: cannot write in {folder}: not a folder")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise ValueError(f"{name} {target}: cannot write in {folder} (permission denied or read-only)")
 

@@ -53,6 +53,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
 def _positive_float(text: str) -> float:
     from agents.checks import check_float
 
@@ -94,20 +104,24 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from agents.io import write_json
 
     if args.what == "sim":
-        from agents.bench import bench_batched
+        from agents.bench import bench_batched, bench_eval
 
         doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time)
         doc.update(bench_batched(repeats=min(args.repeats, 3), min_time_s=args.min_time))
+        doc.update(bench_eval(repeats=min(args.repeats, 3)))
     else:
         from agents.bench_collect import bench_collection
 
         doc = bench_train(
-            repeats=args.repeats, min_time_s=max(args.min_time, 1.0), compile_update=args.compile
-        )
+            repeats=args.repeats, min_time_s=max(args.min_time, 1.0), compile_update=args.compile,
+            threads=args.threads,
+        )  # fmt: skip
         doc.update(bench_collection(repeats=min(args.repeats, 3)))
     for key, value in doc.items():
-        if key != "samples":
+        if key not in ("samples", "warning"):
             print(f"{key:>38}: {value:,.2f}" if isinstance(value, float) else f"{key:>38}: {value}")
+    if "warning" in doc:
+        print(f"WARNING: {doc['warning']}", file=sys.stderr)
     if args.json:
         write_json(args.json, doc)
         print(f"wrote {args.json}")
@@ -131,8 +145,9 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     task_kwargs = {"action_mode": args.action_mode} if args.action_mode else None
     try:
         doc, _ = evaluate(
-            args.controller, args.task, seed=args.seed, duration_s=args.duration, task_kwargs=task_kwargs
-        )
+            args.controller, args.task, seed=args.seed, duration_s=args.duration, task_kwargs=task_kwargs,
+            batched=not args.sequential,
+        )  # fmt: skip
     except CheckpointError as e:
         raise UserError(str(e)) from None
     except ValueError as e:
@@ -143,6 +158,59 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, doc)
         print(f"wrote {args.json}")
+    return 0
+
+
+def _cmd_robust(args: argparse.Namespace) -> int:
+    from agents.io import write_json
+    from agents.policy import CheckpointError
+    from agents.robust import format_robust, robust
+
+    try:
+        doc = robust(
+            args.controller, count=args.count, seed=args.seed, spread=args.spread, factors=args.factors
+        )
+    except CheckpointError as e:
+        raise UserError(str(e)) from None
+    except ValueError as e:
+        raise UserError(str(e).splitlines()[0]) from None
+    print(format_robust(doc))
+    if args.json:
+        write_json(args.json, doc)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from agents.export import bench_inference, export_onnx
+    from agents.policy import CheckpointError
+
+    if not args.controller.startswith("sac:"):
+        raise UserError(
+            f"--controller must be sac:PATH (a policy file of heli train), got {args.controller!r}"
+        )
+    if not args.out.endswith(".onnx"):
+        raise UserError(f"--out must be an .onnx file, got {args.out!r}")
+    try:
+        info = export_onnx(args.controller[4:], args.out)
+    except CheckpointError as e:
+        raise UserError(str(e)) from None
+    except OSError as e:
+        raise UserError(f"cannot write {args.out}: {e.strerror or e}") from None
+    except RuntimeError as e:
+        raise UserError(str(e).splitlines()[0]) from None
+    print(
+        f"wrote {info['path']}: {info['parameters']:,} parameters, {info['bytes']:,} bytes; onnxruntime "
+        f"matches torch to {info['max_abs_error']:.1e} on {info['observations']:,} random observations"
+    )
+    print(f"fly it with: heli eval --controller onnx:{info['path']}")
+    if args.bench:
+        doc = bench_inference(args.controller[4:], args.out)
+        print(f"median time per step, batch 1, one core ({doc['rounds']} interleaved rounds; a shared "
+              "machine is noisy):")  # fmt: skip
+        for key, value in doc.items():
+            if key not in ("samples", "rounds"):
+                print(f"{key:>34}: {value:,.2f}")
     return 0
 
 
@@ -354,7 +422,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _flight_args(p: argparse.ArgumentParser, start_help: str) -> None:
-    p.add_argument("--controller", default="lqr", help="trim, lqr, or sac:PATH (default lqr)")
+    p.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
     p.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
     p.add_argument("--start", type=_start, metavar="X,Y,Z", help=start_help)
     p.add_argument("--seed", type=_seed, default=0, help="base seed (default 0)")
@@ -395,6 +463,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("what", choices=["sim", "train"], help="what to benchmark")
     bench.add_argument("--compile", action="store_true", help="train: torch.compile the TorchRL update")
+    bench.add_argument(
+        "--threads", type=_nonnegative_int, default=1, help="train: torch threads (default 1, as heli train)"
+    )
     bench.add_argument("--json", metavar="FILE", type=_out_file(), help="also write the figures as JSON")
     bench.add_argument("--repeats", type=_positive_int, default=5, help="interleaved rounds (default 5)")
     bench.add_argument(
@@ -410,7 +481,9 @@ def build_parser() -> argparse.ArgumentParser:
         "error, overshoot, control effort, chatter and return. Prints a table; --json writes the document.",
     )
     ev.add_argument(
-        "--controller", default="lqr", help="trim, lqr, or sac:PATH to a policy file (default lqr)"
+        "--controller",
+        default="lqr",
+        help="trim, lqr, sac:PATH to a policy file or onnx:PATH to an exported one (default lqr)",
     )
     ev.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
     ev.add_argument("--seed", type=_seed, default=0, help="base seed for wind and upsets (default 0)")
@@ -419,7 +492,59 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--action-mode", choices=["direct", "gains"], help="override the task's action mode")
     ev.add_argument("--json", metavar="FILE", type=_out_file(), help="write the results as JSON")
+    ev.add_argument(
+        "--sequential",
+        action="store_true",
+        help="fly the starts one by one through dm_control instead of all at once in the batched "
+        "environment (same flights and figures, about 10x slower)",
+    )
     ev.set_defaults(func=_cmd_eval)
+
+    rob = sub.add_parser(
+        "robust",
+        help="the robustness benchmark: N airframes x 27 starts with servos, sensors and gusty wind",
+        description="Fly COUNT airframes, each drawn within +-SPREAD of nominal (mass, inertia, lift slopes, rotor "
+        "speed, flapping time constant, hub stiffness, drag areas, blade pitch offsets), from the 27 starts of "
+        "hover, with servo actuators (lag, rate limit, one step of delay), typical sensors (GNSS/IMU noise, one "
+        "step of delay) and gusty weather (steady 0-5 m/s plus light Dryden turbulence), all as one batched "
+        "environment. The defaults are the published benchmark (README 'Robustness'). --factors flies one factor "
+        "alone.",
+    )
+    rob.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
+    rob.add_argument("--count", type=_positive_int, default=20, help="airframes (default 20)")
+    rob.add_argument(
+        "--seed", type=_seed, default=0, help="seed of the airframes, wind and noise (default 0)"
+    )
+    rob.add_argument(
+        "--spread", type=float, default=0.2, help="airframe spread, fraction of nominal (default 0.2)"
+    )
+    rob.add_argument(
+        "--factors",
+        default="all",
+        choices=["all", "actuators", "sensors", "airframes", "weather"],
+        help="which models are on (default all)",
+    )
+    rob.add_argument("--json", metavar="FILE", type=_out_file(), help="write the results as JSON")
+    rob.set_defaults(func=_cmd_robust)
+
+    ex = sub.add_parser(
+        "export",
+        help="export a SAC policy to ONNX",
+        description="Write the deterministic actor of a policy file as ONNX: input 'observation', the raw flat "
+        "observation (N, obs_dim) float32 in SI units (the scaling is in the graph), output 'action' (N, a) in "
+        "[-1, 1]; the metadata names the task, action mode and observation entries. The export is checked "
+        "against torch before it is written. Fly it with heli eval --controller onnx:FILE.onnx.",
+    )
+    ex.add_argument("--controller", required=True, metavar="sac:PATH", help="the policy file to export")
+    ex.add_argument(
+        "--out", required=True, metavar="FILE.onnx", type=_out_file(".onnx"), help="ONNX file to write"
+    )
+    ex.add_argument(
+        "--bench",
+        action="store_true",
+        help="then time one step (batch 1, one core) in onnxruntime beside torch: medians of interleaved rounds",
+    )
+    ex.set_defaults(func=_cmd_export)
 
     tr = sub.add_parser(
         "train",
@@ -467,6 +592,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--target-entropy", dest="target_entropy", type=float,
                     help="SAC target entropy (default: minus the action dimension)")  # fmt: skip
     tr.add_argument("--workers", type=int, help="environment processes for collection (default 1)")
+    tr.add_argument(
+        "--envs",
+        type=int,
+        help="helicopters flown together in one batched environment per collection step (default 1: the "
+        "dm_control env); frames_per_batch is split across them",
+    )
     tr.add_argument("--init-log-std", dest="init_log_std", type=float,
                     help="start the policy with this log-std and its mean near trim")  # fmt: skip
     tr.add_argument(
@@ -477,7 +608,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="stop at the first 27/27 evaluation")  # fmt: skip
     tr.add_argument("--logger", choices=["csv", "tensorboard"], help="TorchRL logger backend (default csv)")
     tr.add_argument("--compile", action="store_const", const=True, help="torch.compile the SAC update")
-    tr.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
+    tr.add_argument(
+        "--threads",
+        type=int,
+        help="torch intra-op threads (default 1, which never collapses on a busy machine; 0: one per core)",
+    )
     tr.set_defaults(func=_cmd_train)
 
     rec = sub.add_parser(
@@ -563,7 +698,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # a bad argument (one line printed, status 2), or --help (0)
+        return e.code
     try:
         return args.func(args)
     except UserError as e:

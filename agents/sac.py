@@ -82,8 +82,9 @@ class TrainConfig:
     stop_on_success: bool = False  # stop once an evaluation reaches 27/27
     logger: str = "csv"  # "csv" or "tensorboard"
     compile: bool = False  # torch.compile the update
-    threads: int = 0  # torch threads (0: torch's default)
+    threads: int = 1  # torch intra-op threads (0: torch's default, one per core); inter-op threads are 1
     workers: int = 1  # environment processes collecting frames (TorchRL MultiSyncCollector when > 1)
+    envs: int = 1  # helicopters per environment: > 1 flies them as one batched env (agents.torchrl_env)
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -102,7 +103,15 @@ class TrainConfig:
                     f"{flag[name]} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}"
                 )
         check_seed(self.seed, flag["seed"])
-        for name in ("frames", "frames_per_batch", "batch_size", "buffer_size", "eval_every", "workers"):
+        for name in (
+            "frames",
+            "frames_per_batch",
+            "batch_size",
+            "buffer_size",
+            "eval_every",
+            "workers",
+            "envs",
+        ):
             check_int(getattr(self, name), flag[name], 1)
         for name in ("init_random_frames", "threads"):
             check_int(getattr(self, name), flag[name], 0)
@@ -182,6 +191,19 @@ PRESETS = {
 }
 
 
+def set_threads(threads: int) -> None:
+    """The threading policy of training (README "Threads"): `threads` intra-op threads (0: torch's default)
+    and one inter-op thread. One thread is the default because it never collapses: with two threads on a
+    2-core machine, one other busy process makes torch's threads wait for each other (measured: a SAC update
+    7-69/s with 2 threads against about 550/s with 1)."""
+    if threads:
+        torch.set_num_threads(threads)
+    try:
+        torch.set_num_interop_threads(1)
+    except RuntimeError:  # already set, or inter-op work has started in this process: keep it
+        pass
+
+
 def preset_config(preset: str, **overrides) -> TrainConfig:
     """The config of a preset with overrides applied (None values ignored)."""
     if preset not in PRESETS:
@@ -202,8 +224,17 @@ def observation_keys(env: DMControlEnv) -> list[str]:
 
 
 def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
-    """The `helicopter` task through TorchRL's DMControlEnv: one scaled float "observation" vector."""
-    base = DMControlEnv("helicopter", cfg.task, action_mode=cfg.action_mode, reward=cfg.reward)
+    """The `helicopter` task through TorchRL's DMControlEnv (or, with cfg.envs > 1, that many helicopters
+    in one `BatchedHelicopterEnv` of batch size [envs], env i seeded seed + i): one scaled float
+    "observation" vector."""
+    if cfg.envs > 1:
+        from agents.torchrl_env import BatchedHelicopterEnv
+
+        base = BatchedHelicopterEnv(
+            cfg.task, seeds=seed, n=cfg.envs, action_mode=cfg.action_mode, reward=cfg.reward
+        )
+    else:
+        base = DMControlEnv("helicopter", cfg.task, action_mode=cfg.action_mode, reward=cfg.reward)
     keys = observation_keys(base)
     sizes = [base.observation_spec[k].shape[-1] for k in keys]
     inv_scale = torch.cat([torch.full((n,), 1.0 / OBS_SCALE[k]) for k, n in zip(keys, sizes, strict=True)])

@@ -37,6 +37,7 @@ from agents.sac import (
     make_update,
     observation_keys,
     observation_scale,
+    set_threads,
     thesis_alpha,
 )
 
@@ -62,8 +63,8 @@ def _eval_policy(actor_net, policy_cfg: dict, cfg: TrainConfig) -> dict:
     net = copy.deepcopy(actor_net).eval()
     policy = SACPolicy(net, policy_cfg["obs_keys"], np.asarray(policy_cfg["obs_scale"]), name="sac")
     doc, _ = evaluate(
-        lambda env: policy, cfg.task, seed=cfg.seed, task_kwargs={"action_mode": cfg.action_mode,
-                                                                 "reward": cfg.reward}, progress=False
+        policy, cfg.task, seed=cfg.seed, task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward},
+        progress=False,
     )  # fmt: skip
     return doc
 
@@ -155,8 +156,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     remaining = cfg.frames - counters["frames"]
     if remaining <= 0:
         raise ValueError(f"the run already has {counters['frames']} frames; ask for more with --frames")
-    if cfg.threads:
-        torch.set_num_threads(cfg.threads)
+    set_threads(cfg.threads)
     torch.manual_seed(cfg.seed)  # networks and exploration; the environments are seeded by set_seed
 
     # Environment (its task constructor checks action mode and reward), agent, loss, optimiser, replay

@@ -10,7 +10,17 @@ import numpy as np
 from dm_control.mujoco import engine
 
 import aero
-from heli_mj.frames import FLIP, euler_from_mujoco_quat, mujoco_quat_from_euler
+from aero.state import FLAPPING, STATE_SIZE
+from heli_mj.actuators import ServoActuators, servo_step
+from heli_mj.frames import (
+    FLIP,
+    QPOS_QUAT,
+    QVEL_ANGULAR,
+    QVEL_LINEAR,
+    euler_from_mujoco_quat,
+    mujoco_from_state,
+    state_from_mujoco,
+)
 
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 SCENE_XML = MODELS_DIR / "scene.xml"
@@ -39,6 +49,9 @@ def world_wrench(xmat, qvel, flapping, wind_ned, controls, params: aero.HeliPara
     a, b, c, d = flapping
     wind_n, wind_e, wind_d = wind_ned
     d_col, d_lat, d_lon, d_ped = controls
+    d_col = d_col + params.collective_offset_rad  # blade pitch offsets (0 nominal: bit-identical)
+    d_lat = d_lat + params.lateral_offset_rad
+    d_lon = d_lon + params.longitudinal_offset_rad
     # Air-relative velocity in the MuJoCo world, then in the MuJoCo body (R^T v), then FRD.
     ax, ay, az = vx - wind_n, vy + wind_e, vz + wind_d
     u_r = r00 * ax + r10 * ay + r20 * az
@@ -71,6 +84,7 @@ class Physics(engine.Physics):
 
     params: aero.HeliParams = aero.HeliParams()
     raise_on_warning: bool = True  # dm_control's PhysicsError on a MuJoCo warning; tasks turn it off
+    servo: ServoActuators | None = None  # None: data.ctrl is the command, applied at once
 
     @classmethod
     def from_scene(cls, params: aero.HeliParams | None = None) -> Physics:
@@ -96,6 +110,11 @@ class Physics(engine.Physics):
         self._opt = self.model.ptr.opt
         site = mujoco.mj_name2id(self.model.ptr, mujoco.mjtObj.mjOBJ_SITE, "setpoint")
         self._setpoint_world = self.model.site_pos[site].copy()
+        self._command = raw.ctrl.copy()
+        self._nominal_body = (
+            float(self.model.body_mass[self._body_id]),
+            self.model.body_inertia[self._body_id].copy(),
+        )
 
     # -- stepping ---------------------------------------------------------------------------------
 
@@ -104,6 +123,8 @@ class Physics(engine.Physics):
         m, d = self.model.ptr, self.data.ptr
         with self.check_invalid_state() if self.raise_on_warning else contextlib.nullcontext():
             for _ in range(nstep):
+                if self.servo is not None:
+                    self._ctrl[:] = servo_step(self._ctrl, self._command, self._opt.timestep, self.servo)
                 self._apply_aero()
                 mujoco.mj_step2(m, d)
                 mujoco.mj_step1(m, d)
@@ -126,29 +147,37 @@ class Physics(engine.Physics):
 
     # -- inputs -------------------------------------------------------------------------------------
 
-    def set_controls(self, controls_rad: np.ndarray) -> None:
-        """Set U = (d_col, d_lat, d_lon, d_ped) [rad], clipped to the actuator ranges of heli.xml."""
+    def set_controls(self, controls_rad: np.ndarray, immediate: bool = False) -> None:
+        """Command U = (d_col, d_lat, d_lon, d_ped) [rad], clipped to the actuator ranges of heli.xml.
+
+        Without a servo (the default) the command is applied at once; with one, the servo moves the
+        applied controls (data.ctrl) toward it every physics step, unless `immediate` (a reset)."""
         lo, hi = self.model.actuator_ctrlrange.T
-        self._ctrl[:] = np.clip(controls_rad, lo, hi)
+        self._command[:] = np.clip(controls_rad, lo, hi)
+        if self.servo is None or immediate:
+            self._ctrl[:] = self._command
+
+    def set_airframe(self, params: aero.HeliParams | None) -> None:
+        """Fly these aero parameters, with their mass and inertia on the MuJoCo body (None: nominal)."""
+        self.params = params if params is not None else type(self).params
+        mass, inertia = self._nominal_body
+        if params is not None:
+            mass, inertia = params.mass_kg, np.array(params.inertia_diag_kgm2, dtype=float)
+        self.model.body_mass[self._body_id] = mass
+        self.model.body_inertia[self._body_id] = inertia
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
         """Set the wind velocity in NED [m/s]; it holds until set again."""
         self._userdata[_WIND] = wind_ned_mps
 
     def set_state(self, state16: np.ndarray) -> None:
-        """Set the full 16-state of MODEL.md (u v w p q r phi theta psi x y z a b c d) and recompute."""
+        """Set the full 16-state of docs/MODEL.md (u v w p q r phi theta psi x y z a b c d) and recompute."""
         x = np.asarray(state16, dtype=float)
-        if x.shape != (16,) or not np.all(np.isfinite(x)):
-            raise ValueError(f"state must be 16 finite values, got shape {x.shape}")
+        if x.shape != (STATE_SIZE,) or not np.all(np.isfinite(x)):
+            raise ValueError(f"state must be {STATE_SIZE} finite values, got shape {x.shape}")
         raw = self.data.ptr
-        quat = mujoco_quat_from_euler(x[6:9])
-        raw.qpos[:3] = self._setpoint_world + FLIP * x[9:12]
-        raw.qpos[3:7] = quat
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, quat)
-        raw.qvel[:3] = rot.reshape(3, 3) @ (FLIP * x[0:3])
-        raw.qvel[3:6] = FLIP * x[3:6]
-        self._userdata[_FLAP] = x[12:16]
+        raw.qpos[:], raw.qvel[:] = mujoco_from_state(x, self._setpoint_world)
+        self._userdata[_FLAP] = x[FLAPPING]
         self.forward()
 
     # -- NED/FRD accessors ---------------------------------------------------------------------------
@@ -159,15 +188,15 @@ class Physics(engine.Physics):
 
     def euler(self) -> np.ndarray:
         """ZYX Euler angles (phi, theta, psi) of the body in NED [rad]."""
-        return euler_from_mujoco_quat(self.data.ptr.qpos[3:7])
+        return euler_from_mujoco_quat(self.data.ptr.qpos[QPOS_QUAT])
 
     def velocity_body(self) -> np.ndarray:
         """CG velocity in the body frame FRD (u, v, w) [m/s]."""
-        return FLIP * (self._xmat.reshape(3, 3).T @ self._qvel[:3])
+        return FLIP * (self._xmat.reshape(3, 3).T @ self._qvel[QVEL_LINEAR])
 
     def angular_velocity_body(self) -> np.ndarray:
         """Body angular rates in FRD (p, q, r) [rad/s]."""
-        return FLIP * self._qvel[3:6]
+        return FLIP * self._qvel[QVEL_ANGULAR]
 
     def flapping(self) -> np.ndarray:
         """Flapping (a, b, c, d): main rotor longitudinal, lateral; stabilizer bar longitudinal, lateral [rad]."""
@@ -182,15 +211,15 @@ class Physics(engine.Physics):
         return self._userdata[_WIND].copy()
 
     def state(self) -> np.ndarray:
-        """The 16-state of MODEL.md: u v w p q r phi theta psi x y z a b c d."""
-        return np.concatenate(
-            [
-                self.velocity_body(),
-                self.angular_velocity_body(),
-                self.euler(),
-                self.position_ned(),
-                self.flapping(),
-            ]
+        """The 16-state of docs/MODEL.md: u v w p q r phi theta psi x y z a b c d."""
+        raw = self.data.ptr
+        return state_from_mujoco(
+            raw.xpos[self._body_id],
+            raw.qpos,
+            self._xmat,
+            self._qvel,
+            self._userdata[_FLAP],
+            self._setpoint_world,
         )
 
     def aero_outputs(self) -> aero.AeroOutput:

@@ -11,6 +11,7 @@ from dm_control import suite
 from dm_env import test_utils
 
 import heli_mj
+from aero.state import EULER
 from heli_mj.starts import START_POINTS_NED
 
 TASKS = heli_mj.TASKS
@@ -174,7 +175,7 @@ def test_reward_terms_sum_to_reward(reward):
 
 
 def test_thesis_reward_values():
-    env = heli_mj.load("hover", task_kwargs={"start": (1.0, 0.0, 0.0)})
+    env = heli_mj.load("hover", task_kwargs={"start": (1.0, 0.0, 0.0), "reward": "thesis"})
     env.reset()
     ts = env.step(np.zeros(4))
     terms = env.task.reward_terms
@@ -299,7 +300,7 @@ def test_gains_mode_is_feedback_on_the_state():
     env.reset()
     action = np.zeros(12)
     action[0] = 0.2  # a1: collective on z
-    u = env.task.controls_from_action(action, env.physics)
+    u = env.task.definition.controls(action, env.task.get_observation(env.physics))
     du = u - env.task.u_trim
     assert du[0] == pytest.approx(0.15 * np.tanh(5.0 * 0.2 * 1.0))
     np.testing.assert_allclose(du[1:], 0.0)
@@ -339,7 +340,7 @@ def test_recover_starts_upset_within_limits():
     tilts, rates, speeds = [], [], []
     for _ in range(50):
         env.reset()
-        phi, theta, _ = env.physics.euler() - np.array([env.task.x_trim[6], 0, 0])
+        phi, theta, _ = env.physics.euler() - env.task.x_trim[EULER] * (1, 0, 0)
         tilts.append(np.hypot(phi, theta))
         rates.append(np.linalg.norm(env.physics.angular_velocity_body()))
         speeds.append(np.linalg.norm(env.physics.velocity_body()))

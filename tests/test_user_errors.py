@@ -14,10 +14,7 @@ from agents.cli import main
 
 def heli(capsys, *argv: str) -> tuple[int, list[str], str]:
     """Run the CLI in this process: (exit status, the non-empty stderr lines, stdout)."""
-    try:
-        rc = main(list(argv))
-    except SystemExit as e:  # argparse
-        rc = e.code
+    rc = main(list(argv))  # argparse's errors too: main returns their status
     out, err = capsys.readouterr()
     return rc, [ln for ln in err.splitlines() if ln.strip() and "%|" not in ln], out
 
@@ -53,9 +50,9 @@ CASES = [
     (["plot", "--duration", "0"], "--duration"),
     # outputs that are folders, or inside a file
     (["eval", "--json", "DIR/a_dir.json"], "is a folder; give a file name"),
-    (["eval", "--json", "FILE/x.json"], "is not a folder"),
+    (["eval", "--json", "FILE/x.json"], "not a folder"),
     (["render", "--out", "DIR/a_dir.mp4"], "is a folder"),
-    (["record", "--out", "FILE/x.rrd"], "is not a folder"),
+    (["record", "--out", "FILE/x.rrd"], "not a folder"),
     (["plot", "--out", "FILE"], "is a file, not a folder"),
     (["train", "--out", "FILE"], "is a file, not a folder"),
     (["bench", "sim", "--json", "DIR/a_dir.json"], "is a folder"),
@@ -80,7 +77,7 @@ CASES = [
     (["tune", "--trials", "0"], "--trials: expected a positive integer, got '0'"),
     (["tune", "--fixed", "reward=fancy", "--out", "DIR/t"], "reward must be one of"),
     (["tune", "--fixed", "batch_size=0", "--out", "DIR/t"], "--batch-size must be a positive integer"),
-    (["tune", "--storage", "sqlite:///FILE/x.db", "--out", "DIR/t"], "is not a folder"),
+    (["tune", "--storage", "sqlite:///FILE/x.db", "--out", "DIR/t"], "not a folder"),
     (["tune", "--storage", "journal:DIR", "--out", "DIR/t"], "is a folder"),
     (["tune", "--storage", "nosuchdb://x", "--out", "DIR/t"], "--storage nosuchdb://x"),
     (["bench", "sim", "--repeats", "0"], "--repeats: expected a positive integer"),
