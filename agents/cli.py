@@ -513,7 +513,7 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
     rob.add_argument("--count", type=_positive_int, default=20, help="airframes (default 20)")
     rob.add_argument(
-        "--seed", type=_seed, default=0, help="seed of the airframes, wind and noise (default 0)"
+        "--seed", type=_nonnegative_int, default=0, help="seed of the airframes, wind and noise (default 0)"
     )
     rob.add_argument(
         "--spread", type=float, default=0.2, help="airframe spread, fraction of nominal (default 0.2)"
