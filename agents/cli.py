@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 import importlib.metadata
 import importlib.util
+import os
 import sys
 
 
@@ -24,6 +25,89 @@ def _version() -> str:
         return importlib.metadata.version("heli-mj")
     except importlib.metadata.PackageNotFoundError:
         return "unknown (not installed)"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors in one line (the usage is one --help away), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _seed(text: str) -> int:
+    from agents.checks import MAX_SEED, check_seed
+
+    try:
+        return check_seed(int(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer in 0..{MAX_SEED}, got {text!r}") from None
+
+
+def _duration(text: str) -> float:
+    from agents.checks import MAX_DURATION_S, check_duration
+
+    try:
+        return check_duration(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a finite number of seconds in (0, {MAX_DURATION_S:g}], got {text!r}"
+        ) from None
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    from agents.checks import check_float
+
+    try:
+        return check_float(text, "value", 0.0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a finite positive number, got {text!r}") from None
+
+
+def _out_file(suffix: str | None = None):
+    """An argparse type for an output file: the right suffix, not a folder, in a folder that can be written."""
+
+    def convert(text: str) -> str:
+        from agents.checks import check_output_file
+
+        if suffix and not text.endswith(suffix):
+            raise argparse.ArgumentTypeError(f"must be a {suffix} file, got {text!r}")
+        try:
+            check_output_file(text, "")
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e).strip()) from None
+        return text
+
+    return convert
+
+
+def _out_dir(text: str) -> str:
+    from agents.checks import check_output_dir
+
+    try:
+        check_output_dir(text, "")
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e).strip()) from None
+    return text
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -71,8 +155,6 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
-    if args.duration is not None and not args.duration > 0:
-        raise UserError(f"--duration must be positive, got {args.duration}")
     task_kwargs = {"action_mode": args.action_mode} if args.action_mode else None
     try:
         doc, _ = evaluate(
@@ -147,6 +229,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from agents.checks import check_output_dir
+    from agents.io import write_failure
     from agents.policy import CheckpointError
     from agents.sac import TrainConfig, preset_config
     from agents.train import load_run, train
@@ -163,8 +247,18 @@ def _cmd_train(args: argparse.Namespace) -> int:
             cfg, state = load_run(run)
         except CheckpointError as e:
             raise UserError(str(e)) from None
+        done = state["counters"]["frames"]
         if args.frames is not None:
-            cfg.frames = args.frames
+            if args.frames <= done:
+                raise UserError(
+                    f"--frames {args.frames}: the run in {run} already has {done} frames; ask for more"
+                )
+            try:
+                cfg = dataclasses.replace(cfg, frames=args.frames)
+            except ValueError as e:
+                raise UserError(str(e)) from None
+        elif cfg.frames <= done:
+            raise UserError(f"the run in {run} is complete ({done} frames); ask for more with --frames")
         out = run
     else:
         try:
@@ -173,6 +267,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
             raise UserError(str(e)) from None
         state = None
         out = Path(args.out or f"runs/sac_{cfg.task}_{cfg.preset}_seed{cfg.seed}")
+        try:
+            check_output_dir(out)
+        except ValueError as e:
+            raise UserError(str(e)) from None
         if (out / "checkpoint.pt").exists():
             raise UserError(
                 f"{out} already holds a run; continue it with --resume {out} or pick another --out"
@@ -191,6 +289,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
         return 130
     except ValueError as e:
         raise UserError(str(e)) from None
+    except OSError as e:  # a full disk, a folder that became unwritable: every file is written atomically
+        kept = f"the last checkpoint in {out} is intact: resume with --resume {out}" if (
+            out / "checkpoint.pt").is_file() else "no checkpoint was written"  # fmt: skip
+        print(f"heli train: error: {write_failure(e, out)}; {kept}", file=sys.stderr)
+        return 1
     best = summary["best"]["summary"] or {}
     first = summary["first_27_of_27"]
     print(
@@ -203,29 +306,34 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from agents.sac import preset_config
-    from agents.tune import parse_fixed, tune
+    from agents.checks import check_output_dir
+    from agents.sac import check_task, preset_config
+    from agents.tune import StorageError, make_storage, parse_fixed, shown_url, tune
 
     try:
         fixed = parse_fixed(args.fixed or [])
         base = preset_config(args.preset, task=args.task, frames=args.frames, eval_every=args.eval_every)
         if base.eval_every <= 0:
             raise ValueError(f"--eval-every must be positive, got {base.eval_every}")
-    except ValueError as e:
+        check_task(dataclasses.replace(base, **fixed))  # every trial's fixed part, checked once up front
+        out = check_output_dir(args.out or f"runs/tune/{args.study}")
+        storage = make_storage(args.storage, heartbeat_s=args.heartbeat)
+    except (ValueError, StorageError) as e:
         raise UserError(str(e)) from None
-    out = args.out or f"runs/tune/{args.study}"
     try:
-        study = tune(args.study, args.storage, args.trials, out, base, fixed, seed=args.seed,
+        study = tune(args.study, storage, args.trials, out, base, fixed, seed=args.seed,
                      progress=_progress(args))  # fmt: skip
     except KeyboardInterrupt:
-        print("heli tune: interrupted; finished trials are in the study", file=sys.stderr)
+        print("heli tune: interrupted; the trials that finished are in the study", file=sys.stderr)
         return 130
-    except Exception as e:  # storage errors (bad URL, unreachable database) are user-facing
-        if type(e).__module__.startswith(("optuna", "sqlalchemy")) or isinstance(e, ValueError):
-            raise UserError(f"{type(e).__name__}: {str(e).splitlines()[0]}") from None
+    except StorageError as e:
+        raise UserError(str(e)) from None
+    except Exception as e:  # the database went away or refused mid-study
+        if type(e).__module__.startswith(("optuna", "sqlalchemy")):
+            raise UserError(f"{type(e).__name__}: {(str(e).splitlines() or [''])[0]}") from None
         raise
     done = [t for t in study.trials if t.state.name == "COMPLETE"]
-    print(f"study {args.study!r} in {args.storage}: {len(done)} complete trials")
+    print(f"study {args.study!r} in {shown_url(args.storage)}: {len(done)} complete trials")
     for t in study.best_trials:
         print(f"  trial {t.number}: success {t.values[0]:.0f}/27, max settle {t.values[1]:.2f} s, {t.params}")
     return 0
@@ -251,8 +359,6 @@ def _flights(args: argparse.Namespace) -> list:
 
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
-    if args.duration is not None and not args.duration > 0:
-        raise UserError(f"--duration must be positive, got {args.duration}")
     starts = None if args.start is None else [args.start]
     try:
         _, flights = evaluate(args.controller, args.task, seed=args.seed, duration_s=args.duration,
@@ -265,12 +371,19 @@ def _flights(args: argparse.Namespace) -> list:
 
 
 def _cmd_record(args: argparse.Namespace) -> int:
+    os.environ.setdefault(
+        "RUST_LOG", "off"
+    )  # the Rerun SDK's own log lines; its errors reach us as exceptions
+    from agents.io import disk_full_note
     from viz.rerun_log import open_command, open_viewer, record_flights, viewer_problem
 
-    if not args.out.endswith(".rrd"):
-        raise UserError(f"--out must be a .rrd file, got {args.out!r}")
     flights = _flights(args)
-    path = record_flights(flights, args.out, progress=_progress(args))
+    try:
+        path = record_flights(flights, args.out, progress=_progress(args))
+    except RuntimeError as e:  # the Rerun SDK's failed write (a full disk)
+        why = f"{str(e).splitlines()[0]}{disk_full_note(args.out)}"
+        print(f"heli record: error: cannot write {args.out}: {why}", file=sys.stderr)
+        return 1
     print(f"recorded {len(flights)} flight(s) to {path}; open it with: {open_command(path)}")
     if args.spawn:
         problem = viewer_problem()
@@ -285,8 +398,6 @@ def _cmd_record(args: argparse.Namespace) -> int:
 def _cmd_render(args: argparse.Namespace) -> int:
     from viz.render import RenderError, check_size, render_flight, render_flights_tiled
 
-    if not args.out.endswith(".mp4"):
-        raise UserError(f"--out must be an .mp4 file, got {args.out!r}")
     try:
         check_size(args.width or 640, args.height or 480)
     except ValueError as e:
@@ -334,9 +445,9 @@ def _flight_args(p: argparse.ArgumentParser, start_help: str) -> None:
     p.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
     p.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
     p.add_argument("--start", type=_start, metavar="X,Y,Z", help=start_help)
-    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--seed", type=_seed, default=0, help="base seed (default 0)")
     p.add_argument(
-        "--duration", type=float, metavar="S", help="episode length in seconds (default: the task's)"
+        "--duration", type=_duration, metavar="S", help="episode length in seconds (default: the task's)"
     )
 
 
@@ -353,7 +464,7 @@ def _int_list(text: str) -> list[int]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="heli",
         description="heli-mj: a MuJoCo small-scale helicopter, its dm_control domain and controllers.",
     )
@@ -380,11 +491,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("what", choices=["sim", "train"], help="what to benchmark")
     bench.add_argument("--compile", action="store_true", help="train: torch.compile the TorchRL update")
     bench.add_argument(
-        "--threads", type=int, default=1, help="train: torch threads (default 1, as heli train)"
+        "--threads", type=_nonnegative_int, default=1, help="train: torch threads (default 1, as heli train)"
     )
-    bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
-    bench.add_argument("--repeats", type=int, default=5, help="interleaved rounds (default 5)")
-    bench.add_argument("--min-time", type=float, default=0.5, help="seconds per measurement (default 0.5)")
+    bench.add_argument("--json", metavar="FILE", type=_out_file(), help="also write the figures as JSON")
+    bench.add_argument("--repeats", type=_positive_int, default=5, help="interleaved rounds (default 5)")
+    bench.add_argument(
+        "--min-time", type=_positive_float, default=0.5, help="seconds per measurement (default 0.5)"
+    )
     bench.set_defaults(func=_cmd_bench)
 
     ev = add(
@@ -400,12 +513,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="trim, lqr, sac:PATH to a policy file or onnx:PATH to an exported one (default lqr)",
     )
     ev.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
-    ev.add_argument("--seed", type=int, default=0, help="base seed for wind and upsets (default 0)")
+    ev.add_argument("--seed", type=_seed, default=0, help="base seed for wind and upsets (default 0)")
     ev.add_argument(
-        "--duration", type=float, metavar="S", help="episode length in seconds (default: the task's)"
+        "--duration", type=_duration, metavar="S", help="episode length in seconds (default: the task's)"
     )
     ev.add_argument("--action-mode", choices=["direct", "gains"], help="override the task's action mode")
-    ev.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    ev.add_argument("--json", metavar="FILE", type=_out_file(), help="write the results as JSON")
     ev.add_argument(
         "--sequential",
         action="store_true",
@@ -425,8 +538,10 @@ def build_parser() -> argparse.ArgumentParser:
         "alone.",
     )
     rob.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
-    rob.add_argument("--count", type=int, default=20, help="airframes (default 20)")
-    rob.add_argument("--seed", type=int, default=0, help="seed of the airframes, wind and noise (default 0)")
+    rob.add_argument("--count", type=_positive_int, default=20, help="airframes (default 20)")
+    rob.add_argument(
+        "--seed", type=_nonnegative_int, default=0, help="seed of the airframes, wind and noise (default 0)"
+    )
     rob.add_argument(
         "--spread", type=float, default=0.2, help="airframe spread, fraction of nominal (default 0.2)"
     )
@@ -436,7 +551,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["all", "actuators", "sensors", "airframes", "weather"],
         help="which models are on (default all)",
     )
-    rob.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    rob.add_argument("--json", metavar="FILE", type=_out_file(), help="write the results as JSON")
     rob.set_defaults(func=_cmd_robust)
 
     ex = add(
@@ -448,7 +563,9 @@ def build_parser() -> argparse.ArgumentParser:
         "against torch before it is written. Fly it with heli eval --controller onnx:FILE.onnx.",
     )
     ex.add_argument("--controller", required=True, metavar="sac:PATH", help="the policy file to export")
-    ex.add_argument("--out", required=True, metavar="FILE.onnx", help="ONNX file to write")
+    ex.add_argument(
+        "--out", required=True, metavar="FILE.onnx", type=_out_file(".onnx"), help="ONNX file to write"
+    )
     ex.add_argument(
         "--bench",
         action="store_true",
@@ -478,7 +595,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--reward", choices=["thesis", "shaped", "tolerance"], help="training reward (see README)"
     )
     tr.add_argument("--frames", type=int, help="total environment frames (on --resume: the new total)")
-    tr.add_argument("--seed", type=int, help="seed of networks, environment and evaluation (default 0)")
+    tr.add_argument("--seed", type=_seed, help="seed of networks, environment and evaluation (default 0)")
     tr.add_argument("--out", help="run folder (default runs/sac_TASK_PRESET_seedN)")
     tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
     tr.add_argument(
@@ -536,7 +653,9 @@ def build_parser() -> argparse.ArgumentParser:
         "controls, each reward term and the rotor quantities over simulation time. Open with `rerun FILE.rrd`.",
     )
     _flight_args(rec, "NED start offset in m (default: all 27 starts, one entity each)")
-    rec.add_argument("--out", required=True, metavar="FILE.rrd", help="recording to write")
+    rec.add_argument(
+        "--out", required=True, metavar="FILE.rrd", type=_out_file(".rrd"), help="recording to write"
+    )
     rec.add_argument("--spawn", action="store_true",
                      help="also open the recording in the Rerun viewer (needs a display; without one, a note)")  # fmt: skip
     rec.set_defaults(func=_cmd_record)
@@ -549,12 +668,14 @@ def build_parser() -> argparse.ArgumentParser:
         "(--width/--height are then the tile size).",
     )
     _flight_args(ren, "NED start offset in m (default: all 27 starts, tiled)")
-    ren.add_argument("--out", required=True, metavar="FILE.mp4", help="video to write")
+    ren.add_argument(
+        "--out", required=True, metavar="FILE.mp4", type=_out_file(".mp4"), help="video to write"
+    )
     ren.add_argument("--camera", default="chase", choices=["chase", "fixed"], help="camera (default chase)")
     ren.add_argument("--width", type=int, help="frame width in pixels, even (default 640; tiles 320)")
     ren.add_argument("--height", type=int, help="frame height in pixels, even (default 480; tiles 240)")
     ren.add_argument(
-        "--fps", type=float, default=None, help="frame rate (default: one frame per 0.03 s step)"
+        "--fps", type=_positive_float, default=None, help="frame rate (default: one frame per 0.03 s step)"
     )
     ren.set_defaults(func=_cmd_render)
 
@@ -566,7 +687,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _flight_args(plot, "NED start offset in m (default 0,0,1)")
     plot.add_argument("--run", metavar="DIR", help="plot the training curve of this heli train run instead")
-    plot.add_argument("--out", default="runs/figures", help="output folder (default runs/figures)")
+    plot.add_argument(
+        "--out", default="runs/figures", type=_out_dir, help="output folder (default runs/figures)"
+    )
     plot.set_defaults(func=_cmd_plot)
 
     tu = add(
@@ -580,7 +703,7 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--study", default="sac_hover", help="study name (default sac_hover)")
     tu.add_argument("--storage", default="journal:runs/tune/journal.log",
                     help="journal:PATH, sqlite:///PATH, or a database URL (default journal:runs/tune/journal.log)")  # fmt: skip
-    tu.add_argument("--trials", type=int, default=10, help="trials this worker runs (default 10)")
+    tu.add_argument("--trials", type=_positive_int, default=10, help="trials this worker runs (default 10)")
     tu.add_argument("--frames", type=int, default=60_000, help="frames per trial (default 60000)")
     tu.add_argument("--eval-every", type=int,
                     help="frames between 27-start evaluations in a trial; the objectives come from the best one "
@@ -591,7 +714,10 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--task", default="hover", help="task to train on (default hover)")
     tu.add_argument("--fixed", action="append", metavar="FIELD=VALUE",
                     help="fix a heli train option instead of searching it, e.g. --fixed batch_size=256")  # fmt: skip
-    tu.add_argument("--seed", type=int, help="sampler seed")
+    tu.add_argument("--seed", type=_seed, help="sampler seed")
+    tu.add_argument("--heartbeat", type=_positive_int, default=60, metavar="S",
+                    help="database storages: seconds between a worker's heartbeats; a trial silent for 3 "
+                    "heartbeats (its worker died) is failed and retried, at most twice (default 60)")  # fmt: skip
     tu.add_argument("--out", help="folder for the trials' runs (default runs/tune/STUDY)")
     tu.set_defaults(func=_cmd_tune)
 
@@ -607,7 +733,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # a bad argument (one line printed, status 2), or --help (0)
+        return e.code
     try:
         return args.func(args)
     except UserError as e:
@@ -616,6 +745,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"heli {args.command}: interrupted", file=sys.stderr)
         return 130
+    except OSError as e:  # a full disk or an unwritable file: every output is written atomically
+        from agents.io import write_failure
+
+        print(f"heli {args.command}: error: {write_failure(e)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":
