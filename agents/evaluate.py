@@ -9,6 +9,7 @@ import numpy as np
 from tqdm import tqdm
 
 import heli_mj
+from agents.checks import SEEDS_PER_BASE, check_seed
 from agents.controllers import make_controller
 from agents.metrics import episode_metrics, summarize
 from heli_mj.batched_env import BatchedEnvironment
@@ -33,7 +34,7 @@ def evaluate(
         controller: "trim", "lqr", "sac:PATH", a controller object (with `act`, see agents.controllers), or
             a callable (env -> policy) that builds one per environment.
         task: a `helicopter` task name.
-        seed: base seed; start i uses seed * 1000 + i (wind, upsets).
+        seed: base seed in 0..agents.checks.MAX_SEED; start i uses seed * SEEDS_PER_BASE + i (wind, upsets).
         duration_s: episode length [s] (default: the task's).
         task_kwargs: extra task arguments (e.g. action_mode, wind).
         progress: show a progress bar.
@@ -51,8 +52,9 @@ def evaluate(
     """
     if task not in heli_mj.TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    check_seed(seed, "seed")
     starts = START_POINTS_NED if starts is None else np.asarray(starts, dtype=float).reshape(-1, 3)
-    seeds = [seed * 1000 + i for i in range(len(starts))]
+    seeds = [seed * SEEDS_PER_BASE + i for i in range(len(starts))]
     name = controller if isinstance(controller, str) else getattr(controller, "name", "custom")
     if batched and (isinstance(controller, str) or hasattr(controller, "act")):
         flights = _fly_batched(controller, task, seeds, starts, duration_s, task_kwargs, progress)

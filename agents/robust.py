@@ -23,6 +23,8 @@ from heli_mj.starts import START_POINTS_NED
 DEFAULT_COUNT = 20
 """Airframes in the published benchmark (x 27 starts = 540 episodes)."""
 DEFAULT_SEED = 0
+SEED_STRIDE = 100_000
+"""Env (a, s), airframe a and start s, of base seed b is seeded b * SEED_STRIDE + 27 a + s."""
 FACTORS = {
     "actuators": {"actuators": "servo"},
     "sensors": {"sensors": "typical"},
@@ -46,8 +48,8 @@ def robust(
     Args:
         controller: "trim", "lqr", "sac:PATH" or "onnx:PATH".
         count: airframes (>= 1).
-        seed: seed of the airframe draws; env (a, s) of airframe a and start s is seeded seed * 100_000 +
-            27 a + s (wind, sensor noise).
+        seed: seed of the airframe draws; env (a, s) of airframe a and start s is seeded
+            seed * SEED_STRIDE + 27 a + s (wind, sensor noise).
         spread: airframe spread in [0, 0.9] (each scaled parameter within +-spread of nominal).
         factors: "all" or one of FACTORS (only that factor on; the others nominal).
 
@@ -61,6 +63,10 @@ def robust(
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ValueError(f"count must be a whole number >= 1, got {count!r}")
     spread = validated_spread(spread)
+    n_starts = len(START_POINTS_NED)
+    max_seed = (2**32 - 1 - count * n_starts) // SEED_STRIDE
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= max_seed:
+        raise ValueError(f"seed must be an integer in 0..{max_seed} (for {count} airframes), got {seed!r}")
     on = list(FACTORS) if factors == ALL else [factors]
     options: dict = {}
     for factor in on:
@@ -68,10 +74,9 @@ def robust(
     random = np.random.RandomState(seed)
     nominal = aero.HeliParams()
     airframes = [draw_airframe(random, spread, nominal) if "airframes" in on else None for _ in range(count)]
-    n_starts = len(START_POINTS_NED)
     benv = BatchedEnvironment(
         "hover",
-        seeds=[seed * 100_000 + n_starts * a + s for a in range(count) for s in range(n_starts)],
+        seeds=[seed * SEED_STRIDE + n_starts * a + s for a in range(count) for s in range(n_starts)],
         start=np.tile(START_POINTS_NED, (count, 1)),
         airframes=[p for p in airframes for _ in range(n_starts)] if "airframes" in on else None,
         **options,

@@ -3,18 +3,15 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import HELI
+from helpers import run_heli as _run_heli
 
 import aero
 from heli_mj import Physics
-
-HELI = str(Path(sys.executable).with_name("heli"))
-"""The `heli` console script of the interpreter running the tests."""
 
 
 @pytest.fixture(scope="session")
@@ -31,11 +28,6 @@ def _fly_host(x0: np.ndarray, u: np.ndarray, duration_s: float, wind_ned=None) -
         physics.set_wind_ned(wind_ned)
     physics.step(round(duration_s / physics.model.opt.timestep))
     return physics, physics.state()
-
-
-def _run_heli(*args: str, timeout: float = 600, cwd=None, env=None) -> subprocess.CompletedProcess:
-    """Run `heli ARGS...` as a user would (in folder cwd, with environment env); capture its output as text."""
-    return subprocess.run([HELI, *args], capture_output=True, text=True, timeout=timeout, cwd=cwd, env=env)
 
 
 @pytest.fixture(scope="session")

@@ -13,11 +13,10 @@ from pathlib import Path
 
 import pytest
 import torch
+from helpers import TRAIN_TINY as TINY
+from helpers import one_line_error, run_heli
 
 from agents.replay import check_replay
-from tests.test_eval import run_heli
-from tests.test_resume_checks import one_line_error
-from tests.test_train import TINY
 
 
 @contextlib.contextmanager
@@ -122,7 +121,7 @@ def test_full_disk_output_is_one_line_and_leaves_nothing(argv):
     ids=lambda argv: argv[0],
 )
 def test_read_only_output_is_refused_before_any_work(capsys, argv):
-    from tests.test_user_errors import heli
+    from helpers import heli
 
     with small_disk("64k", ",ro") as disk:
         rc, lines, _ = heli(capsys, *[a.replace("RO", str(disk)) for a in argv])

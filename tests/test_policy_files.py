@@ -8,10 +8,10 @@ import re
 import numpy as np
 import pytest
 import torch
+from helpers import heli
 
 import heli_mj
 from agents.policy import POLICY_FORMAT, CheckpointError, build_actor_net, load_policy, save_policy
-from tests.test_user_errors import heli
 
 
 def _good(env) -> tuple[torch.nn.Module, dict]:

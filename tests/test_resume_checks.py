@@ -4,47 +4,17 @@ grows with the frames stored, not with the buffer's capacity."""
 
 from __future__ import annotations
 
-import re
 import shutil
 from pathlib import Path
 
 import pytest
 import torch
+from helpers import TRAIN_TINY as TINY
+from helpers import one_line_error, run_heli
 
 from agents.logs import RETURNS_HEADER
-from tests.test_eval import run_heli
-from tests.test_train import TINY
 
 FRAMES_PER_BATCH = 100  # TINY's
-
-
-def one_line_error(r) -> str:
-    """The one line the command wrote to stderr besides progress bars and Python warnings (and their source
-    lines); fails if there is more, or a traceback."""
-    lines, skip_next = [], False
-    for ln in r.stderr.splitlines():
-        if skip_next and ln.startswith(" "):
-            skip_next = False
-            continue
-        skip_next = bool(re.match(r"^\S+:\d+: \w*Warning: ", ln))
-        if ln.strip() and "%|" not in ln and not skip_next:
-            lines.append(ln)
-    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr[-2000:]
-    return lines[0]
-
-
-@pytest.fixture(scope="module")
-def run_600(tmp_path_factory) -> Path:
-    """A finished tiny run of 600 frames (checkpoints at 300 and 600)."""
-    out = tmp_path_factory.mktemp("trained") / "run"
-    r = run_heli("train", "--frames", "600", "--eval-every", "300", "--out", str(out), *TINY)
-    assert r.returncode == 0, r.stderr[-2000:]
-    return out
-
-
-@pytest.fixture
-def run(run_600, tmp_path) -> Path:
-    return Path(shutil.copytree(run_600, tmp_path / "run"))
 
 
 def snapshot(run: Path) -> dict:
@@ -142,3 +112,17 @@ def test_resumed_buffer_holds_the_checkpoint_frames(run):
     assert buffer.writer.state_dict()["_cursor"] == 600
     assert torch.isfinite(buffer.storage[:600]["observation"]).all()
     assert buffer.storage[:600]["observation"].abs().sum(-1).gt(0).all()  # not zeros
+
+
+@pytest.fixture(scope="module")
+def run_600(tmp_path_factory) -> Path:
+    """A finished tiny run of 600 frames (checkpoints at 300 and 600)."""
+    out = tmp_path_factory.mktemp("trained") / "run"
+    r = run_heli("train", "--frames", "600", "--eval-every", "300", "--out", str(out), *TINY)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return out
+
+
+@pytest.fixture
+def run(run_600, tmp_path) -> Path:
+    return Path(shutil.copytree(run_600, tmp_path / "run"))

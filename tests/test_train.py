@@ -10,11 +10,11 @@ import time
 
 import pytest
 import torch
+from helpers import TRAIN_TINY
 
 from agents.sac import PRESETS, preset_config, thesis_alpha
 
-TINY = ["--actor-hidden", "16,16", "--critic-hidden", "16,16", "--batch-size", "32", "--frames-per-batch", "100",
-        "--init-random-frames", "200", "--utd-ratio", "0.5", "--threads", "1"]  # fmt: skip
+TINY = TRAIN_TINY
 
 
 def test_smoke_train_then_eval(tmp_path, run_heli):
@@ -97,7 +97,7 @@ def test_paper_preset_is_the_thesis_table():
     assert cfg.batch_size == 2048 and cfg.lr == 3e-3 and cfg.gamma == 0.99 and cfg.tau == 5e-3
     assert (cfg.log_std_min, cfg.log_std_max) == (-20.0, 1.0) and cfg.action_mode == "gains"
     assert thesis_alpha(0) == 3.0 and thesis_alpha(100) == pytest.approx(3.0 * 2.718281828**-0.9)
-    assert set(PRESETS) == {"fast", "paper"}
+    assert set(PRESETS) == {"fast", "paper", "quick", "robust"}  # the --preset choices of heli train and tune
 
 
 def test_two_collection_workers(tmp_path, run_heli):

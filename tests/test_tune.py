@@ -8,11 +8,11 @@ from pathlib import Path
 
 import optuna
 import pytest
+from helpers import TUNE_TINY
 
 from agents.tune import make_storage, objective_values, parse_fixed
 
-TINY = ["--fixed", "actor_hidden=16,16", "--fixed", "critic_hidden=16,16", "--fixed", "batch_size=32",
-        "--fixed", "frames_per_batch=100", "--fixed", "init_random_frames=200", "--fixed", "threads=1"]  # fmt: skip
+TINY = TUNE_TINY
 
 
 def test_two_workers_share_one_study(tmp_path, heli_exe):

@@ -20,10 +20,10 @@ from pathlib import Path
 
 import optuna
 import pytest
+from helpers import ENV, open_storage_together, tune_args
 from optuna.trial import TrialState
 
 from agents.tune import make_storage
-from tests.test_tune_workers import ENV, open_storage_together, tune_args
 
 
 def server_binaries() -> Path | None:

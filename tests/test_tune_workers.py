@@ -3,47 +3,16 @@ Optuna's heartbeat, and Ctrl-C reported in one line. The PostgreSQL versions are
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 import signal
 import subprocess
 import time
-from pathlib import Path
 
 import optuna
 import pytest
+from helpers import ENV, open_storage_together, tune_args
 from optuna.trial import TrialState
 
 from agents.tune import make_storage
-from tests.test_eval import HELI
-from tests.test_tune import TINY
-
-ENV = {**os.environ, "MUJOCO_GL": "egl"}
-
-
-def tune_args(storage: str, out: Path, *extra: str) -> list[str]:
-    return [HELI, "tune", "--study", "s", "--storage", storage, "--frames", "300", "--eval-every", "300",
-            "--out", str(out), *TINY, *extra]  # fmt: skip
-
-
-def _open_at_once(url: str, barrier) -> str:
-    optuna.logging.set_verbosity(optuna.logging.ERROR)
-    barrier.wait()
-    try:
-        storage = make_storage(url)
-        optuna.create_study(study_name="s", storage=storage, directions=["maximize", "minimize"],
-                            load_if_exists=True)  # fmt: skip
-        return "ok"
-    except Exception as e:
-        return f"{type(e).__name__}: {e}"
-
-
-def open_storage_together(url: str, workers: int = 4) -> list[str]:
-    """Open one fresh storage from `workers` processes released together: each one's outcome."""
-    ctx = multiprocessing.get_context("fork")
-    with ctx.Manager() as manager, ctx.Pool(workers) as pool:
-        barrier = manager.Barrier(workers)
-        return pool.starmap(_open_at_once, [(url, barrier)] * workers)
 
 
 def test_workers_open_a_fresh_sqlite_database_together(tmp_path):

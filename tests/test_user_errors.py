@@ -8,15 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
-
-from agents.cli import main
-
-
-def heli(capsys, *argv: str) -> tuple[int, list[str], str]:
-    """Run the CLI in this process: (exit status, the non-empty stderr lines, stdout)."""
-    rc = main(list(argv))  # argparse's errors too: main returns their status
-    out, err = capsys.readouterr()
-    return rc, [ln for ln in err.splitlines() if ln.strip() and "%|" not in ln], out
+from helpers import heli
 
 
 def tree(folder: Path) -> dict:

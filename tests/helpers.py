@@ -1,0 +1,81 @@
+"""Helpers shared by the test modules (plain functions and constants; conftest.py wraps some as fixtures)."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+
+from agents.cli import main
+from agents.tune import make_storage
+
+HELI = str(Path(sys.executable).with_name("heli"))
+"""The `heli` console script of the interpreter running the tests."""
+
+TRAIN_TINY = ["--actor-hidden", "16,16", "--critic-hidden", "16,16", "--batch-size", "32", "--frames-per-batch", "100",
+        "--init-random-frames", "200", "--utd-ratio", "0.5", "--threads", "1"]  # fmt: skip
+"""Tiny `heli train` overrides: a smoke run in seconds."""
+TUNE_TINY = ["--fixed", "actor_hidden=16,16", "--fixed", "critic_hidden=16,16", "--fixed", "batch_size=32",
+        "--fixed", "frames_per_batch=100", "--fixed", "init_random_frames=200", "--fixed", "threads=1"]  # fmt: skip
+"""Tiny `heli tune --fixed` overrides."""
+
+
+def run_heli(*args: str, timeout: float = 600, cwd=None, env=None) -> subprocess.CompletedProcess:
+    """Run `heli ARGS...` as a user would (in folder cwd, with environment env); capture its output as text."""
+    return subprocess.run([HELI, *args], capture_output=True, text=True, timeout=timeout, cwd=cwd, env=env)
+
+
+def heli(capsys, *argv: str) -> tuple[int, list[str], str]:
+    """Run the CLI in this process: (exit status, the non-empty stderr lines, stdout)."""
+    rc = main(list(argv))  # argparse's errors too: main returns their status
+    out, err = capsys.readouterr()
+    return rc, [ln for ln in err.splitlines() if ln.strip() and "%|" not in ln], out
+
+
+def one_line_error(r) -> str:
+    """The one line the command wrote to stderr besides progress bars and Python warnings (and their source
+    lines); fails if there is more, or a traceback."""
+    lines, skip_next = [], False
+    for ln in r.stderr.splitlines():
+        if skip_next and ln.startswith(" "):
+            skip_next = False
+            continue
+        skip_next = bool(re.match(r"^\S+:\d+: \w*Warning: ", ln))
+        if ln.strip() and "%|" not in ln and not skip_next:
+            lines.append(ln)
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr[-2000:]
+    return lines[0]
+
+
+ENV = dict(os.environ)
+"""The environment of the worker processes (heli_mj sets MUJOCO_GL itself)."""
+
+
+def tune_args(storage: str, out: Path, *extra: str) -> list[str]:
+    return [HELI, "tune", "--study", "s", "--storage", storage, "--frames", "300", "--eval-every", "300",
+            "--out", str(out), *TUNE_TINY, *extra]  # fmt: skip
+
+
+def _open_at_once(url: str, barrier) -> str:
+    optuna.logging.set_verbosity(optuna.logging.ERROR)
+    barrier.wait()
+    try:
+        storage = make_storage(url)
+        optuna.create_study(study_name="s", storage=storage, directions=["maximize", "minimize"],
+                            load_if_exists=True)  # fmt: skip
+        return "ok"
+    except Exception as e:
+        return f"{type(e).__name__}: {e}"
+
+
+def open_storage_together(url: str, workers: int = 4) -> list[str]:
+    """Open one fresh storage from `workers` processes released together: each one's outcome."""
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Manager() as manager, ctx.Pool(workers) as pool:
+        barrier = manager.Barrier(workers)
+        return pool.starmap(_open_at_once, [(url, barrier)] * workers)
