@@ -191,9 +191,9 @@ PRESETS = {
     ),
 }
 PRESETS["quick"] = dict(
-    PRESETS["fast"], envs=16, frames_per_batch=256, eval_every=4_096, stop_on_success=True
+    PRESETS["fast"], envs=4, frames_per_batch=256, eval_every=4_096, stop_on_success=True
 )
-"""A hover in a minute (README "Training"): `fast` collecting from 16 batched helicopters, a cheap batched
+"""Toward a hover in a minute (README "Training"): `fast` collecting from 4 batched helicopters, a cheap batched
 evaluation every 4,096 frames, stopping at the first 27/27."""
 ROBUST_TASK_OPTIONS = {"actuators": "servo", "sensors": "typical", "airframe": 0.2, "wind": "gusty"}
 """The robustness benchmark's models (`heli robust`), randomised in training by the `robust` preset."""
