@@ -190,9 +190,7 @@ PRESETS = {
         eval_every=5_000,
     ),
 }
-PRESETS["quick"] = dict(
-    PRESETS["fast"], envs=4, frames_per_batch=256, eval_every=4_096, stop_on_success=True
-)
+PRESETS["quick"] = dict(PRESETS["fast"], envs=4, frames_per_batch=256, eval_every=4_096, stop_on_success=True)
 """Toward a hover in a minute (README "Training"): `fast` collecting from 4 batched helicopters, a cheap batched
 evaluation every 4,096 frames, stopping at the first 27/27."""
 ROBUST_TASK_OPTIONS = {"actuators": "servo", "sensors": "typical", "airframe": 0.2, "wind": "gusty"}
