@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aero.state import INPUT_SIZE
+from heli_mj.presets import from_option
 
 
 def servo_step(applied: np.ndarray, command: np.ndarray, dt_s: float, servo: ServoActuators) -> np.ndarray:
@@ -93,14 +94,8 @@ def make_actuators(spec) -> IdealActuators | ServoActuators:
     Raises:
         ValueError: for anything else, naming the value.
     """
-    if spec is None:
-        return ACTUATOR_PRESETS["ideal"]
-    if isinstance(spec, IdealActuators | ServoActuators):
-        return spec
-    if isinstance(spec, str) and spec in ACTUATOR_PRESETS:
-        return ACTUATOR_PRESETS[spec]
-    raise ValueError(
-        f"unknown actuators {spec!r}; choose one of {sorted(ACTUATOR_PRESETS)} or pass a ServoActuators"
+    return from_option(
+        spec, ACTUATOR_PRESETS, "ideal", (IdealActuators, ServoActuators), "actuators", "ServoActuators"
     )
 
 

@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from heli_mj.presets import from_option
+
 MEASURED = ("position_error", "velocity_body", "angular_velocity", "euler", "flapping")
 """The observation entries a sensor measures (noise and delay apply to these only)."""
 
@@ -81,14 +83,8 @@ def make_sensors(spec) -> PerfectSensors | SensorModel:
     Raises:
         ValueError: for anything else, naming the value.
     """
-    if spec is None:
-        return SENSOR_PRESETS["perfect"]
-    if isinstance(spec, PerfectSensors | SensorModel):
-        return spec
-    if isinstance(spec, str) and spec in SENSOR_PRESETS:
-        return SENSOR_PRESETS[spec]
-    raise ValueError(
-        f"unknown sensors {spec!r}; choose one of {sorted(SENSOR_PRESETS)} or pass a SensorModel"
+    return from_option(
+        spec, SENSOR_PRESETS, "perfect", (PerfectSensors, SensorModel), "sensors", "SensorModel"
     )
 
 
