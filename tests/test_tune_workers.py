@@ -47,7 +47,9 @@ def test_trial_of_a_killed_worker_is_failed_and_retried(tmp_path):
     try:
         wait_for(
             lambda: (
-                (tmp_path / "tune.db").exists() and any(t.state == TrialState.RUNNING for t in trials(url))
+                (tmp_path / "tune.db").exists()
+                # killed once its parameters are stored (run_dir is set after them): before, it has none to retry
+                and any(t.state == TrialState.RUNNING and "run_dir" in t.user_attrs for t in trials(url))
             )
         )
     finally:
