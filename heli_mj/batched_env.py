@@ -183,6 +183,7 @@ class BatchedEnvironment:
         self._state = np.tile(self.x_trim, (n, 1))
         self._controls = np.tile(self.u_trim, (n, 1))
         self._previous_controls = self._controls.copy()
+        self._error_integral = np.zeros((n, rules.ERROR_INTEGRAL_LIMIT.size))
         self._observation = self.definition.observation(self._state, self.time_s, self._controls)
 
     @property
@@ -277,22 +278,33 @@ class BatchedEnvironment:
         (their sensor delay filled with the first measurement; the others keep their observation)."""
         self._state = self.physics.state()
         self._controls = self.physics.controls()
-        true = self.definition.observation(self._state, self.time_s, self._controls)
-        if not self._senses:
-            self._observation = true
-            return
         d = self.definition
+        true = d.observation(self._state, self.time_s, self._controls)
         if reset is None:
-            noise = self._sensor_noise.draw(np.arange(self.n)) if self._sensor_noise is not None else None
-            self._observation = d.with_measurement(true, self._sensor_delay.push(d.measure(true, noise)))
-            return
-        noise = self._sensor_noise.draw(reset) if self._sensor_noise is not None else None
-        measured = d.measure({k: v[reset] for k, v in true.items()}, noise)
-        self._sensor_delay.reset(measured, reset)
-        observation = {k: v.copy() for k, v in self._observation.items()}
-        for key, value in d.with_measurement({k: v[reset] for k, v in true.items()}, measured).items():
-            observation[key][reset] = value
+            observation = self._sense(true)
+            self._error_integral = d.integrate_error(self._error_integral, observation, False)
+        else:  # the envs reset get their first observation; the others keep theirs
+            first = self._sense({k: v[reset] for k, v in true.items()}, reset)
+            observation = {k: v.copy() for k, v in self._observation.items()}
+            for key, value in first.items():
+                observation[key][reset] = value
+            self._error_integral[reset] = d.integrate_error(self._error_integral[reset], first, True)
+        observation["error_integral"] = self._error_integral.copy()
         self._observation = observation
+
+    def _sense(self, true: dict, reset: np.ndarray | None = None) -> dict:
+        """The true observation of every env (reset None: a step) or of the envs `reset` (their sensor
+        delay filled with this first measurement), through the sensors."""
+        if not self._senses:
+            return true
+        d = self.definition
+        rows = np.arange(self.n) if reset is None else reset
+        noise = self._sensor_noise.draw(rows) if self._sensor_noise is not None else None
+        measured = d.measure(true, noise)
+        if reset is None:
+            return d.with_measurement(true, self._sensor_delay.push(measured))
+        self._sensor_delay.reset(measured, reset)
+        return d.with_measurement(true, measured)
 
     # -- what the envs see --------------------------------------------------------------------------------
 

@@ -96,6 +96,7 @@ class Helicopter(base.Task):
         self._previous_controls = self.u_trim.copy()
         self._wind_state = np.zeros(self.wind.state_size)
         self._observation = None  # what the agent saw last (through the sensors)
+        self._error_integral = np.zeros(rules.ERROR_INTEGRAL_LIMIT.size)
         self._command_delay = DelayLine(definition.actuators.delay_steps, (self.u_trim.size,))
         self._sensor_delay = DelayLine(definition.sensors.delay_steps, (definition.measured_size,))
         self._sensor_random: np.random.RandomState | None = None
@@ -125,21 +126,25 @@ class Helicopter(base.Task):
         termination all read it."""
         self._state = physics.state()
         self._time_s = physics.data.time
-        self._observation = self._sense(
-            self.definition.observation(self._state, self._time_s, physics.controls())
+        reset, self._new_episode = self._new_episode, False
+        observation = self._sense(
+            self.definition.observation(self._state, self._time_s, physics.controls()), reset
         )
+        self._error_integral = self.definition.integrate_error(self._error_integral, observation, reset)
+        observation["error_integral"] = self._error_integral.copy()
+        self._observation = observation
         super().after_step(physics)
 
-    def _sense(self, observation):
-        """The observation through the sensor model (itself for perfect sensors)."""
+    def _sense(self, observation, reset: bool):
+        """The observation through the sensor model (itself for perfect sensors); `reset`: the first of an
+        episode (it fills the sensor delay)."""
         d = self.definition
         if not d.noisy_sensors and d.sensors.delay_steps == 0:
             return observation
         noise = self._sensor_random.standard_normal(d.measured_size) if d.noisy_sensors else None
         measured = d.measure(observation, noise)
-        if self._new_episode:
+        if reset:
             self._sensor_delay.reset(measured)
-            self._new_episode = False
         return d.with_measurement(observation, self._sensor_delay.push(measured))
 
     def setpoint_ned(self, physics: Physics) -> np.ndarray:
@@ -161,8 +166,8 @@ class Helicopter(base.Task):
 
     def get_observation(self, physics: Physics):
         """Position error (NED, m), body velocity (m/s), body rates (rad/s), Euler angles (rad), flapping
-        (rad), the last applied controls (rad); for `track` also the reference position and velocity; all
-        through the task's sensors."""
+        (rad), the last applied controls (rad), the observed error's integral (m s, rad s); for `track` also
+        the reference position and velocity; all through the task's sensors."""
         if self._observation is None:  # dm_control asks for the spec before the first reset
             return self.definition.observation(physics.state(), physics.data.time, physics.controls())
         return self._observation

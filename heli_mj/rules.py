@@ -116,10 +116,14 @@ TRACK_PERIOD_S = 10.0
 
 # -- observations -------------------------------------------------------------------------------------------
 OBSERVATION_SIZES = collections.OrderedDict(
-    position_error=3, velocity_body=3, angular_velocity=3, euler=3, flapping=4, controls=4
+    position_error=3, velocity_body=3, angular_velocity=3, euler=3, flapping=4, controls=4, error_integral=4
 )
 """Observation entries, in order, and their sizes: position error (NED, m), body velocity (m/s), body rates
-(rad/s), Euler angles (rad), flapping (rad), the last applied controls (rad)."""
+(rad/s), Euler angles (rad), flapping (rad), the last applied controls (rad), and the time integral of the
+observed position error (NED, m s) and heading (rad s) since the reset (`error_integral`)."""
+ERROR_INTEGRAL_LIMIT = np.array([1.0, 1.0, 1.0, 0.5])
+"""Each component of `error_integral` is clipped to +- this (x, y, z [m s], heading [rad s]): anti-windup,
+so an integral wound up far from the set-point does not outlast the approach."""
 REFERENCE_OBSERVATION_SIZES = collections.OrderedDict(reference_position=3, reference_velocity=3)
 """Entries added where the set-point moves (`track`): reference position (NED, m) and velocity (NED, m/s)."""
 
@@ -139,8 +143,11 @@ def observation(
     setpoint_ned: np.ndarray,
     controls_rad: np.ndarray,
     reference: tuple[np.ndarray, np.ndarray] | None = None,
+    error_integral: np.ndarray | None = None,
 ) -> collections.OrderedDict:
-    """The observation dict (entries as OBSERVATION_SIZES, then REFERENCE_OBSERVATION_SIZES if given)."""
+    """The observation dict (entries as OBSERVATION_SIZES, then REFERENCE_OBSERVATION_SIZES if given).
+
+    `error_integral` (..., 4) is the host's running integral (`next_error_integral`); None: zeros."""
     obs = collections.OrderedDict()
     obs["position_error"] = position_error_ned(state, setpoint_ned)
     obs["velocity_body"] = state[..., VELOCITY_B].copy()
@@ -148,9 +155,22 @@ def observation(
     obs["euler"] = state[..., EULER].copy()
     obs["flapping"] = state[..., FLAPPING].copy()
     obs["controls"] = np.array(controls_rad, dtype=float)
+    obs["error_integral"] = (
+        np.zeros((*np.shape(state)[:-1], ERROR_INTEGRAL_LIMIT.size))
+        if error_integral is None
+        else np.array(error_integral, dtype=float)
+    )
     if reference is not None:
         obs["reference_position"], obs["reference_velocity"] = (np.array(r, dtype=float) for r in reference)
     return obs
+
+
+def next_error_integral(integral: np.ndarray, observation: dict, dt_s: float) -> np.ndarray:
+    """`error_integral` one control step on: integral (..., 4) plus dt_s [s] times the error the agent
+    observes (its position error, NED [m], and heading psi [rad], through the sensors), clipped to
+    +-ERROR_INTEGRAL_LIMIT. At a reset the integral is zero."""
+    error = np.concatenate([observation["position_error"], observation["euler"][..., 2:]], axis=-1)
+    return np.clip(integral + dt_s * error, -ERROR_INTEGRAL_LIMIT, ERROR_INTEGRAL_LIMIT)
 
 
 def reward_terms(

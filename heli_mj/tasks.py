@@ -172,8 +172,16 @@ class TaskDefinition:
         return rules.gains_controls(action, rules.observed_state(observation), self.x_trim, self.u_trim)
 
     def observation(self, state: np.ndarray, time_s, controls_rad: np.ndarray) -> collections.OrderedDict:
-        """The true observation (no sensor model)."""
+        """The true observation (no sensor model), its `error_integral` zero (see `integrate_error`)."""
         return rules.observation(state, self.setpoint_ned(time_s), controls_rad, self.reference(time_s))
+
+    def integrate_error(
+        self, integral: np.ndarray, observation: dict, reset: np.ndarray | bool
+    ) -> np.ndarray:
+        """The `error_integral` (..., 4) after `observation` (what the agent sees, through the sensors): zero
+        where `reset` (...,) (the observation of a reset), else one control step on from `integral`."""
+        stepped = rules.next_error_integral(integral, observation, rules.CONTROL_TIMESTEP_S)
+        return np.where(np.asarray(reset)[..., None], 0.0, stepped)
 
     def measure(self, observation: dict, standard_noise: np.ndarray | None) -> np.ndarray:
         """The measured entries (sensors.MEASURED) flat (..., measured_size), with sensor noise sigma *

@@ -82,7 +82,9 @@ def test_stable_baselines3_sac_trains_through_the_adapter():
                 policy_kwargs={"net_arch": [16, 16]}, device="cpu")  # fmt: skip
     model.learn(total_timesteps=300)
     assert model.num_timesteps == 300
-    assert model.replay_buffer.size() == 300 and model.replay_buffer.observations.shape[-1] == 20
+    assert (
+        model.replay_buffer.size() == 300 and model.replay_buffer.observations.shape[-1] == 24
+    )  # rules.OBSERVATION_SIZES
     assert len(model.ep_info_buffer) >= 1  # at least one episode ended (crash or time limit) and was logged
     assert np.isfinite(model.logger.name_to_value["train/critic_loss"])
     action, _ = model.predict(env.reset(seed=1)[0], deterministic=True)

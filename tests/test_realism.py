@@ -12,6 +12,7 @@ import pytest
 import aero
 import heli_mj
 from aero.state import POSITION_NED, STATE_INDEX
+from heli_mj import rules
 from heli_mj.actuators import ServoActuators
 from heli_mj.airframe import AIRFRAME_OFFSETS, AIRFRAME_SCALED, PITCH_OFFSET_RAD_PER_SPREAD
 from heli_mj.sensors import MEASURED, SensorModel
@@ -193,3 +194,28 @@ def test_mil_dryden_intensities_and_gusty_mean():
 def test_bad_model_options_are_one_line_value_errors(kwargs, message):
     with pytest.raises(ValueError, match=message):
         heli_mj.load("hover", task_kwargs=kwargs)
+
+
+def test_error_integral_sums_the_observed_error_and_restarts_at_each_reset():
+    """The integral is of what the agent sees (noisy, delayed), one control step at a time, zero at a reset."""
+    env = heli_mj.load("hover", task_kwargs={"start": (0.5, -0.3, 0.2), "sensors": "typical", "random": 3})
+    actions = np.random.default_rng(4).uniform(-0.3, 0.3, (40, 4))
+    for _ in range(2):
+        ts = env.reset()
+        np.testing.assert_array_equal(ts.observation["error_integral"], np.zeros(4))
+        total = np.zeros(4)
+        for a in actions:
+            ts = env.step(a)
+            seen = np.r_[ts.observation["position_error"], ts.observation["euler"][2]]
+            total += rules.CONTROL_TIMESTEP_S * seen
+            np.testing.assert_allclose(ts.observation["error_integral"], total, atol=1e-12)
+        assert np.all(np.abs(total) < rules.ERROR_INTEGRAL_LIMIT)  # not clipped: the sum itself was checked
+        assert abs(total[0]) > 0.3  # and it did integrate the 0.5 m offset
+
+
+def test_error_integral_is_clipped_at_its_limit():
+    env = heli_mj.load("hover", task_kwargs={"start": (1.5, 0.0, -1.0)})
+    env.reset()
+    seen = np.array([env.step(np.zeros(4)).observation["error_integral"] for _ in range(100)])
+    assert np.all(np.abs(seen) <= rules.ERROR_INTEGRAL_LIMIT)
+    assert seen[-1, 0] == rules.ERROR_INTEGRAL_LIMIT[0] and seen[-1, 2] == -rules.ERROR_INTEGRAL_LIMIT[2]
