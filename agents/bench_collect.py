@@ -8,7 +8,8 @@ import time
 import torch
 from tqdm import tqdm
 
-from agents.sac import make_agent, make_collector, make_environment, preset_config
+from agents.config import preset_config
+from agents.sac import make_agent, make_collector, make_environment
 
 
 def bench_collection(

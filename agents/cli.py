@@ -148,9 +148,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _cmd_eval(args: argparse.Namespace) -> int:
     import heli_mj
+    from agents.errors import CheckpointError, ControllerError
     from agents.evaluate import evaluate, format_table
     from agents.io import write_json
-    from agents.policy import CheckpointError
 
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
@@ -160,12 +160,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             args.controller, args.task, seed=args.seed, duration_s=args.duration, task_kwargs=task_kwargs,
             batched=not args.sequential, progress=_progress(args),
         )  # fmt: skip
-    except CheckpointError as e:
+    except (CheckpointError, ControllerError) as e:
         raise UserError(str(e)) from None
-    except ValueError as e:
-        if "controller" in str(e) or "action_mode" in str(e):
-            raise UserError(str(e)) from None
-        raise
     print(format_table(doc))
     if args.json:
         write_json(args.json, doc)
@@ -174,8 +170,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _cmd_robust(args: argparse.Namespace) -> int:
+    from agents.errors import CheckpointError
     from agents.io import write_json
-    from agents.policy import CheckpointError
     from agents.robust import format_robust, robust
 
     try:
@@ -193,8 +189,8 @@ def _cmd_robust(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from agents.errors import CheckpointError
     from agents.export import bench_inference, export_onnx
-    from agents.policy import CheckpointError
 
     if not args.controller.startswith("sac:"):
         raise UserError(
@@ -225,55 +221,56 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_train(args: argparse.Namespace) -> int:
+def _resumed_run(args: argparse.Namespace):
+    """(config, checkpoint state, run folder) of --resume DIR, --frames applied as the new total."""
+    from pathlib import Path
+
+    from agents.errors import CheckpointError
+    from agents.train import load_run
+
+    run = Path(args.resume)
+    try:
+        cfg, state = load_run(run)
+    except CheckpointError as e:
+        raise UserError(str(e)) from None
+    done = state["counters"]["frames"]
+    if args.frames is None:
+        if cfg.frames <= done:
+            raise UserError(f"the run in {run} is complete ({done} frames); ask for more with --frames")
+        return cfg, state, run
+    if args.frames <= done:
+        raise UserError(f"--frames {args.frames}: the run in {run} already has {done} frames; ask for more")
+    try:
+        return dataclasses.replace(cfg, frames=args.frames), state, run
+    except ValueError as e:
+        raise UserError(str(e)) from None
+
+
+def _new_run(args: argparse.Namespace):
+    """(config, None, run folder) of a new run: the preset with the flags given, its task checked."""
     from pathlib import Path
 
     from agents.checks import check_output_dir
-    from agents.io import write_failure
-    from agents.policy import CheckpointError
-    from agents.sac import TrainConfig, preset_config
-    from agents.train import load_run, train
+    from agents.config import TrainConfig, check_task, preset_config, settings
 
-    overrides = {
-        f.name: getattr(args, f.name, None) for f in dataclasses.fields(TrainConfig) if f.name != "preset"
-    }
-    for name in ("actor_hidden", "critic_hidden"):
-        if overrides[name] is not None:
-            overrides[name] = tuple(overrides[name])
-    if args.resume:
-        run = Path(args.resume)
-        try:
-            cfg, state = load_run(run)
-        except CheckpointError as e:
-            raise UserError(str(e)) from None
-        done = state["counters"]["frames"]
-        if args.frames is not None:
-            if args.frames <= done:
-                raise UserError(
-                    f"--frames {args.frames}: the run in {run} already has {done} frames; ask for more"
-                )
-            try:
-                cfg = dataclasses.replace(cfg, frames=args.frames)
-            except ValueError as e:
-                raise UserError(str(e)) from None
-        elif cfg.frames <= done:
-            raise UserError(f"the run in {run} is complete ({done} frames); ask for more with --frames")
-        out = run
-    else:
-        try:
-            cfg = preset_config(args.preset, **overrides)
-        except ValueError as e:
-            raise UserError(str(e)) from None
-        state = None
+    overrides = {f.name: getattr(args, f.name) for f in settings() if f.name != "preset"}
+    try:
+        cfg = preset_config(args.preset or TrainConfig.preset, **overrides)
+        check_task(cfg)
         out = Path(args.out or f"runs/sac_{cfg.task}_{cfg.preset}_seed{cfg.seed}")
-        try:
-            check_output_dir(out)
-        except ValueError as e:
-            raise UserError(str(e)) from None
-        if (out / "checkpoint.pt").exists():
-            raise UserError(
-                f"{out} already holds a run; continue it with --resume {out} or pick another --out"
-            )
+        check_output_dir(out)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    if (out / "checkpoint.pt").exists():
+        raise UserError(f"{out} already holds a run; continue it with --resume {out} or pick another --out")
+    return cfg, None, out
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from agents.io import write_failure
+    from agents.train import train
+
+    cfg, state, out = _resumed_run(args) if args.resume else _new_run(args)
     if cfg.logger == "tensorboard" and importlib.util.find_spec("tensorboard") is None:
         raise UserError(
             "--logger tensorboard needs the tensorboard package: .venv/bin/pip install tensorboard"
@@ -306,8 +303,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     from agents.checks import check_output_dir
-    from agents.sac import check_task, preset_config
-    from agents.tune import StorageError, make_storage, parse_fixed, shown_url, tune
+    from agents.config import check_task, preset_config
+    from agents.errors import StorageError
+    from agents.tune import make_storage, parse_fixed, shown_url, tune
 
     try:
         fixed = parse_fixed(args.fixed or [])
@@ -325,12 +323,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("heli tune: interrupted; the trials that finished are in the study", file=sys.stderr)
         return 130
-    except StorageError as e:
+    except StorageError as e:  # also the database going away or refusing mid-study
         raise UserError(str(e)) from None
-    except Exception as e:  # the database went away or refused mid-study
-        if type(e).__module__.startswith(("optuna", "sqlalchemy")):
-            raise UserError(f"{type(e).__name__}: {(str(e).splitlines() or [''])[0]}") from None
-        raise
     done = [t for t in study.trials if t.state.name == "COMPLETE"]
     print(f"study {args.study!r} in {shown_url(args.storage)}: {len(done)} complete trials")
     for t in study.best_trials:
@@ -353,8 +347,8 @@ def _start(text: str):
 def _flights(args: argparse.Namespace) -> list:
     """Fly the controller on the task from --start (or all 27 starts); one-line errors for bad input."""
     import heli_mj
+    from agents.errors import CheckpointError
     from agents.evaluate import evaluate
-    from agents.policy import CheckpointError
 
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
@@ -450,19 +444,48 @@ def _flight_args(p: argparse.ArgumentParser, start_help: str) -> None:
     )
 
 
-def _int_list(text: str) -> list[int]:
-    try:
-        values = [int(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected comma-separated integers like 128,128, got {text!r}"
-        ) from None
-    if not values or min(values) <= 0:
-        raise argparse.ArgumentTypeError(f"layer sizes must be positive, got {text!r}")
-    return values
+def _argparse_type(parse):
+    """An argparse type from one of agents.config's value parsers (its ValueError as argparse's one line);
+    int and float stay themselves, so argparse names them in its own message."""
+    if parse in (int, float, str):
+        return parse
+
+    def convert(text: str):
+        try:
+            return parse(text)
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+
+    convert.__name__ = parse.__name__
+    return convert
+
+
+def _add_config_flags(p: argparse.ArgumentParser) -> None:
+    """One flag per TrainConfig field (agents/config.py declares each with its help and group), in an
+    argument group per config group. Every flag defaults to None: a flag left out takes the preset's value."""
+    from agents.config import GROUPS, choices, flag, setting_type, settings, value_parser
+
+    groups = {
+        name: p.add_argument_group(
+            f"{name}: {about}", "unset flags take the preset's value" if i == 0 else None
+        )
+        for i, (name, about) in enumerate(GROUPS.items())
+    }
+    for f in settings():
+        kwargs = {"dest": f.name, "default": None, "help": f.metadata["help"]}
+        if setting_type(f.name) is bool:
+            kwargs.update(action="store_const", const=True)
+        else:
+            kwargs.update(type=_argparse_type(value_parser(f.name)), choices=choices(f.name))
+            if "metavar" in f.metadata:
+                kwargs["metavar"] = f.metadata["metavar"]
+        groups[f.metadata["group"]].add_argument(flag(f.name), **kwargs)
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The `heli` parser: a subcommand per job, `heli train`'s flags generated from TrainConfig."""
+    from agents.config import choices as config_choices
+
     parser = _Parser(
         prog="heli",
         description="heli-mj: a MuJoCo small-scale helicopter, its dm_control domain and controllers.",
@@ -582,66 +605,9 @@ def build_parser() -> argparse.ArgumentParser:
         "policy_best.pt, policy_last.pt, checkpoint.pt, replay/ and summary.json. Ctrl-C saves and exits; "
         "--resume DIR continues.",
     )
-    tr.add_argument(
-        "--preset",
-        default="fast",
-        choices=["fast", "paper", "quick", "robust"],
-        help="base configuration (default fast)",
-    )
-    tr.add_argument("--task", help="helicopter task to train on (default hover)")
-    tr.add_argument("--action-mode", dest="action_mode", choices=["direct", "gains"], help="action mode")
-    tr.add_argument(
-        "--reward", choices=["thesis", "shaped", "tolerance"], help="training reward (see README)"
-    )
-    tr.add_argument("--frames", type=int, help="total environment frames (on --resume: the new total)")
-    tr.add_argument("--seed", type=_seed, help="seed of networks, environment and evaluation (default 0)")
     tr.add_argument("--out", help="run folder (default runs/sac_TASK_PRESET_seedN)")
     tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
-    tr.add_argument(
-        "--init-random-frames", dest="init_random_frames", type=int, help="random frames before learning"
-    )
-    tr.add_argument("--frames-per-batch", dest="frames_per_batch", type=int, help="frames per collection")
-    tr.add_argument("--utd-ratio", dest="utd_ratio", type=float, help="gradient updates per frame")
-    tr.add_argument("--batch-size", dest="batch_size", type=int, help="replay batch size")
-    tr.add_argument("--buffer-size", dest="buffer_size", type=int, help="replay buffer capacity (frames)")
-    tr.add_argument(
-        "--actor-hidden", dest="actor_hidden", type=_int_list, help="actor layer sizes, e.g. 128,128"
-    )
-    tr.add_argument(
-        "--critic-hidden", dest="critic_hidden", type=_int_list, help="critic layer sizes, e.g. 256,256"
-    )
-    tr.add_argument("--lr", type=float, help="Adam learning rate of actor, critics and temperature")
-    tr.add_argument("--gamma", type=float, help="discount factor")
-    tr.add_argument("--tau", type=float, help="target network soft-update rate")
-    tr.add_argument("--alpha-init", dest="alpha_init", type=float, help="initial temperature")
-    tr.add_argument("--alpha-schedule", dest="alpha_schedule", choices=["auto", "thesis"],
-                    help="learned temperature (auto) or the thesis's 3 e^(-0.009 i)")  # fmt: skip
-    tr.add_argument("--log-std-min", dest="log_std_min", type=float, help="lower clamp of the policy log-std")
-    tr.add_argument("--log-std-max", dest="log_std_max", type=float, help="upper clamp of the policy log-std")
-    tr.add_argument("--target-entropy", dest="target_entropy", type=float,
-                    help="SAC target entropy (default: minus the action dimension)")  # fmt: skip
-    tr.add_argument("--workers", type=int, help="environment processes for collection (default 1)")
-    tr.add_argument(
-        "--envs",
-        type=int,
-        help="helicopters flown together in one batched environment per collection step (default 1: the "
-        "dm_control env); frames_per_batch is split across them",
-    )
-    tr.add_argument("--init-log-std", dest="init_log_std", type=float,
-                    help="start the policy with this log-std and its mean near trim")  # fmt: skip
-    tr.add_argument(
-        "--reward-scale", dest="reward_scale", type=float, help="multiplier on the reward for learning"
-    )
-    tr.add_argument("--eval-every", dest="eval_every", type=int, help="frames between 27-start evaluations")
-    tr.add_argument("--stop-on-success", dest="stop_on_success", action="store_const", const=True,
-                    help="stop at the first 27/27 evaluation")  # fmt: skip
-    tr.add_argument("--logger", choices=["csv", "tensorboard"], help="TorchRL logger backend (default csv)")
-    tr.add_argument("--compile", action="store_const", const=True, help="torch.compile the SAC update")
-    tr.add_argument(
-        "--threads",
-        type=int,
-        help="torch intra-op threads (default 1, which never collapses on a busy machine; 0: one per core)",
-    )
+    _add_config_flags(tr)
     tr.set_defaults(func=_cmd_train)
 
     rec = add(
@@ -708,7 +674,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="frames between 27-start evaluations in a trial; the objectives come from the best one "
                     "(default: the preset's, 5000 for fast)")  # fmt: skip
     tu.add_argument(
-        "--preset", default="fast", choices=["fast", "paper", "quick", "robust"], help="base configuration"
+        "--preset", default="fast", choices=config_choices("preset"), help="base configuration (default fast)"
     )
     tu.add_argument("--task", default="hover", help="task to train on (default hover)")
     tu.add_argument("--fixed", action="append", metavar="FIELD=VALUE",

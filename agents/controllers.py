@@ -17,6 +17,7 @@ import scipy.signal
 
 import aero
 from aero.state import EULER, POSITION_NED, STATE_SIZE, VELOCITY_B
+from agents.errors import ControllerError
 from heli_mj import rules
 from heli_mj.tasks import TaskDefinition, hover_trim
 
@@ -102,15 +103,15 @@ def make_controller(spec: str, env) -> Controller:
     """A controller from its command-line name: "trim", "lqr", "sac:PATH" or "onnx:PATH" (`heli export`).
 
     Raises:
-        ValueError: for an unknown name, or a controller that does not fit the environment's action mode.
-        agents.policy.CheckpointError: for a missing or unreadable SAC checkpoint or ONNX policy.
+        ControllerError: for an unknown name, or a controller that does not fit the environment's action mode.
+        CheckpointError: for a missing or unreadable SAC checkpoint or ONNX policy.
     """
     definition = task_definition(env)
     if spec == "trim":
         return TrimController(definition.action_size)
     if spec == "lqr":
         if definition.action_mode != "direct":
-            raise ValueError("the lqr controller needs action_mode 'direct'")
+            raise ControllerError("the lqr controller needs action_mode 'direct'")
         weights = LQR_STATE_WEIGHTS.copy()
         if definition.moving_setpoint:
             weights[POSITION_NED] = LQR_TRACK_POSITION_WEIGHT
@@ -125,4 +126,4 @@ def make_controller(spec: str, env) -> Controller:
         from agents.onnx_policy import load_onnx_policy
 
         return load_onnx_policy(spec[5:], env)
-    raise ValueError(f"unknown controller {spec!r}; choose trim, lqr, sac:PATH or onnx:PATH")
+    raise ControllerError(f"unknown controller {spec!r}; choose trim, lqr, sac:PATH or onnx:PATH")

@@ -19,9 +19,10 @@ import numpy as np
 import torch
 
 from agents.bench import _rate
+from agents.errors import CheckpointError
 from agents.io import write_atomic
 from agents.onnx_policy import INPUT_NAME, ONNX_FORMAT, OUTPUT_NAME, load_onnx_policy
-from agents.policy import CheckpointError, SACPolicy, load_policy, read_checkpoint
+from agents.policy import SACPolicy, load_policy, read_checkpoint
 from heli_mj import rules
 
 VERIFY_OBSERVATIONS = 1000

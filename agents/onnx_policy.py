@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.policy import CheckpointError, flatten_observation
+from agents.errors import CheckpointError
+from agents.policy import flatten_observation
 
 ONNX_FORMAT = "heli-mj-onnx/1"
 INPUT_NAME = "observation"

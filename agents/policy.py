@@ -17,13 +17,10 @@ import numpy as np
 import torch
 from torchrl.modules import MLP
 
+from agents.errors import CheckpointError
 from agents.io import write_atomic
 
 POLICY_FORMAT = "heli-mj-policy/1"
-
-
-class CheckpointError(ValueError):
-    """A policy or training checkpoint that is missing, unreadable, or of the wrong kind."""
 
 
 def build_actor_net(obs_dim: int, action_dim: int, hidden: tuple[int, ...]) -> torch.nn.Module:

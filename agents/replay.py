@@ -17,8 +17,9 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import ReplayBuffer
 
+from agents.errors import CheckpointError
 from agents.io import atomic_file, sha256_file
-from agents.policy import CheckpointError, read_checkpoint
+from agents.policy import read_checkpoint
 
 REPLAY_FORMAT = "heli-mj-replay/1"
 REPLAY_DIR = "replay"

@@ -14,6 +14,7 @@ import io
 import json
 import signal
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -21,10 +22,11 @@ import torch
 import tqdm
 from torchrl.record.loggers import get_logger
 
+from agents.errors import CheckpointError
 from agents.evaluate import evaluate
 from agents.io import write_atomic, write_json
 from agents.logs import RETURNS_HEADER, cut_back, returns_row
-from agents.policy import CheckpointError, SACPolicy, read_checkpoint, save_policy
+from agents.policy import SACPolicy, read_checkpoint, save_policy
 from agents.replay import check_replay, load_replay, prune_replay, replay_name, save_replay
 from agents.sac import (
     TrainConfig,
@@ -144,76 +146,166 @@ class _GracefulInterrupt:
         signal.signal(signal.SIGINT, self._previous)
 
 
-def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, progress: bool = True) -> dict:
-    """Train SAC; return the run summary.
+@dataclass
+class _Run:
+    """What a training run carries from phase to phase: its config and folder, counters, the agent, its loss
+    and optimiser, the replay buffer, the best evaluation so far and the replay file the checkpoint records."""
 
-    Ctrl-C (SIGINT) finishes the current iteration, saves a checkpoint and raises KeyboardInterrupt.
-    """
-    out = Path(out_dir)
+    cfg: TrainConfig
+    out: Path
+    counters: dict
+    env: object
+    policy_cfg: dict
+    actor: object
+    actor_net: torch.nn.Module
+    loss: object
+    optimizer: torch.optim.Optimizer
+    update: object
+    replay_buffer: object
+    best: dict = field(default_factory=lambda: {"score": None, "summary": None})
+    first_success: dict | None = None
+    replay_record: dict | None = None
+
+    @property
+    def returns_csv(self) -> Path:
+        return self.out / "returns.csv"
+
+
+def _build(cfg: TrainConfig, out: Path, resume: dict | None) -> _Run:
+    """Environment (its task constructor checks action mode and reward), agent, loss, optimiser, replay
+    buffer: all built, and a resumed run's state loaded, before anything is written."""
     counters = {"frames": 0, "iteration": 0, "updates": 0, "wall_s": 0.0}
     if resume is not None:
         counters.update(resume["counters"])
-    remaining = cfg.frames - counters["frames"]
-    if remaining <= 0:
+    if cfg.frames - counters["frames"] <= 0:
         raise ValueError(f"the run already has {counters['frames']} frames; ask for more with --frames")
     set_threads(cfg.threads)
     torch.manual_seed(cfg.seed)  # networks and exploration; the environments are seeded by set_seed
-
-    # Environment (its task constructor checks action mode and reward), agent, loss, optimiser, replay
-    # buffer: all built, and a resumed run's state loaded, before anything is written.
     env = make_environment(cfg, seed=cfg.seed + counters["iteration"])
-    obs_keys = observation_keys(env.base_env)
-    policy_cfg = _policy_config(cfg, env, obs_keys)
+    policy_cfg = _policy_config(cfg, env, observation_keys(env.base_env))
     actor, qvalue, actor_net = make_agent(cfg, env)
     loss, target_updater = make_loss(cfg, actor, qvalue)
     optimizer = make_optimizer(cfg, loss)
-    replay_buffer = make_replay_buffer(cfg)
-    best = {"score": None, "summary": None}
-    first_success = None
-    replay_record = None
+    update = make_update(loss, optimizer, target_updater)
+    run = _Run(cfg, out, counters, env, policy_cfg, actor, actor_net, loss, optimizer,
+               torch.compile(update) if cfg.compile else update, make_replay_buffer(cfg))  # fmt: skip
     if resume is not None:
         loss.load_state_dict(resume["loss"])
         optimizer.load_state_dict(resume["optimizer"])
         torch.set_rng_state(resume["torch_rng"])
-        best = resume["best"]
-        first_success = resume.get("first_success")
-        replay_record = resume["replay"]
-        load_replay(replay_buffer, out, replay_record)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "config.json", cfg.to_json())
-    returns_csv = out / "returns.csv"
-    if resume is None or not returns_csv.exists():
-        write_atomic(returns_csv, RETURNS_HEADER.encode())
-    # Drop what was logged after the checkpoint (a killed run's rows and torn lines, or a failed fresh
-    # start's), so that the logs continue from the checkpoint.
-    cut_back(out, counters["frames"])
+        run.best = resume["best"]
+        run.first_success = resume.get("first_success")
+        run.replay_record = resume["replay"]
+        load_replay(run.replay_buffer, out, run.replay_record)
+    return run
 
+
+def _prepare_folder(run: _Run, resumed: bool) -> None:
+    """Write config.json and the header of returns.csv, and drop what was logged after the checkpoint (a
+    killed run's rows and torn lines, or a failed fresh start's), so that the logs continue from it."""
+    run.out.mkdir(parents=True, exist_ok=True)
+    write_json(run.out / "config.json", run.cfg.to_json())
+    if not resumed or not run.returns_csv.exists():
+        write_atomic(run.returns_csv, RETURNS_HEADER.encode())
+    cut_back(run.out, run.counters["frames"])
+
+
+def _save(run: _Run) -> None:
+    """policy_last.pt, then the checkpoint with its replay file (agents.replay)."""
+    save_policy(run.out / "policy_last.pt", run.actor_net, run.policy_cfg)
+    state = {
+        "format": TRAIN_FORMAT,
+        "config": run.cfg.to_json(),
+        "loss": run.loss.state_dict(),
+        "optimizer": run.optimizer.state_dict(),
+        "counters": dict(run.counters),
+        "torch_rng": torch.get_rng_state(),
+        "best": run.best,
+        "first_success": run.first_success,
+    }
+    run.replay_record = _save_checkpoint(run.out, state, run.replay_buffer, run.replay_record)
+
+
+def _learn(run: _Run, num_updates: int) -> dict:
+    """The update phase of one iteration: the thesis's temperature, then num_updates SAC steps once the
+    buffer holds init_random_frames; the last step's losses as train/ metrics."""
+    if run.cfg.alpha_schedule == "thesis":
+        with torch.no_grad():
+            run.loss.log_alpha.fill_(np.log(thesis_alpha(run.counters["iteration"])))
+    if len(run.replay_buffer) < run.cfg.init_random_frames:
+        return {}
+    for _ in range(num_updates):
+        loss_td = run.update(run.replay_buffer.sample())
+        run.counters["updates"] += 1
+    return {f"train/{k}": loss_td[k].item() for k in ("loss_actor", "loss_qvalue", "alpha", "entropy")}
+
+
+def _log_episodes(run: _Run, batch) -> dict:
+    """The returns of the episodes that ended in the batch (unscaled) into returns.csv; their mean return
+    and length as train/ metrics."""
+    done = batch["next", "done"].squeeze(-1)
+    if not done.any():
+        return {}
+    ep_returns = batch["next", "episode_reward"][done].squeeze(-1) / run.cfg.reward_scale
+    with run.returns_csv.open("a") as f:
+        f.write(returns_row(run.counters["iteration"], run.counters["frames"], ep_returns))
+    return {
+        "train/episode_return": float(ep_returns.mean()),
+        "train/episode_length": float(batch["next", "step_count"][done].float().mean()),
+    }
+
+
+def _evaluation(run: _Run, progress: bool) -> dict:
+    """The 27-start evaluation of the current policy: appended to evals.jsonl, kept as policy_best.pt when
+    it beats the best so far, the first 27/27 noted, then a checkpoint. Returns its summary."""
+    frames, wall_s = run.counters["frames"], run.counters["wall_s"]
+    s = _eval_policy(run.actor_net, run.policy_cfg, run.cfg, progress)["summary"]
+    with (run.out / "evals.jsonl").open("a") as f:
+        f.write(json.dumps({"frames": frames, "wall_s": wall_s, "summary": s}) + "\n")
+    if run.best["score"] is None or _score(s) > tuple(run.best["score"]):
+        run.best = {"score": list(_score(s)), "summary": s, "frames": frames}
+        save_policy(run.out / "policy_best.pt", run.actor_net, run.policy_cfg)
+    if run.first_success is None and s["success"] == s["total"]:
+        run.first_success = {"frames": frames, "wall_s": wall_s, "summary": s}
+    _save(run)
+    return s
+
+
+def _finish(run: _Run) -> dict:
+    """The final checkpoint, summary.json and curve.png; returns the summary."""
+    _save(run)
+    summary = {
+        "frames": run.counters["frames"],
+        "updates": run.counters["updates"],
+        "wall_s": run.counters["wall_s"],
+        "best": run.best,
+        "first_27_of_27": run.first_success,
+    }
+    write_json(run.out / "summary.json", summary)
+    try:
+        from viz.figures import plot_training_curve
+
+        plot_training_curve(run.returns_csv, run.out / "curve.png")
+    except ImportError:
+        pass
+    return summary
+
+
+def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, progress: bool = True) -> dict:
+    """Train SAC; return the run summary.
+
+    Each iteration collects frames_per_batch frames, runs its update phase, logs the episodes that ended
+    and, every eval_every frames, evaluates from the 27 starts and checkpoints.
+    Ctrl-C (SIGINT) finishes the current iteration, saves a checkpoint and raises KeyboardInterrupt.
+    """
+    run = _build(cfg, Path(out_dir), resume)
+    out, counters = run.out, run.counters
+    _prepare_folder(run, resume is not None)
     # Collector: whatever is left of the run, random actions until init_random_frames.
-    random_frames = max(0, cfg.init_random_frames - len(replay_buffer))
-    collector = make_collector(
-        cfg, env, actor, remaining, random_frames, seed=cfg.seed + counters["iteration"]
-    )
+    random_frames = max(0, cfg.init_random_frames - len(run.replay_buffer))
+    collector = make_collector(cfg, run.env, run.actor, cfg.frames - counters["frames"], random_frames,
+                               seed=cfg.seed + counters["iteration"])  # fmt: skip
     logger = get_logger(cfg.logger, logger_name=str(out / "log"), experiment_name="sac")
-
-    update = make_update(loss, optimizer, target_updater)
-    if cfg.compile:
-        update = torch.compile(update)
-
-    def save() -> None:
-        nonlocal replay_record
-        save_policy(out / "policy_last.pt", actor_net, policy_cfg)
-        state = {
-            "format": TRAIN_FORMAT,
-            "config": cfg.to_json(),
-            "loss": loss.state_dict(),
-            "optimizer": optimizer.state_dict(),
-            "counters": dict(counters),
-            "torch_rng": torch.get_rng_state(),
-            "best": best,
-            "first_success": first_success,
-        }
-        replay_record = _save_checkpoint(out, state, replay_buffer, replay_record)
-
     pbar = tqdm.tqdm(
         total=cfg.frames, initial=counters["frames"], desc=out.name, unit="frame", disable=not progress
     )
@@ -226,76 +318,30 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
         for batch in collector:
             collector.update_policy_weights_()
             counters["iteration"] += 1
-            frames = batch.numel()
-            counters["frames"] += frames
-            replay_buffer.extend(batch.reshape(-1))
-            metrics = {}
-            if cfg.alpha_schedule == "thesis":
-                with torch.no_grad():
-                    loss.log_alpha.fill_(np.log(thesis_alpha(counters["iteration"])))
-            if len(replay_buffer) >= cfg.init_random_frames:
-                for _ in range(num_updates):
-                    loss_td = update(replay_buffer.sample())
-                    counters["updates"] += 1
-                metrics.update(
-                    {
-                        f"train/{k}": loss_td[k].item()
-                        for k in ("loss_actor", "loss_qvalue", "alpha", "entropy")
-                    }
-                )
-            done = batch["next", "done"].squeeze(-1)
-            if done.any():
-                ep_returns = batch["next", "episode_reward"][done].squeeze(-1) / cfg.reward_scale
-                last_return = float(ep_returns.mean())
-                metrics["train/episode_return"] = last_return
-                metrics["train/episode_length"] = float(batch["next", "step_count"][done].float().mean())
-                with returns_csv.open("a") as f:
-                    f.write(returns_row(counters["iteration"], counters["frames"], ep_returns))
+            counters["frames"] += batch.numel()
+            run.replay_buffer.extend(batch.reshape(-1))
+            metrics = {**_learn(run, num_updates), **_log_episodes(run, batch)}
+            last_return = metrics.get("train/episode_return", last_return)
             counters["wall_s"] = time.perf_counter() - start_wall
             metrics["time/frames_per_s"] = counters["frames"] / max(counters["wall_s"], 1e-9)
             metrics["time/wall_s"] = counters["wall_s"]
             if counters["frames"] >= next_eval or counters["frames"] >= cfg.frames:
                 next_eval += cfg.eval_every
-                doc = _eval_policy(actor_net, policy_cfg, cfg, progress)
-                s = doc["summary"]
-                record = {"frames": counters["frames"], "wall_s": counters["wall_s"], "summary": s}
-                with (out / "evals.jsonl").open("a") as f:
-                    f.write(json.dumps(record) + "\n")
+                s = _evaluation(run, progress)
                 metrics.update({f"eval/{k}": v for k, v in s.items() if isinstance(v, int | float)})
-                if best["score"] is None or _score(s) > tuple(best["score"]):
-                    best = {"score": list(_score(s)), "summary": s, "frames": counters["frames"]}
-                    save_policy(out / "policy_best.pt", actor_net, policy_cfg)
-                if first_success is None and s["success"] == s["total"]:
-                    first_success = {"frames": counters["frames"], "wall_s": counters["wall_s"], "summary": s}
                 last_eval = f"{s['success']}/{s['total']}"
-                save()
             for key, value in metrics.items():
                 logger.log_scalar(key, value, step=counters["frames"])
-            pbar.update(frames)
+            pbar.update(batch.numel())
             pbar.set_postfix(ret=f"{last_return:.0f}", eval=last_eval, upd=counters["updates"])
-            if cfg.stop_on_success and first_success is not None:
+            if cfg.stop_on_success and run.first_success is not None:
                 break
             if interrupt.requested:
-                save()
+                _save(run)
                 raise KeyboardInterrupt
     finally:
         interrupt.restore()
         pbar.close()
         collector.shutdown()
         _close_logger(logger)
-    save()
-    summary = {
-        "frames": counters["frames"],
-        "updates": counters["updates"],
-        "wall_s": counters["wall_s"],
-        "best": best,
-        "first_27_of_27": first_success,
-    }
-    write_json(out / "summary.json", summary)
-    try:
-        from viz.figures import plot_training_curve
-
-        plot_training_curve(returns_csv, out / "curve.png")
-    except ImportError:
-        pass
-    return summary
+    return _finish(run)

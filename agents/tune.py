@@ -16,17 +16,15 @@ import warnings
 from pathlib import Path
 
 import optuna
+import sqlalchemy.exc
 
 from agents.checks import check_output_file
-from agents.sac import TrainConfig, preset_config
+from agents.config import TrainConfig, settings, value_parser
+from agents.errors import StorageError
 from agents.train import train
 
 NO_SETTLE_PENALTY_S = 10.0
 """The settle-time objective of a trial that never settled everywhere [s] (longer than any episode)."""
-
-
-class StorageError(Exception):
-    """A storage that cannot be opened or reached: reported in one line (the URL's password hidden)."""
 
 
 STORAGE_ATTEMPTS = 8
@@ -50,8 +48,6 @@ def shown_url(url: str) -> str:
 
 def _open_rdb(url: str, heartbeat_s: int) -> optuna.storages.RDBStorage:
     """RDBStorage with a heartbeat, retried while workers that start together race to create the schema."""
-    import sqlalchemy.exc
-
     rng = random.Random()
     for attempt in range(STORAGE_ATTEMPTS):
         try:
@@ -165,7 +161,19 @@ def tune(study_name: str, storage: optuna.storages.BaseStorage, trials: int, out
 
     Ctrl-C stops the running trial at the end of its iteration (its run folder keeps a checkpoint), marks
     it failed, and raises KeyboardInterrupt.
+
+    Raises:
+        StorageError: the storage failed mid-study (the database went away or refused).
     """
+    try:
+        return _optimize(study_name, storage, trials, Path(out_dir), base, fixed, seed, progress)
+    except (optuna.exceptions.OptunaError, sqlalchemy.exc.SQLAlchemyError) as e:
+        raise StorageError(f"{type(e).__name__}: {(str(e).splitlines() or [''])[0]}") from None
+
+
+def _optimize(study_name: str, storage: optuna.storages.BaseStorage, trials: int, out: Path, base: TrainConfig,
+              fixed: dict, seed: int | None, progress: bool) -> optuna.Study:  # fmt: skip
+    """tune's work, its storage errors as they come."""
     study = optuna.create_study(
         study_name=study_name,
         storage=storage,
@@ -173,7 +181,6 @@ def tune(study_name: str, storage: optuna.storages.BaseStorage, trials: int, out
         sampler=optuna.samplers.TPESampler(seed=seed),
         load_if_exists=True,
     )
-    out = Path(out_dir)
     quiet = _QuietInterrupt()
 
     def objective(trial: optuna.Trial) -> tuple[float, float]:
@@ -198,26 +205,17 @@ def tune(study_name: str, storage: optuna.storages.BaseStorage, trials: int, out
 
 
 def parse_fixed(items: list[str]) -> dict:
-    """--fixed key=value pairs into TrainConfig field values (types from the dataclass)."""
-    fields = {f.name: f for f in dataclasses.fields(TrainConfig)}
-    base = preset_config("fast")
+    """--fixed key=value pairs into TrainConfig field values (read as `heli train`'s flags read them)."""
+    names = {f.name for f in settings()}
     out = {}
     for item in items:
         key, sep, text = item.partition("=")
-        if not sep or key not in fields:
+        if not sep or key not in names:
             raise ValueError(f"--fixed takes FIELD=VALUE with a heli train option name, got {item!r}")
-        current = getattr(base, key)
+        parse = value_parser(key)
         try:
-            if isinstance(current, tuple):
-                out[key] = tuple(int(v) for v in text.split(","))
-            elif isinstance(current, bool):
-                out[key] = text.lower() in ("1", "true", "yes")
-            elif isinstance(current, int):
-                out[key] = int(text)
-            elif isinstance(current, float) or current is None:
-                out[key] = float(text)
-            else:
-                out[key] = text
-        except ValueError:
-            raise ValueError(f"--fixed {key}: cannot read {text!r} as {type(current).__name__}") from None
+            out[key] = parse(text)
+        except ValueError as e:
+            why = f"as {parse.__name__}" if parse in (int, float) else f"({e})"
+            raise ValueError(f"--fixed {key}: cannot read {text!r} {why}") from None
     return out

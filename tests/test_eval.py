@@ -11,8 +11,9 @@ import torch
 import heli_mj
 from aero.state import POSITION_NED
 from agents.controllers import LQRController, make_controller
+from agents.errors import CheckpointError
 from agents.evaluate import evaluate, format_table
-from agents.policy import CheckpointError, build_actor_net, load_policy, save_policy
+from agents.policy import build_actor_net, load_policy, save_policy
 from heli_mj.flight import AERO_FIELDS, fly
 
 

@@ -11,7 +11,8 @@ import torch
 from helpers import heli
 
 import heli_mj
-from agents.policy import POLICY_FORMAT, CheckpointError, build_actor_net, load_policy, save_policy
+from agents.errors import CheckpointError
+from agents.policy import POLICY_FORMAT, build_actor_net, load_policy, save_policy
 
 
 def _good(env) -> tuple[torch.nn.Module, dict]:

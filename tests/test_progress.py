@@ -62,7 +62,7 @@ def test_bench_shows_its_rounds(capsys):
 
 def test_training_evaluations_show_progress(monkeypatch):
     from agents import train
-    from agents.sac import preset_config
+    from agents.config import preset_config
 
     seen = []
     monkeypatch.setattr(train, "evaluate", lambda *a, **k: (seen.append(k["progress"]), ({}, []))[1])

@@ -101,8 +101,9 @@ def test_resume_cuts_every_log_back_to_the_checkpoint(run):
 
 
 def test_resumed_buffer_holds_the_checkpoint_frames(run):
+    from agents.config import TrainConfig
     from agents.replay import load_replay
-    from agents.sac import TrainConfig, make_replay_buffer
+    from agents.sac import make_replay_buffer
     from agents.train import load_run
 
     cfg, state = load_run(run)

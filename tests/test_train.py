@@ -12,7 +12,8 @@ import pytest
 import torch
 from helpers import TRAIN_TINY
 
-from agents.sac import PRESETS, preset_config, thesis_alpha
+from agents.config import PRESETS, preset_config
+from agents.sac import thesis_alpha
 
 TINY = TRAIN_TINY
 

@@ -1,0 +1,355 @@
+"""The training configuration: `TrainConfig`, one declaration per setting, and its presets.
+
+Each field carries its help text and its group (TorchRL's SAC config groups: env, collector, replay, optim,
+network, logger, and run for what concerns the whole run) in `dataclasses.field(metadata=...)`; `heli train`
+builds its flags from these fields (agents/cli.py holds no copy), and `heli tune --fixed FIELD=VALUE` reads
+its values with the same parsers. This module imports no torch, so the command line can build its parser
+without loading it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import typing
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from agents.checks import check_float, check_int, check_seed
+from heli_mj import TASKS
+from heli_mj.rules import ACTION_MODES, REWARDS
+
+GROUPS = {
+    "run": "the run as a whole",
+    "env": "the training environment",
+    "collector": "frame collection",
+    "replay": "the replay buffer",
+    "optim": "the SAC loss and its optimisers",
+    "network": "actor and critic networks",
+    "logger": "logging and evaluation",
+}
+"""The settings' groups (TorchRL's SAC config groups, plus run) and what each holds: the argument groups of
+`heli train --help`."""
+
+CHOICES = {
+    "alpha_schedule": ("auto", "thesis"),
+    "logger": ("csv", "tensorboard"),
+}
+"""The allowed values of TrainConfig's own string fields (validate checks them)."""
+TASK_CHOICES = {"action_mode": ACTION_MODES, "reward": REWARDS}
+"""The allowed values of the fields that are the task's (heli_mj.rules owns them; the task constructor checks
+them, see check_task): offered as the flags' choices, not checked by validate."""
+
+DEAD_FIELDS = ("extra",)
+"""Fields that earlier versions wrote to config.json and that no longer exist (`extra`, an always-empty
+dict): `TrainConfig.from_json` drops them, so that older run folders still load."""
+
+
+def _about(group: str, help: str, **metadata) -> dict:
+    """A TrainConfig field's metadata: its group (a key of GROUPS), its help text and, optionally, a metavar
+    for the flag."""
+    assert group in GROUPS, group
+    return {"group": group, "help": help, **metadata}
+
+
+def _setting(default, group: str, help: str, **metadata) -> dataclasses.Field:
+    """A TrainConfig field with an immutable default, documented (see _about)."""
+    return dataclasses.field(default=default, metadata=_about(group, help, **metadata))
+
+
+@dataclass
+class TrainConfig:
+    """Every option of `heli train`; each field is also a flag (`--` and the name with dashes), documented
+    by its help text below (units in brackets). A flag left out takes the preset's value."""
+
+    preset: str = _setting("fast", "run", "base configuration (default fast); every other flag overrides it")
+    seed: int = _setting(0, "run", "seed of networks, environment and evaluation (default 0)")
+    threads: int = _setting(
+        1,
+        "run",
+        "torch intra-op threads (default 1, which never collapses on a busy machine; 0: one per core); "
+        "inter-op threads are 1",
+    )
+    compile: bool = _setting(False, "run", "torch.compile the SAC update")
+    task: str = _setting("hover", "env", "helicopter task to train on (default hover)")
+    action_mode: str = _setting("direct", "env", "action mode of the task")
+    reward: str = _setting("thesis", "env", "training reward (see README)")
+    reward_scale: float = _setting(
+        0.05, "env", "multiplier on the reward for learning (the thesis reward is ~19 per step at best)"
+    )
+    task_options: dict = dataclasses.field(
+        default_factory=dict,
+        metadata=_about(
+            "env",
+            'more task arguments of the training env as a JSON object, e.g. \'{"actuators": "servo"}\' '
+            "(the robust preset sets actuators, sensors, airframe and wind)",
+            metavar="JSON",
+        ),
+    )
+    frames: int = _setting(150_000, "collector", "total environment frames (on --resume: the new total)")
+    init_random_frames: int = _setting(
+        5_000, "collector", "frames of uniform-random actions before learning starts"
+    )
+    frames_per_batch: int = _setting(250, "collector", "frames collected between update phases")
+    workers: int = _setting(
+        1,
+        "collector",
+        "environment processes collecting frames (TorchRL MultiSyncCollector when > 1; default 1)",
+    )
+    envs: int = _setting(
+        1,
+        "collector",
+        "helicopters flown together in one batched environment per collection step (default 1: the "
+        "dm_control env); frames_per_batch is split across them",
+    )
+    batch_size: int = _setting(256, "replay", "replay batch size [frames]")
+    buffer_size: int = _setting(1_000_000, "replay", "replay buffer capacity [frames]")
+    utd_ratio: float = _setting(0.5, "optim", "gradient updates per collected frame")
+    lr: float = _setting(3e-4, "optim", "Adam learning rate of actor, critics and temperature")
+    gamma: float = _setting(0.99, "optim", "discount factor")
+    tau: float = _setting(5e-3, "optim", "target network soft-update rate")
+    alpha_init: float = _setting(1.0, "optim", "initial temperature")
+    alpha_schedule: str = _setting(
+        "auto", "optim", "learned temperature (auto) or the thesis's 3 e^(-0.009 i) per iteration (thesis)"
+    )
+    target_entropy: str | float = _setting(
+        "auto", "optim", "SAC target entropy: a number, or auto (minus the action dimension)"
+    )
+    actor_hidden: tuple[int, ...] = _setting(
+        (128, 128), "network", "actor layer sizes, e.g. 128,128", metavar="N,N"
+    )
+    critic_hidden: tuple[int, ...] = _setting(
+        (256, 256), "network", "critic layer sizes, e.g. 256,256", metavar="N,N"
+    )
+    log_std_min: float = _setting(-20.0, "network", "lower clamp of the policy log-std")
+    log_std_max: float = _setting(1.0, "network", "upper clamp of the policy log-std")
+    init_log_std: float | None = _setting(
+        None, "network", "start the policy with this log-std and its mean near trim (unset: as built)"
+    )
+    logger: str = _setting("csv", "logger", "TorchRL logger backend (default csv)")
+    eval_every: int = _setting(10_000, "logger", "frames between 27-start evaluations")
+    stop_on_success: bool = _setting(False, "logger", "stop at the first 27/27 evaluation")
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Check every field (ValueError naming the flag and the bad value); called on construction."""
+        if self.preset not in PRESETS:
+            raise ValueError(f"unknown preset {self.preset!r}; choose one of {', '.join(PRESETS)}")
+        if self.task not in TASKS:
+            raise ValueError(f"unknown task {self.task!r}; choose one of {', '.join(TASKS)}")
+        for name, allowed in CHOICES.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(
+                    f"{flag(name)} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}"
+                )
+        check_seed(self.seed, flag("seed"))
+        self._validate_counts()
+        for name in ("actor_hidden", "critic_hidden"):
+            sizes = getattr(self, name)
+            if not sizes or not all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in sizes):
+                raise ValueError(f"{flag(name)} must be positive layer sizes, got {sizes!r}")
+        self._validate_numbers()
+        if not isinstance(self.task_options, dict):
+            raise ValueError(f"{flag('task_options')} must be a JSON object, got {self.task_options!r}")
+
+    def _validate_counts(self) -> None:
+        """The integer fields: counts of frames, samples, processes and threads."""
+        for name in (
+            "frames",
+            "frames_per_batch",
+            "batch_size",
+            "buffer_size",
+            "eval_every",
+            "workers",
+            "envs",
+        ):
+            check_int(getattr(self, name), flag(name), 1)
+        for name in ("init_random_frames", "threads"):
+            check_int(getattr(self, name), flag(name), 0)
+        if self.buffer_size < self.frames_per_batch:
+            raise ValueError(
+                f"--buffer-size ({self.buffer_size}) must hold at least one collection "
+                f"(--frames-per-batch {self.frames_per_batch})"
+            )
+
+    def _validate_numbers(self) -> None:
+        """The real-valued fields: rates, factors and log-std bounds."""
+        for name in ("utd_ratio", "lr", "alpha_init", "reward_scale"):
+            check_float(getattr(self, name), flag(name), 0.0)
+        check_float(self.gamma, flag("gamma"), 0.0, 1.0)
+        check_float(self.tau, flag("tau"), 0.0, 1.0)
+        check_float(self.log_std_min, flag("log_std_min"), -math.inf)
+        check_float(self.log_std_max, flag("log_std_max"), self.log_std_min)
+        if self.init_log_std is not None:
+            check_float(self.init_log_std, flag("init_log_std"), -math.inf)
+        if self.target_entropy != "auto":
+            check_float(self.target_entropy, flag("target_entropy"), -math.inf)
+
+    def to_json(self) -> dict:
+        """The config as plain JSON values (layer sizes as lists)."""
+        d = dataclasses.asdict(self)
+        d["actor_hidden"] = list(self.actor_hidden)
+        d["critic_hidden"] = list(self.critic_hidden)
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict) -> TrainConfig:
+        """A config from `to_json`'s document, or from an older version's (its DEAD_FIELDS dropped).
+
+        Raises:
+            TypeError: a field this version does not know (and never had).
+            ValueError: a value `validate` rejects.
+        """
+        d = {k: v for k, v in d.items() if k not in DEAD_FIELDS}
+        d["actor_hidden"] = tuple(d["actor_hidden"])
+        d["critic_hidden"] = tuple(d["critic_hidden"])
+        return cls(**d)
+
+
+def flag(name: str) -> str:
+    """The command-line flag of a TrainConfig field: `--` and its name with dashes."""
+    return "--" + name.replace("_", "-")
+
+
+def parse_int_list(text: str) -> tuple[int, ...]:
+    """Comma-separated positive integers (layer sizes) like 128,128."""
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"expected comma-separated integers like 128,128, got {text!r}") from None
+    if not values or min(values) <= 0:
+        raise ValueError(f"layer sizes must be positive, got {text!r}")
+    return values
+
+
+def parse_auto_or_float(text: str) -> str | float:
+    """ "auto" or a number."""
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"expected auto or a number, got {text!r}") from None
+
+
+def parse_json_object(text: str) -> dict:
+    """A JSON object, e.g. {"actuators": "servo"}."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"expected a JSON object, got {text!r} ({e.msg})") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"expected a JSON object, got {text!r}")
+    return value
+
+
+def parse_bool(text: str) -> bool:
+    """1, true or yes (any case) for True; anything else False."""
+    return text.lower() in ("1", "true", "yes")
+
+
+_PARSERS: dict[object, Callable[[str], object]] = {
+    int: int,
+    float: float,
+    str: str,
+    bool: parse_bool,
+    dict: parse_json_object,
+    tuple[int, ...]: parse_int_list,
+    float | None: float,
+    str | float: parse_auto_or_float,
+}
+
+
+def settings() -> list[dataclasses.Field]:
+    """TrainConfig's fields, in declaration order."""
+    return list(dataclasses.fields(TrainConfig))
+
+
+def setting_type(name: str) -> type | object:
+    """The type of a TrainConfig field (resolved from its annotation)."""
+    return typing.get_type_hints(TrainConfig)[name]
+
+
+def value_parser(name: str) -> Callable[[str], object]:
+    """The function that reads a TrainConfig field's value from text (raising ValueError on bad text)."""
+    return _PARSERS[setting_type(name)]
+
+
+def choices(name: str) -> tuple[str, ...] | None:
+    """The allowed values of a string field, or None where any value passes the parser (then validate
+    or the task decides)."""
+    if name == "preset":
+        return tuple(PRESETS)
+    return CHOICES.get(name, TASK_CHOICES.get(name))
+
+
+PRESETS = {
+    # The thesis's table 4.1 and section 4.1.1.
+    "paper": dict(
+        action_mode="gains",
+        actor_hidden=(128, 128),
+        critic_hidden=(256, 256),
+        batch_size=2048,
+        lr=3e-3,
+        gamma=0.99,
+        tau=5e-3,
+        alpha_schedule="thesis",
+        alpha_init=3.0,
+        log_std_min=-20.0,
+        log_std_max=1.0,
+        frames=1_000_000,
+        utd_ratio=1.0,
+        frames_per_batch=1000,
+    ),
+    # Tuned for a 2-core CPU (README "Training"): the dm_control-style tolerance reward (1 inside 2 cm and
+    # 2 deg, long tails outside), a quiet first policy (mean at trim, log-std -1.5), a small initial
+    # temperature, lr 1e-3, half an update per frame.
+    "fast": dict(
+        reward="tolerance",
+        reward_scale=1.0,
+        lr=1e-3,
+        alpha_init=0.05,
+        init_random_frames=1000,
+        init_log_std=-1.5,
+        utd_ratio=0.5,
+        frames=60_000,
+        eval_every=5_000,
+    ),
+}
+PRESETS["quick"] = dict(PRESETS["fast"], envs=4, frames_per_batch=256, eval_every=4_096, stop_on_success=True)
+"""Toward a hover in a minute (README "Training"): `fast` collecting from 4 batched helicopters, a cheap batched
+evaluation every 4,096 frames, stopping at the first 27/27."""
+ROBUST_TASK_OPTIONS = {"actuators": "servo", "sensors": "typical", "airframe": 0.2, "wind": "gusty"}
+"""The robustness benchmark's models (`heli robust`), randomised in training by the `robust` preset."""
+PRESETS["robust"] = dict(
+    PRESETS["fast"],
+    envs=16,
+    frames_per_batch=256,
+    task_options=ROBUST_TASK_OPTIONS,
+    frames=150_000,
+    eval_every=8_192,
+)
+
+
+def preset_config(preset: str, **overrides) -> TrainConfig:
+    """The config of a preset with overrides applied (None values ignored)."""
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    values = {**PRESETS[preset], **{k: v for k, v in overrides.items() if v is not None}}
+    return TrainConfig(preset=preset, **values)
+
+
+def check_task(cfg: TrainConfig) -> None:
+    """Build cfg's task once, so the task constructor rejects a bad action_mode, reward or task option
+    (ValueError) before anything is written or trained."""
+    import heli_mj
+
+    try:
+        heli_mj.load(
+            cfg.task, task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward, **cfg.task_options}
+        )
+    except TypeError as e:  # a task option the task constructor does not take
+        raise ValueError(f"{flag('task_options')}: {e}") from None

@@ -1,0 +1,21 @@
+"""The agents' typed errors, in a module that imports nothing heavy (no torch, no optuna).
+
+Each is raised where the decision is made and caught by its type: the command line (agents/cli.py) reports
+them in one line without loading torch just to name one.
+"""
+
+from __future__ import annotations
+
+
+class ControllerError(ValueError):
+    """A controller spec that names no controller, or a controller that does not fit the environment (the
+    LQR in the gains action mode)."""
+
+
+class CheckpointError(ValueError):
+    """A policy or training checkpoint that is missing, unreadable, or of the wrong kind."""
+
+
+class StorageError(Exception):
+    """An Optuna storage that cannot be opened or reached, or that fails mid-study: reported in one line
+    (the URL's password hidden)."""

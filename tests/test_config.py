@@ -1,0 +1,73 @@
+"""`TrainConfig` is the one declaration of every training setting: `heli train`'s flags are generated from its
+fields, `heli tune --fixed` reads values as the flags do, and older run folders' configs still load."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+import pytest
+
+from agents.cli import build_parser
+from agents.config import DEAD_FIELDS, GROUPS, TrainConfig, flag, preset_config, settings
+from agents.tune import parse_fixed
+
+
+def _train_parser() -> argparse.ArgumentParser:
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return sub.choices["train"]
+
+
+def test_train_flags_are_the_config_fields():
+    """The config groups' flags of `heli train` and TrainConfig's fields are the same set, named alike."""
+    train = _train_parser()
+    in_groups = {
+        a.dest: a.option_strings
+        for g in train._action_groups
+        if g.title.split(":")[0] in GROUPS
+        for a in g._group_actions
+    }
+    assert set(in_groups) == {f.name for f in settings()}
+    assert all(in_groups[name] == [flag(name)] for name in in_groups)
+    others = {a.dest for a in train._actions} - set(in_groups)
+    assert others == {"help", "no_progress", "out", "resume"}
+
+
+def test_every_field_is_documented_and_grouped():
+    for f in settings():
+        assert f.metadata["help"] and f.metadata["group"] in GROUPS, f.name
+
+
+def test_flags_reach_the_config():
+    args = _train_parser().parse_args(
+        [
+            "--target-entropy",
+            "-3.5",
+            "--actor-hidden",
+            "8,8",
+            "--task-options",
+            '{"sensors": "typical"}',
+            "--stop-on-success",
+        ]
+    )
+    assert (args.target_entropy, args.actor_hidden, args.task_options, args.stop_on_success) == (
+        -3.5, (8, 8), {"sensors": "typical"}, True)  # fmt: skip
+    assert _train_parser().parse_args(["--target-entropy", "auto"]).target_entropy == "auto"
+    assert _train_parser().parse_args([]).lr is None  # unset: the preset's value
+    assert parse_fixed(["target_entropy=auto", "task_options={}"]) == {
+        "target_entropy": "auto",
+        "task_options": {},
+    }
+
+
+def test_old_configs_with_dead_fields_load():
+    """config.json of runs written before `extra` was removed still loads; an unknown field does not."""
+    doc = preset_config("fast").to_json()
+    assert TrainConfig.from_json({**doc, **{key: {} for key in DEAD_FIELDS}}) == TrainConfig.from_json(doc)
+    with pytest.raises(TypeError):
+        TrainConfig.from_json({**doc, "warp": 9})
+
+
+def test_bad_target_entropy_names_the_flag():
+    with pytest.raises(ValueError, match="--target-entropy"):
+        dataclasses.replace(preset_config("fast"), target_entropy=float("nan"))
