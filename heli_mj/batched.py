@@ -11,6 +11,7 @@ The tasks on top of it are `heli_mj.batched_env.BatchedEnvironment` (numpy) and
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import mujoco
@@ -21,7 +22,7 @@ from aero.state import FLAPPING, STATE_SIZE
 from heli_mj.actuators import ServoActuators, servo_step
 from heli_mj.airframe import stack_airframes
 from heli_mj.frames import mujoco_from_state, state_from_mujoco
-from heli_mj.physics import BODY, MODELS_DIR, world_wrench
+from heli_mj.physics import BODY, MODELS_DIR, SCENE_XML, named_id, setpoint_world, world_wrench
 
 HELI_XML = MODELS_DIR / "heli.xml"
 # A helicopter whose aero wrench exceeds this (N, N m) or is not finite is cut off (wrench zeroed, flagged
@@ -85,10 +86,19 @@ def build_model(n: int, xml_path=HELI_XML, visual: bool = False) -> mujoco.MjMod
 
 
 def _single_model_constants(xml_path) -> tuple[np.ndarray, np.ndarray]:
-    """(set-point site position in the MuJoCo world [m], actuator ctrlrange (4, 2) [rad]) of the MJCF."""
-    model = mujoco.MjModel.from_xml_path(str(xml_path))
-    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "setpoint")
-    return model.site_pos[site].copy(), model.actuator_ctrlrange.copy()
+    """(set-point site position in the MuJoCo world [m] of models/scene.xml, the world the helicopter of
+    xml_path flies in; its actuator ctrlrange (4, 2) [rad])."""
+    return _scene_setpoint_world().copy(), mujoco.MjModel.from_xml_path(
+        str(xml_path)
+    ).actuator_ctrlrange.copy()
+
+
+@functools.lru_cache(maxsize=1)
+def _scene_setpoint_world() -> np.ndarray:
+    """The set-point of models/scene.xml in the MuJoCo world [m] (compiled once; callers get it read-only)."""
+    point = setpoint_world(mujoco.MjModel.from_xml_path(str(SCENE_XML)))
+    point.flags.writeable = False
+    return point
 
 
 def _as_indices(index: Index, n: int) -> np.ndarray:
@@ -141,8 +151,8 @@ class BatchedHelicopter:
         self.data = mujoco.MjData(self.model)
         self.setpoint_world, self.ctrlrange = _single_model_constants(xml_path)
         self.timestep = float(self.model.opt.timestep)
-        first = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"h0_{BODY}")
-        last = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"h{self.n - 1}_{BODY}")
+        first = named_id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"h0_{BODY}")
+        last = named_id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"h{self.n - 1}_{BODY}")
         if last - first != self.n - 1 or self.model.nq != 7 * self.n or self.model.nv != 6 * self.n:
             raise RuntimeError("expected n consecutive free bodies")
         d = self.data

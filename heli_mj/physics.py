@@ -25,8 +25,29 @@ from heli_mj.frames import (
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 SCENE_XML = MODELS_DIR / "scene.xml"
 BODY = "heli"
+"""The helicopter's free body in models/heli.xml."""
+SETPOINT_SITE = "setpoint"
+"""The hover set-point site of models/scene.xml: NED positions are offsets from it (heli_mj/frames.py)."""
 _FLAP = slice(0, 4)  # userdata: a, b, c, d [rad]
 _WIND = slice(4, 7)  # userdata: NED wind [m/s]
+
+
+def named_id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+    """The id of a named model element, failing loudly: mj_name2id returns -1 for a missing name, which used
+    as an index silently picks the last element.
+
+    Raises:
+        KeyError: the model has no element of that kind and name.
+    """
+    index = mujoco.mj_name2id(model, kind, name)
+    if index < 0:
+        raise KeyError(f"the model has no {kind.name.removeprefix('mjOBJ_').lower()} named {name!r}")
+    return index
+
+
+def setpoint_world(model: mujoco.MjModel) -> np.ndarray:
+    """The set-point site's position in the MuJoCo world [m] (3,), a copy (the one lookup of the site)."""
+    return model.site_pos[named_id(model, mujoco.mjtObj.mjOBJ_SITE, SETPOINT_SITE)].copy()
 
 
 def world_wrench(xmat, qvel, flapping, wind_ned, controls, params: aero.HeliParams):
@@ -101,15 +122,14 @@ class Physics(engine.Physics):
                 "the helicopter host steps MuJoCo's Euler integrator itself; set integrator='Euler'"
             )
         raw = self.data.ptr
-        self._body_id = mujoco.mj_name2id(self.model.ptr, mujoco.mjtObj.mjOBJ_BODY, BODY)
+        self._body_id = named_id(self.model.ptr, mujoco.mjtObj.mjOBJ_BODY, BODY)
         self._qvel = raw.qvel
         self._xmat = raw.xmat[self._body_id]
         self._xfrc = raw.xfrc_applied[self._body_id]
         self._userdata = raw.userdata
         self._ctrl = raw.ctrl
         self._opt = self.model.ptr.opt
-        site = mujoco.mj_name2id(self.model.ptr, mujoco.mjtObj.mjOBJ_SITE, "setpoint")
-        self._setpoint_world = self.model.site_pos[site].copy()
+        self._setpoint_world = setpoint_world(self.model.ptr)
         self._command = raw.ctrl.copy()
         self._nominal_body = (
             float(self.model.body_mass[self._body_id]),

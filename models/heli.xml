@@ -5,8 +5,11 @@
   against aero.HeliParams. MuJoCo hosts only the rigid body: the rotor and
   fuselage aerodynamics come from the `aero` package through xfrc_applied, so density="0" and
   viscosity="0" keep MuJoCo from adding drag of its own.
-  Frames: MuJoCo world is z-up; the NED hover set-point is the site "setpoint". The body frame is x forward,
+  Frames: MuJoCo world is z-up; the NED hover set-point is the site "setpoint" of scene.xml (this file
+  describes the helicopter alone, as MuJoCo Menagerie's robot files do). The body frame is x forward,
   y left, z up (FRD rotated by pi about x).
+  Geom names: a part's name, then side or index words (_left, _right, _front, _rear, _1, _2), and a rotor's
+  parts start with the rotor's name (main_rotor_, tail_rotor_); viz/mjcf_geometry.py groups them by this rule.
   userdata holds the non-rigid-body state: [a b c d | wind_n wind_e wind_d] (flapping [rad], NED wind [m/s]).
   The four actuators carry the control inputs U [rad] in data.ctrl with zero gear: they apply no force
   themselves (aero does, from ctrl), so the keyframe and MuJoCo's own tools see the controls.
@@ -31,6 +34,10 @@
       </default>
       <site group="4" size="0.03" rgba="1 0.2 0.2 1"/>
     </default>
+    <!-- The control inputs: zero gear, they apply no force (models/README.md). -->
+    <default class="control">
+      <general gear="0 0 0 0 0 0"/>
+    </default>
   </default>
 
   <asset>
@@ -52,8 +59,6 @@
   </asset>
 
   <worldbody>
-    <site name="setpoint" pos="0 0 5" size="0.05" material="target" group="1"/>
-    <camera name="fixed" pos="0 -8 5.5" xyaxes="1 0 0 0 0.06 1"/>
     <body name="heli" pos="0 0 5" childclass="heli">
       <freejoint name="root"/>
       <inertial pos="0 0 0" mass="11.5" diaginertia="0.3 1.6 1.9"/>
@@ -67,16 +72,20 @@
       <geom name="fin" class="visual" type="box" size="0.1 0.005 0.12" pos="-1.12 0 0.1" euler="0 -0.3 0"
         material="self"/>
       <geom name="mast" class="visual" type="cylinder" size="0.015" fromto="0 0 0.15 0 0 0.34" material="metal"/>
+      <!-- The rotors are drawn where they would be seen, not at the aerodynamic hubs (the sites below):
+           the main rotor at the mast top, 2 cm above main_rotor_hub (z = 0.32 m, thesis z_cg), and the tail
+           rotor 4 cm to the side of the boom from tail_rotor_hub (x = -1.22 m, thesis x_tr). Only the
+           sites enter the physics (none, in fact: aero holds the hub positions); the geoms are visual. -->
       <geom name="main_rotor_disc" class="rotor_disc" size="0.95 0.004" pos="0 0 0.34"/>
-      <geom name="main_blade_1" class="visual" type="box" size="0.47 0.041 0.003" pos="0.48 0 0.34"
+      <geom name="main_rotor_blade_1" class="visual" type="box" size="0.47 0.041 0.003" pos="0.48 0 0.34"
         material="effector"/>
-      <geom name="main_blade_2" class="visual" type="box" size="0.47 0.041 0.003" pos="-0.48 0 0.34"
+      <geom name="main_rotor_blade_2" class="visual" type="box" size="0.47 0.041 0.003" pos="-0.48 0 0.34"
         material="effector"/>
-      <geom name="flybar" class="visual" type="capsule" size="0.006" fromto="0 -0.35 0.29 0 0.35 0.29"
+      <geom name="main_rotor_flybar" class="visual" type="capsule" size="0.006" fromto="0 -0.35 0.29 0 0.35 0.29"
         material="metal"/>
-      <geom name="flybar_paddle_left" class="visual" type="box" size="0.04 0.04 0.003" pos="0 0.37 0.29"
+      <geom name="main_rotor_paddle_left" class="visual" type="box" size="0.04 0.04 0.003" pos="0 0.37 0.29"
         material="dark"/>
-      <geom name="flybar_paddle_right" class="visual" type="box" size="0.04 0.04 0.003" pos="0 -0.37 0.29"
+      <geom name="main_rotor_paddle_right" class="visual" type="box" size="0.04 0.04 0.003" pos="0 -0.37 0.29"
         material="dark"/>
       <geom name="tail_rotor_disc" class="rotor_disc" size="0.15 0.004" pos="-1.22 -0.04 0"
         euler="1.5708 0 0"/>
@@ -84,11 +93,11 @@
         material="metal"/>
       <geom name="skid_right" class="collision" type="capsule" size="0.012"
         fromto="0.35 -0.25 -0.36 -0.35 -0.25 -0.36" material="metal"/>
-      <geom name="strut_front" class="visual" type="capsule" size="0.01" fromto="0.15 0.25 -0.36 0.1 0 -0.15"
+      <geom name="strut_front_left" class="visual" type="capsule" size="0.01" fromto="0.15 0.25 -0.36 0.1 0 -0.15"
         material="metal"/>
       <geom name="strut_front_right" class="visual" type="capsule" size="0.01"
         fromto="0.15 -0.25 -0.36 0.1 0 -0.15" material="metal"/>
-      <geom name="strut_rear" class="visual" type="capsule" size="0.01" fromto="-0.2 0.25 -0.36 -0.15 0 -0.15"
+      <geom name="strut_rear_left" class="visual" type="capsule" size="0.01" fromto="-0.2 0.25 -0.36 -0.15 0 -0.15"
         material="metal"/>
       <geom name="strut_rear_right" class="visual" type="capsule" size="0.01"
         fromto="-0.2 -0.25 -0.36 -0.15 0 -0.15" material="metal"/>
@@ -100,10 +109,10 @@
 
   <!-- Control inputs [rad]: ranges are the physical limits of the swashplate and tail pitch. -->
   <actuator>
-    <general name="collective" joint="root" gear="0 0 0 0 0 0" ctrlrange="-0.1 0.35"/>
-    <general name="lateral_cyclic" joint="root" gear="0 0 0 0 0 0" ctrlrange="-0.35 0.35"/>
-    <general name="longitudinal_cyclic" joint="root" gear="0 0 0 0 0 0" ctrlrange="-0.35 0.35"/>
-    <general name="pedal" joint="root" gear="0 0 0 0 0 0" ctrlrange="-0.6 0.4"/>
+    <general name="collective" class="control" joint="root" ctrlrange="-0.1 0.35"/>
+    <general name="lateral_cyclic" class="control" joint="root" ctrlrange="-0.35 0.35"/>
+    <general name="longitudinal_cyclic" class="control" joint="root" ctrlrange="-0.35 0.35"/>
+    <general name="pedal" class="control" joint="root" ctrlrange="-0.6 0.4"/>
   </actuator>
 
   <!-- Hover trim of docs/MODEL.md (exact inflow): roll phi = -0.048584 rad (NED), i.e. a MuJoCo rotation of

@@ -1,4 +1,11 @@
 <mujoco model="heli scene">
+  <!-- The world the helicopter flies in (MuJoCo Menagerie's split: heli.xml describes the model alone).
+       The set-point and the fixed camera come before the include, so that they keep ids 0 (site, camera). -->
+  <worldbody>
+    <site name="setpoint" pos="0 0 5" size="0.05" material="target" group="1"/>
+    <camera name="fixed" pos="0 -8 5.5" xyaxes="1 0 0 0 0.06 1"/>
+  </worldbody>
+
   <include file="heli.xml"/>
 
   <statistic center="0 0 4" extent="4"/>

@@ -9,6 +9,7 @@ import pytest
 import aero
 from aero.state import EULER, POSITION_NED, STATE_INDEX
 from heli_mj import Physics
+from heli_mj.physics import SCENE_XML, named_id, setpoint_world
 
 PERTURBED_CASES = {
     "forward_speed": ([("u", 0.5), ("x", 0.3)], [0.0, 0.0, 0.0, 0.0]),
@@ -90,8 +91,8 @@ def test_xml_mass_and_inertia_equal_aero_params():
     assert physics.model.opt.density == 0 and physics.model.opt.viscosity == 0
     tail = physics.model.name2id("tail_rotor_hub", "site")
     hub = physics.model.name2id("main_rotor_hub", "site")
-    np.testing.assert_allclose(physics.model.site_pos[tail], [p.tail_arm_m, 0, 0])
-    np.testing.assert_allclose(physics.model.site_pos[hub], [0, 0, -p.hub_height_m])
+    np.testing.assert_allclose(physics.model.site_pos[tail], [p.tail_hub_x_m, 0, 0])
+    np.testing.assert_allclose(physics.model.site_pos[hub], [0, 0, -p.hub_z_m])
 
 
 def test_every_element_is_named():
@@ -138,3 +139,14 @@ def test_set_state_rejects_bad_state():
         physics.set_state(np.zeros(12))
     with pytest.raises(ValueError, match="16 finite"):
         physics.set_state(np.full(16, np.nan))
+
+
+def test_named_lookups_fail_loudly():
+    """A missing name is a KeyError naming it, not mj_name2id's -1 (which indexes the last element)."""
+    model = Physics.from_scene().model.ptr
+    np.testing.assert_array_equal(setpoint_world(model), [0.0, 0.0, 5.0])
+    with pytest.raises(KeyError, match="no site named 'nope'"):
+        named_id(model, mujoco.mjtObj.mjOBJ_SITE, "nope")
+    heli_alone = mujoco.MjModel.from_xml_path(str(SCENE_XML.with_name("heli.xml")))
+    with pytest.raises(KeyError, match="setpoint"):  # the world's, in scene.xml (Menagerie's split)
+        setpoint_world(heli_alone)

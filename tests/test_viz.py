@@ -20,6 +20,7 @@ from heli_mj import Physics
 from heli_mj.flight import AERO_FIELDS, FlightRecord, fly
 from heli_mj.frames import FLIP
 from viz import render, rerun_log
+from viz.mjcf_geometry import entity_of, heli_geometry
 
 RERUN_CLI = Path(sys.executable).with_name("rerun")
 
@@ -69,9 +70,9 @@ def test_recording_verifies_and_has_every_entity(flights, tmp_path):
     for i, flight in enumerate(flights):
         p = f"/{rerun_log.flight_prefix(i)}"
         expected = {f"{p}/heli", f"{p}/path", f"{p}/setpoint", f"{p}/wind", f"{p}/reward/total"}
-        expected |= {f"{p}/heli/{part}" for part in ("fuselage", "tail_boom", "fin", "skids")}
-        expected |= {f"{p}/heli/main_rotor", f"{p}/heli/main_rotor/disc", f"{p}/heli/main_rotor/blades"}
-        expected |= {f"{p}/heli/tail_rotor", f"{p}/heli/tail_rotor/disc", f"{p}/heli/tail_rotor/blades"}
+        expected |= {f"{p}/heli/{part}" for part in ("fuselage", "tail_boom", "fin", "skid", "strut")}
+        expected |= {f"{p}/heli/main_rotor", f"{p}/heli/main_rotor/disc", f"{p}/heli/main_rotor/blade"}
+        expected |= {f"{p}/heli/tail_rotor", f"{p}/heli/tail_rotor/disc", f"{p}/heli/tail_rotor/blade"}
         expected |= {f"{p}/states/{s}" for s in STATE_NAMES}
         expected |= {f"{p}/controls/{c}" for c in INPUT_NAMES}
         expected |= {f"{p}/reward/terms/{t}" for t in flight.reward_terms}
@@ -80,12 +81,22 @@ def test_recording_verifies_and_has_every_entity(flights, tmp_path):
         assert not expected - paths, f"missing entities: {sorted(expected - paths)}"
 
 
+def test_geoms_group_by_name():
+    """The grouping rule of viz.mjcf_geometry: side and index words dropped, rotor parts under their rotor."""
+    assert [entity_of(g) for g in ("skid_left", "strut_front_right", "fin", "main_rotor_blade_2",
+                                   "main_rotor_paddle_left", "tail_rotor_disc")] == [
+        "skid", "strut", "fin", "main_rotor/blade", "main_rotor/paddle", "tail_rotor/disc"]  # fmt: skip
+    assert set(heli_geometry().parts) == {"fuselage", "canopy", "tail_boom", "fin", "mast", "skid", "strut",
+        "main_rotor/disc", "main_rotor/blade", "main_rotor/flybar", "main_rotor/paddle", "tail_rotor/disc",
+        "tail_rotor/blade"}  # fmt: skip
+
+
 def test_recording_pose_matches_mujoco(flights):
     """Rerun's body transform applied to the logged geometry puts the geoms where MuJoCo draws them."""
     flight, k = flights[0], 7
     physics = Physics.from_scene()
     physics.set_state(flight.state[k])
-    geo = rerun_log.heli_geometry()
+    geo = heli_geometry()
     t = rerun_log.world_positions(flight)[k]
     x, y, z, w = rerun_log.body_quaternions_xyzw(flight)[k]
     rot = np.empty(9)
@@ -95,7 +106,7 @@ def test_recording_pose_matches_mujoco(flights):
     fuselage = geo.parts["fuselage"][0]
     centre = np.asarray(fuselage.centers.as_arrow_array().to_pylist()[0])
     np.testing.assert_allclose(t + rot @ centre, physics.named.data.geom_xpos["fuselage"], atol=1e-6)
-    skids = geo.parts["skids"][0]  # Rerun capsules start at their translation and run along +z
+    skids = geo.parts["skid"][0]  # Rerun capsules start at their translation and run along +z
     start = np.asarray(skids.translations.as_arrow_array().to_pylist()[0])
     length = skids.lengths.as_arrow_array().to_pylist()[0]
     qx, qy, qz, qw = skids.quaternions.as_arrow_array().to_pylist()[0]

@@ -36,7 +36,7 @@ from aero.state import EULER
 from agents.io import disk_full_note
 from heli_mj.flight import FlightRecord
 from heli_mj.frames import FLIP
-from heli_mj.physics import Physics
+from heli_mj.physics import SETPOINT_SITE, Physics, named_id, setpoint_world
 
 CAMERAS = ("chase", "fixed")
 """The cameras of models/: "chase" follows the centre of mass, "fixed" looks at the set-point from the side."""
@@ -45,7 +45,6 @@ EGL_FIX = (
     "off-screen rendering needs EGL: install Mesa's libegl1 and libgl1-mesa-dri "
     "(Debian/Ubuntu: apt install libegl1 libgl1-mesa-dri) and set MUJOCO_GL=egl before importing mujoco"
 )
-_SETPOINT_SITE = "setpoint"
 _SKID_GROUP = 3  # heli.xml draws the skids as collision geoms (group 3); show them
 
 
@@ -136,8 +135,8 @@ class FlightScene:
         self.renderer = make_renderer(model, width, height)
         self.option = mujoco.MjvOption()
         self.option.geomgroup[_SKID_GROUP] = 1
-        self._site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, _SETPOINT_SITE)
-        self._site_pos0 = model.site_pos[self._site].copy()
+        self._site = named_id(model, mujoco.mjtObj.mjOBJ_SITE, SETPOINT_SITE)
+        self._site_pos0 = setpoint_world(model)
 
     def render(self, flight: FlightRecord, k: int) -> np.ndarray:
         """Render sample k of flight: (height, width, 3) uint8 RGB."""

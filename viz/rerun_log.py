@@ -7,9 +7,9 @@ models/scene.xml), so a recording lines up with the rendered video. Each flight 
 Entities of one flight (prefix `p`), all on the timeline "sim_time" (a duration, seconds):
 
 - `p/heli`: Transform3D per sample (position and body attitude); static child geometry read from the
-  MJCF (`p/heli/fuselage`, `canopy`, `tail_boom`, `fin`, `mast`, `skids`).
+  MJCF by viz.mjcf_geometry (`p/heli/fuselage`, `canopy`, `tail_boom`, `fin`, `mast`, `skid`, `strut`).
 - `p/heli/main_rotor`, `p/heli/tail_rotor`: Transform3D per sample spinning the rotor about its shaft, with
-  static children `disc` and `blades` (and `flybar`). The spin is slowed for the eye: rotor speed times
+  static children `disc` and `blade` (and `flybar`, `paddle`). The spin is slowed for the eye: rotor speed times
   VISUAL_SPIN_FACTOR (main rotor 1.5 rev/s, tail rotor 3 rev/s), counter-clockwise seen from above for the
   main rotor, as the +z_B (FRD) reaction torque of `aero` implies.
 - `p/path`: LineStrips3D of the path so far; `p/setpoint`: Points3D (moves for `track`);
@@ -29,11 +29,8 @@ import subprocess
 import sys
 import tempfile
 from collections.abc import Sequence
-from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
@@ -43,7 +40,7 @@ from aero import INPUT_NAMES, STATE_NAMES, HeliParams
 from aero.state import EULER, POSITION_NED
 from heli_mj.flight import AERO_FIELDS, FlightRecord
 from heli_mj.frames import FLIP, mujoco_quat_from_euler
-from heli_mj.physics import SCENE_XML
+from viz.mjcf_geometry import heli_geometry
 
 TIMELINE = "sim_time"
 """The Rerun timeline every temporal value is logged on (a duration in seconds)."""
@@ -68,10 +65,6 @@ STATE_GROUPS = {
     "rates": ("p", "q", "r"),
     "flapping": ("a", "b", "c", "d"),
 }
-
-_BODY = "heli"
-_ROTORS = {"main_rotor": ("main_rotor_hub", 2), "tail_rotor": ("tail_rotor_hub", 1)}  # hub site, spin axis
-
 
 PATH_STRIDE = 5
 """Samples between the points of the logged path (0.15 s at the 0.03 s control step)."""
@@ -325,121 +318,3 @@ def _log_series(rec: rr.RecordingStream, flight: FlightRecord, prefix: str, tag:
         path = f"{prefix}/{entity}"
         rec.log(path, rr.SeriesLines(names=f"{name} {tag}".strip()), static=True)
         rec.send_columns(path, indexes=_times(times), columns=rr.Scalars.columns(scalars=values))
-
-
-# -- geometry from the MJCF ---------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class HeliGeometry:
-    """The helicopter's geoms as Rerun archetypes, in the body frame (x forward, y left, z up) [m].
-
-    Attributes:
-        parts: entity (relative to .../heli) -> archetypes, rotor parts relative to their hub.
-        rotors: rotor entity -> (hub position in the body (3,) [m], spin axis index in the body).
-        setpoint_world: the set-point site in the world (3,) [m].
-    """
-
-    parts: dict[str, list]
-    rotors: dict[str, tuple[np.ndarray, int]]
-    setpoint_world: np.ndarray
-
-
-def _entity_of(geom: str) -> str:
-    """Which entity (relative to .../heli) draws a geom of heli.xml."""
-    if geom.startswith(("skid", "strut")):
-        return "skids"
-    if geom == "main_rotor_disc" or geom == "tail_rotor_disc":
-        return geom.replace("_disc", "/disc")
-    if geom.startswith(("main_blade", "flybar_paddle")):
-        return "main_rotor/blades"
-    if geom == "flybar":
-        return "main_rotor/flybar"
-    return geom
-
-
-@lru_cache(maxsize=1)
-def heli_geometry() -> HeliGeometry:
-    """Read the helicopter's geoms, rotor hubs and the set-point from models/scene.xml (cached)."""
-    model = mujoco.MjModel.from_xml_path(str(SCENE_XML))
-    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, _BODY)
-    rotors = {}
-    for rotor, (site, axis) in _ROTORS.items():
-        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
-        rotors[rotor] = (model.site_pos[sid].copy(), axis)
-    groups: dict[str, list[dict]] = {}
-    for g in np.flatnonzero(model.geom_bodyid == body):
-        entity = _entity_of(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(g)))
-        rotor = entity.split("/")[0]
-        offset = rotors[rotor][0] if rotor in rotors else np.zeros(3)
-        groups.setdefault(entity, []).append(_geom_fields(model, int(g), offset))
-    tail_disc = next(f for f in groups["tail_rotor/disc"])
-    groups["tail_rotor/blades"] = [_tail_blade(tail_disc)]
-    parts = {entity: _archetypes(fields) for entity, fields in groups.items()}
-    sp = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "setpoint")
-    return HeliGeometry(parts=parts, rotors=rotors, setpoint_world=model.site_pos[sp].copy())
-
-
-def _geom_fields(model: mujoco.MjModel, g: int, offset: np.ndarray) -> dict:
-    """One geom: type, size, position (minus offset), Rerun quaternion (x, y, z, w) and colour (RGBA 0-255)."""
-    mat = model.geom_matid[g]
-    rgba = model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g]
-    return {
-        "type": int(model.geom_type[g]),
-        "size": model.geom_size[g].copy(),
-        "pos": model.geom_pos[g] - offset,
-        "quat": model.geom_quat[g][[1, 2, 3, 0]].copy(),
-        "rgba": np.round(255 * np.asarray(rgba)).astype(np.uint8),
-    }
-
-
-def _tail_blade(disc: dict) -> dict:
-    """A tail rotor blade pair (Rerun only: heli.xml draws the tail rotor as a blurred disc)."""
-    radius = disc["size"][0]
-    return {
-        "type": int(mujoco.mjtGeom.mjGEOM_BOX),
-        "size": np.array([0.95 * radius, 0.003, 0.02]),
-        "pos": disc["pos"],
-        "quat": np.array([0.0, 0.0, 0.0, 1.0]),
-        "rgba": np.array([38, 38, 43, 255], dtype=np.uint8),
-    }
-
-
-def _archetypes(fields: list[dict]) -> list:
-    """Rerun archetypes (one per geom type) drawing a group of geoms, solid."""
-    by_type: dict[int, list[dict]] = {}
-    for f in fields:
-        by_type.setdefault(f["type"], []).append(f)
-    out = []
-    for gtype, fs in by_type.items():
-        arrays = {key: np.array([f[key] for f in fs]) for key in ("size", "pos", "quat", "rgba")}
-        archetype = _archetype(gtype, **arrays)
-        if archetype is not None:
-            out.append(archetype)
-    return out
-
-
-def _archetype(gtype: int, size: np.ndarray, pos: np.ndarray, quat: np.ndarray, rgba: np.ndarray):
-    """One Rerun archetype for k geoms of one MuJoCo type (None for types it does not draw: planes, meshes)."""
-    common = {"quaternions": quat, "colors": rgba, "fill_mode": rr.components.FillMode.Solid}
-    if gtype == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
-        return rr.Ellipsoids3D(half_sizes=size, centers=pos, **common)
-    if gtype == mujoco.mjtGeom.mjGEOM_SPHERE:
-        return rr.Ellipsoids3D(half_sizes=np.repeat(size[:, :1], 3, axis=1), centers=pos, **common)
-    if gtype == mujoco.mjtGeom.mjGEOM_BOX:
-        return rr.Boxes3D(half_sizes=size, centers=pos, **common)
-    if gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
-        return rr.Cylinders3D(lengths=2 * size[:, 1], radii=size[:, 0], centers=pos, **common)
-    if gtype == mujoco.mjtGeom.mjGEOM_CAPSULE:
-        # MuJoCo: centred on pos along the local z; Rerun: from the translation along +z.
-        axes = np.array([_rotate_xyzw(q, (0.0, 0.0, 1.0)) for q in quat])
-        start = pos - axes * size[:, 1:2]
-        return rr.Capsules3D(lengths=2 * size[:, 1], radii=size[:, 0], translations=start, **common)
-    return None
-
-
-def _rotate_xyzw(q: np.ndarray, v: tuple[float, float, float]) -> np.ndarray:
-    """Rotate v by the unit quaternion q = (x, y, z, w)."""
-    mat = np.empty(9)
-    mujoco.mju_quat2Mat(mat, np.array([q[3], q[0], q[1], q[2]]))
-    return mat.reshape(3, 3) @ np.asarray(v)
