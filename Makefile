@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup postgres demo test lint bench clean
+.PHONY: setup postgres demo test lint bench clean clean-runs
 
 $(BIN)/heli: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -35,5 +35,9 @@ lint: setup
 bench: setup
 	$(BIN)/heli bench sim --json runs/bench_sim.json
 
+# clean keeps runs/ (hours of training, the tuning studies); clean-runs removes it.
 clean:
-	rm -rf $(VENV) runs .pytest_cache
+	rm -rf $(VENV) .pytest_cache
+
+clean-runs:
+	rm -rf runs

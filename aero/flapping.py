@@ -32,6 +32,6 @@ def flapping_derivative(
         -q + (-a + k_u * mu_x + k_w * mu_z + params.a_lon * (d_lon + params.k_c * c) + params.a_b * b) / tau_f
     )
     b_dot = -p + (-b - k_u * mu_y + params.b_lat * (d_lat + params.k_d * d) + params.b_a * a) / tau_f
-    c_dot = -q + (-c + params.c_lon * d_lon) / tau_s
-    d_dot = -p + (-d + params.d_lat * d_lat) / tau_s
+    c_dot = -q + (-c + params.bar_lon_gain * d_lon) / tau_s
+    d_dot = -p + (-d + params.bar_lat_gain * d_lat) / tau_s
     return a_dot, b_dot, c_dot, d_dot

@@ -38,14 +38,16 @@ class HeliParams:
     lift_coeff_zero: float = 0.008  # C_L0, thesis
     drag_coeff_zero: float = 0.01  # C_D0, thesis
     hub_stiffness_nmprad: float = 255.0  # K_beta, thesis
-    hub_height_m: float = -0.32  # z_cg: main hub z from CG in FRD (negative = above), thesis
+    hub_z_m: float = -0.32  # z_cg: main hub z coordinate from the CG in FRD (negative = above), thesis
     # Tail rotor.
     tail_radius_m: float = 0.15  # R_tr, thesis
     tail_chord_m: float = 0.025  # c_tr, thesis
     tail_blade_count: int = 2  # N_tr, code
     tail_lift_slope_per_rad: float = 4.95  # C_La_tr, thesis
     tail_gear_ratio: float = 6.0  # n_tr = Omega_tr / Omega, thesis
-    tail_arm_m: float = -1.22  # x_tr: tail hub x from CG in FRD, thesis (there called x_fus)
+    tail_hub_x_m: float = (
+        -1.22
+    )  # x_tr: tail hub x coordinate from the CG in FRD (negative = aft), thesis (there x_fus)
     downwash_factor: float = 1.0  # K_lambda, thesis
     # Fuselage.
     fuselage_area_x_m2: float = 0.1  # S_x, thesis
@@ -69,8 +71,8 @@ class HeliParams:
     k_mu: float = 1.0  # K_mu, code (no value in thesis)
     k_c: float = 0.3  # K_c, thesis K_s = 0.3 (code 0.3058)
     k_d: float = 0.3  # K_d, thesis K_s = 0.3 (code 0.3058)
-    c_lon: float = 1.0  # C_lon, thesis (printed as K_lon)
-    d_lat: float = 0.98  # D_lat, thesis (printed as K_lat)
+    bar_lon_gain: float = 1.0  # C_lon: stabilizer bar gain on d_lon, thesis (printed as K_lon)
+    bar_lat_gain: float = 0.98  # D_lat: stabilizer bar gain on d_lat, thesis (printed as K_lat)
     # Blade pitch offsets (rigging errors) added to the commanded U before the rotor sees it; 0 nominal.
     collective_offset_rad: float = 0.0  # heli_mj.airframe draws these; not in the thesis
     lateral_offset_rad: float = 0.0
@@ -179,7 +181,7 @@ class HeliParams:
         """V_htr = -sqrt(Q_h / (|x_tr| 2 rho pi R_tr^2)) (3.56 as docs/MODEL.md resolves it) [m/s]."""
         return -_sqrt(
             self.hover_torque_nm
-            / (abs(self.tail_arm_m) * 2 * self.air_density_kgpm3 * math.pi * self.tail_radius_m**2)
+            / (abs(self.tail_hub_x_m) * 2 * self.air_density_kgpm3 * math.pi * self.tail_radius_m**2)
         )
 
     @cached_property

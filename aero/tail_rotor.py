@@ -16,7 +16,7 @@ def tail_rotor_thrust(u_r, v_r, w_r, q, r, main_induced_velocity, d_ped, params:
         d_ped: pedal (tail rotor pitch) [rad].
         params: model parameters.
     """
-    x_tr = params.tail_arm_m
+    x_tr = params.tail_hub_x_m
     v_t = v_r + x_tr * r
     w_t = w_r - params.downwash_factor * main_induced_velocity - x_tr * q
     v_itr = induced_velocity(

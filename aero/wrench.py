@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numpy as np
+
 from aero.flapping import flapping_derivative
 from aero.fuselage import empennage_force, fuselage_force
 from aero.inflow import induced_velocity
@@ -11,28 +13,31 @@ from aero.main_rotor import main_rotor_thrust_torque
 from aero.params import HeliParams
 from aero.tail_rotor import tail_rotor_thrust
 
+Value = float | np.ndarray
+"""One helicopter's value (a Python float) or a batch's (an array of the caller's batch shape)."""
+
 
 class AeroOutput(NamedTuple):
     """Aero forces (FRD, at the CG), moments about the CG, flapping rates and rotor quantities.
 
-    Every field is a float or an array of the caller's batch shape.
+    Every field is a float or an array of the caller's batch shape (Value).
     """
 
-    fx_n: object
-    fy_n: object
-    fz_n: object
-    mx_nm: object
-    my_nm: object
-    mz_nm: object
-    a_dot: object  # rad/s
-    b_dot: object
-    c_dot: object
-    d_dot: object
-    thrust_n: object  # main rotor T, along -z_B
-    torque_nm: object  # main rotor Q, about +z_B
-    tail_thrust_n: object  # T_tr, along +y_B
-    induced_velocity_mps: object  # V_i
-    tail_induced_velocity_mps: object  # V_itr
+    fx_n: Value  # force along x_B [N]
+    fy_n: Value  # force along y_B [N]
+    fz_n: Value  # force along z_B [N]
+    mx_nm: Value  # moment about x_B [N m]
+    my_nm: Value  # moment about y_B [N m]
+    mz_nm: Value  # moment about z_B [N m]
+    a_dot: Value  # flapping rates [rad/s]
+    b_dot: Value
+    c_dot: Value
+    d_dot: Value
+    thrust_n: Value  # main rotor T, along -z_B [N]
+    torque_nm: Value  # main rotor Q, about +z_B [N m]
+    tail_thrust_n: Value  # T_tr, along +y_B [N]
+    induced_velocity_mps: Value  # V_i [m/s]
+    tail_induced_velocity_mps: Value  # V_itr [m/s]
 
 
 def aero_wrench(
@@ -64,14 +69,15 @@ def aero_wrench(
     a_dot, b_dot, c_dot, d_dot = flapping_derivative(
         mu_x, mu_y, mu_z, lambda_0, p, q, a, b, c, d, d_col, d_lat, d_lon, params
     )
-    hub_arm = params.hub_stiffness_nmprad - thrust * params.hub_height_m
+    # Flapping moment per rad of tilt [N m/rad]: hub spring K_beta plus thrust T acting at the hub (FRD z_cg).
+    hub_moment_per_rad = params.hub_stiffness_nmprad - thrust * params.hub_z_m
     return AeroOutput(  # positional: this runs every physics step
         -a * thrust + x_fus,
         b * thrust + tail_thrust + y_fus + y_vt,
         -thrust + z_fus + z_ht,
-        hub_arm * b - params.fin_z_m * y_vt,
-        hub_arm * a - params.stab_x_m * z_ht,
-        torque + tail_thrust * params.tail_arm_m + params.fin_x_m * y_vt,
+        hub_moment_per_rad * b - params.fin_z_m * y_vt,
+        hub_moment_per_rad * a - params.stab_x_m * z_ht,
+        torque + tail_thrust * params.tail_hub_x_m + params.fin_x_m * y_vt,
         a_dot,
         b_dot,
         c_dot,

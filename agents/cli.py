@@ -110,11 +110,10 @@ def _out_dir(text: str) -> str:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from agents.bench import bench_sim, bench_train
     from agents.io import write_json
 
     if args.what == "sim":
-        from agents.bench import bench_batched, bench_eval
+        from agents.bench_sim import bench_batched, bench_eval, bench_sim
 
         doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time, progress=_progress(args))
         doc.update(
@@ -122,7 +121,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         )
         doc.update(bench_eval(repeats=min(args.repeats, 3), progress=_progress(args)))
     else:
-        from agents.bench_collect import bench_collection
+        from agents.bench_train import bench_collection, bench_train
 
         doc = bench_train(
             repeats=args.repeats, min_time_s=max(args.min_time, 1.0), compile_update=args.compile,

@@ -68,7 +68,7 @@ class LQRController:
     """
 
     action_span_rad: np.ndarray
-    control_step_s: float = 0.03
+    control_step_s: float = rules.CONTROL_TIMESTEP_S  # [s]
     state_weights: np.ndarray = field(default_factory=lambda: LQR_STATE_WEIGHTS.copy())
     input_weight: float = LQR_INPUT_WEIGHT
     name: str = "lqr"
@@ -115,9 +115,7 @@ def make_controller(spec: str, env) -> Controller:
         weights = LQR_STATE_WEIGHTS.copy()
         if definition.moving_setpoint:
             weights[POSITION_NED] = LQR_TRACK_POSITION_WEIGHT
-        return LQRController(
-            rules.ACTION_SPAN_RAD.copy(), control_step_s=rules.CONTROL_TIMESTEP_S, state_weights=weights
-        )
+        return LQRController(rules.ACTION_SPAN_RAD.copy(), state_weights=weights)
     if spec.startswith("sac:"):
         from agents.policy import load_policy
 

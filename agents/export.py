@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from agents.bench import _rate
+from agents.bench import rate
 from agents.errors import CheckpointError
 from agents.io import write_atomic
 from agents.onnx_policy import INPUT_NAME, ONNX_FORMAT, OUTPUT_NAME, load_onnx_policy
@@ -189,7 +189,7 @@ def bench_inference(policy_path: str | Path, onnx_path: str | Path, rounds: int 
         samples: dict[str, list[float]] = {k: [] for k in candidates}
         for _ in range(rounds):
             for key, fn in candidates.items():
-                samples[key].append(1e6 / _rate(_counted(fn), min_time_s))
+                samples[key].append(1e6 / rate(_counted(fn), min_time_s))
     finally:
         torch.set_num_threads(threads)
     doc = {k: statistics.median(v) for k, v in samples.items()}
@@ -200,7 +200,7 @@ def bench_inference(policy_path: str | Path, onnx_path: str | Path, rounds: int 
 
 
 def _counted(fn):
-    """fn as agents.bench._rate wants it: one call, returning 1."""
+    """fn as agents.bench.rate wants it: one call, returning 1."""
 
     def call() -> int:
         fn()

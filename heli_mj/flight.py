@@ -9,6 +9,7 @@ import numpy as np
 
 import aero
 from aero.state import POSITION_NED
+from heli_mj.rules import CONTROL_TIMESTEP_S
 
 
 @dataclass
@@ -48,7 +49,7 @@ class FlightRecord:
     reward_terms: dict[str, np.ndarray] = field(default_factory=dict)
     aero: dict[str, np.ndarray] = field(default_factory=dict)
     crashed: bool = False
-    control_step_s: float = 0.03
+    control_step_s: float = CONTROL_TIMESTEP_S  # [s]
     trim_controls: np.ndarray = field(default_factory=lambda: np.zeros(4))
 
     @property

@@ -51,7 +51,7 @@ def test_no_bars_with_no_progress_or_off_a_terminal(tmp_path, capsys, monkeypatc
 
 
 def test_bench_shows_its_rounds(capsys):
-    from agents.bench import bench_batched, bench_sim
+    from agents.bench_sim import bench_batched, bench_sim
 
     doc = bench_sim(repeats=2, min_time_s=0.01, pin_core=False, progress=True)
     assert len(doc["samples"]["host_physics_steps_per_s"]) == 2

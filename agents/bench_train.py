@@ -1,0 +1,110 @@
+"""`heli bench train`: SAC updates per second of TorchRL beside plain PyTorch, and collection speed."""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import torch
+from tqdm import tqdm
+
+from agents.bench import rate, spread_report
+from agents.config import preset_config
+from agents.sac import (
+    make_agent,
+    make_collector,
+    make_environment,
+    make_loss,
+    make_optimizer,
+    make_replay_buffer,
+    make_update,
+    set_threads,
+)
+from agents.sac_reference import plain_sac_update
+
+
+def bench_train(
+    repeats: int = 5,
+    min_time_s: float = 2.0,
+    compile_update: bool = False,
+    threads: int = 1,
+    progress: bool = False,
+) -> dict:
+    """SAC updates per second: TorchRL's SACLoss update (as `heli train` runs it) beside plain PyTorch.
+
+    Same networks (the `fast` preset's), batch and Adam, `threads` torch threads (the training default);
+    medians of interleaved rounds, with each figure's range and a warning when the rounds disagree by more
+    than BUSY_SPREAD. progress: a bar (tqdm, stderr) over the rounds.
+    """
+    set_threads(threads)
+
+    cfg = preset_config("fast")
+    env = make_environment(cfg, seed=0)
+    actor, qvalue, _ = make_agent(cfg, env)
+    loss, target_updater = make_loss(cfg, actor, qvalue)
+    optimizer = make_optimizer(cfg, loss)
+    rb = make_replay_buffer(cfg)
+    rb.extend(env.rollout(2000, break_when_any_done=False).reshape(-1))
+
+    torchrl_update_step = make_update(loss, optimizer, target_updater)
+    step = torch.compile(torchrl_update_step) if compile_update else torchrl_update_step
+
+    def torchrl_update() -> int:
+        step(rb.sample())
+        return 1
+
+    obs_dim = env.observation_spec["observation"].shape[-1]
+    plain_update = plain_sac_update(obs_dim, env.action_spec_unbatched.shape[-1], cfg, cfg.batch_size)
+    for _ in range(5):  # warm up (and compile)
+        torchrl_update()
+        plain_update()
+    samples: dict[str, list[float]] = {"torchrl_updates_per_s": [], "plain_torch_updates_per_s": []}
+    for _ in tqdm(range(repeats), desc="bench train", unit="round", disable=not progress, leave=False):
+        samples["torchrl_updates_per_s"].append(rate(torchrl_update, min_time_s))
+        samples["plain_torch_updates_per_s"].append(rate(plain_update, min_time_s))
+    doc: dict = {k: statistics.median(v) for k, v in samples.items()}
+    doc["ratio"] = doc["torchrl_updates_per_s"] / doc["plain_torch_updates_per_s"]
+    doc.update(spread_report(samples))
+    doc.update(
+        batch_size=cfg.batch_size,
+        actor_hidden=list(cfg.actor_hidden),
+        critic_hidden=list(cfg.critic_hidden),
+        torch_threads=torch.get_num_threads(),
+        compiled=compile_update,
+        repeats=repeats,
+        samples=samples,
+    )
+    return doc
+
+
+def bench_collection(
+    workers: tuple[int, ...] = (1, 2), frames: int = 6_000, repeats: int = 3, progress: bool = False
+) -> dict:
+    """Frames per second gathered by TorchRL's Collector (1) or MultiSyncCollector (>1), policy acting.
+
+    Each measurement collects `frames` frames after one warm-up batch; medians of `repeats`. progress shows
+    a bar (tqdm, stderr) over the measurements.
+    """
+    out: dict[str, dict[int, float]] = {"collection_frames_per_s": {}}
+    bar = tqdm(
+        total=len(workers) * repeats, desc="bench collection", unit="run", disable=not progress, leave=False
+    )
+    for n in workers:
+        cfg = preset_config("fast", workers=n, frames_per_batch=500)
+        env = make_environment(cfg, seed=0)
+        actor, _, _ = make_agent(cfg, env)
+        rates = []
+        for _ in range(repeats):
+            collector = make_collector(cfg, env, actor, frames + cfg.frames_per_batch, random_frames=0)
+            it = iter(collector)
+            next(it)  # start-up of the worker processes is not counted
+            start, got = time.perf_counter(), 0
+            with torch.no_grad():
+                for batch in it:
+                    got += batch.numel()
+            rates.append(got / (time.perf_counter() - start))
+            collector.shutdown()
+            bar.update()
+        out["collection_frames_per_s"][n] = statistics.median(rates)
+    bar.close()
+    return out
