@@ -8,18 +8,9 @@ import time
 import torch
 from tqdm import tqdm
 
+from agents import sac
 from agents.bench import rate, spread_report
 from agents.config import preset_config
-from agents.sac import (
-    make_agent,
-    make_collector,
-    make_environment,
-    make_loss,
-    make_optimizer,
-    make_replay_buffer,
-    make_update,
-    set_threads,
-)
 from agents.sac_reference import plain_sac_update
 
 
@@ -36,17 +27,17 @@ def bench_train(
     medians of interleaved rounds, with each figure's range and a warning when the rounds disagree by more
     than BUSY_SPREAD. progress: a bar (tqdm, stderr) over the rounds.
     """
-    set_threads(threads)
+    sac.set_threads(threads)
 
     cfg = preset_config("fast")
-    env = make_environment(cfg, seed=0)
-    actor, qvalue, _ = make_agent(cfg, env)
-    loss, target_updater = make_loss(cfg, actor, qvalue)
-    optimizer = make_optimizer(cfg, loss)
-    rb = make_replay_buffer(cfg)
+    env = sac.make_environment(cfg, seed=0)
+    actor, qvalue, _ = sac.make_agent(cfg, env)
+    loss, target_updater = sac.make_loss(cfg, actor, qvalue)
+    optimizer = sac.make_optimizer(cfg, loss)
+    rb = sac.make_replay_buffer(cfg)
     rb.extend(env.rollout(2000, break_when_any_done=False).reshape(-1))
 
-    torchrl_update_step = make_update(loss, optimizer, target_updater)
+    torchrl_update_step = sac.make_update(loss, optimizer, target_updater)
     step = torch.compile(torchrl_update_step) if compile_update else torchrl_update_step
 
     def torchrl_update() -> int:
@@ -91,11 +82,11 @@ def bench_collection(
     )
     for n in workers:
         cfg = preset_config("fast", workers=n, frames_per_batch=500)
-        env = make_environment(cfg, seed=0)
-        actor, _, _ = make_agent(cfg, env)
+        env = sac.make_environment(cfg, seed=0)
+        actor, _, _ = sac.make_agent(cfg, env)
         rates = []
         for _ in range(repeats):
-            collector = make_collector(cfg, env, actor, frames + cfg.frames_per_batch, random_frames=0)
+            collector = sac.make_collector(cfg, env, actor, frames + cfg.frames_per_batch, random_frames=0)
             it = iter(collector)
             next(it)  # start-up of the worker processes is not counted
             start, got = time.perf_counter(), 0
