@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup postgres demo test lint bench clean
+.PHONY: setup postgres chromium demo test lint bench check-recording clean
 
 $(BIN)/heli: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -22,10 +22,19 @@ postgres:
 	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq postgresql >/dev/null; } || \
 	  echo "no PostgreSQL server binaries (need root and apt-get): the PostgreSQL test will be skipped"
 
+# Chromium for the browser check of recordings (tests/test_browser_check.py, `heli check-recording`): Debian's
+# chromium package where none is on PATH, when root with apt-get. Playwright (a dev dependency from PyPI)
+# drives it; no browser is downloaded from anywhere else.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium fonts-liberation >/dev/null; } || \
+	  echo "no Chromium (need root and apt-get): the browser check test will be skipped"
+
 demo: setup
 	$(BIN)/heli demo
 
-test: setup postgres
+test: setup postgres chromium
 	$(BIN)/pytest
 
 lint: setup
@@ -34,6 +43,11 @@ lint: setup
 
 bench: setup
 	$(BIN)/heli bench sim --json runs/bench_sim.json
+
+# The 27 hover flights of LQR recorded and checked in headless Chromium (screenshot runs/hover_27.png).
+check-recording: setup chromium
+	$(BIN)/heli record --no-progress --out runs/hover_27.rrd
+	$(BIN)/heli check-recording runs/hover_27.rrd --time 1.5
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

@@ -82,6 +82,15 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a finite positive number, got {text!r}") from None
 
 
+def _non_negative_float(text: str) -> float:
+    from agents.checks import check_float
+
+    try:
+        return check_float(text, "value", 0.0, low_open=False)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}") from None
+
+
 def _out_file(suffix: str | None = None):
     """An argparse type for an output file: the right suffix, not a folder, in a folder that can be written."""
 
@@ -394,6 +403,28 @@ def _cmd_record(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_check_recording(args: argparse.Namespace) -> int:
+    """Open a recording in the Rerun web viewer in headless Chromium, screenshot it, check its 3-D view."""
+    from pathlib import Path
+
+    from viz.browser_check import BrowserCheckError, check_recording
+
+    rrd = Path(args.rrd)
+    if not rrd.is_file():
+        raise UserError(f"no recording {args.rrd}")
+    out = Path(args.out) if args.out else rrd.with_suffix(".png")
+    try:
+        result = check_recording(rrd, out, timeout_s=args.timeout, at_time_s=args.time)
+    except BrowserCheckError as e:
+        print(f"heli check-recording: error: {e}", file=sys.stderr)
+        return 1
+    verdict = "ok" if result.ok else "FAILED: the 3-D view is blank or shows the empty state"
+    print(
+        f"{rrd}: {result.summary()}; screenshot {result.screenshot} (empty state {result.empty_screenshot}): {verdict}"
+    )
+    return 0 if result.ok else 1
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
     from viz.render import RenderError, check_size, render_flight, render_flights_tiled
 
@@ -658,6 +689,24 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--spawn", action="store_true",
                      help="also open the recording in the Rerun viewer (needs a display; without one, a note)")  # fmt: skip
     rec.set_defaults(func=_cmd_record)
+
+    chk = add(
+        "check-recording",
+        help="open a recording in the Rerun web viewer in headless Chromium and check that it displays",
+        description="Serve the Rerun web viewer on 127.0.0.1 (rerun --serve-web), open FILE.rrd in headless "
+        "Chromium (Debian's chromium; Playwright drives it; WebGL under the software rasteriser), wait until the "
+        "viewer holds all the data, and screenshot it. Passes (exit 0) when the 3-D view is not blank and differs "
+        "from the viewer's empty state (the same blueprint without data). Prints the load time.",
+    )
+    chk.add_argument("rrd", metavar="FILE.rrd", help="a recording written by heli record")
+    chk.add_argument("--out", metavar="FILE.png", type=_out_file(".png"),
+                     help="screenshot to write (default FILE.png beside the recording)")  # fmt: skip
+    chk.add_argument("--time", type=_non_negative_float, default=None, metavar="S",
+                     help="move the time cursor to S seconds of sim_time before the screenshot (default: where the "
+                     "viewer opens it, t = 0)")  # fmt: skip
+    chk.add_argument("--timeout", type=_positive_float, default=600.0, metavar="S",
+                     help="seconds to wait for the viewer on each page (default 600)")  # fmt: skip
+    chk.set_defaults(func=_cmd_check_recording)
 
     ren = add(
         "render",

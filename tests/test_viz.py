@@ -72,12 +72,53 @@ def test_recording_verifies_and_has_every_entity(flights, tmp_path):
         expected |= {f"{p}/heli/{part}" for part in ("fuselage", "tail_boom", "fin", "skids")}
         expected |= {f"{p}/heli/main_rotor", f"{p}/heli/main_rotor/disc", f"{p}/heli/main_rotor/blades"}
         expected |= {f"{p}/heli/tail_rotor", f"{p}/heli/tail_rotor/disc", f"{p}/heli/tail_rotor/blades"}
-        expected |= {f"{p}/states/{s}" for s in STATE_NAMES}
-        expected |= {f"{p}/controls/{c}" for c in INPUT_NAMES}
-        expected |= {f"{p}/reward/terms/{t}" for t in flight.reward_terms}
-        expected |= {f"{p}/aero/{a}" for a in AERO_FIELDS}
+        expected |= {f"{p}/states/{g}" for g in rerun_log.STATE_GROUPS}
+        expected |= {f"{p}/controls", f"{p}/reward/terms", f"{p}/error/position_m", f"{p}/ground"}
+        expected |= {f"{p}/aero/{g}" for g in rerun_log.AERO_GROUPS}
         assert flight.reward_terms, "the flight should carry reward terms"
         assert not expected - paths, f"missing entities: {sorted(expected - paths)}"
+    assert {f"/summary/{k}" for k in rerun_log.SUMMARY_SIGNALS} <= paths
+    assert "/ground" not in paths  # several flights: a ground square each, no shared grid
+
+
+def test_series_groups_hold_every_signal_once():
+    """The grouped time-series entities cover every state, input and aero field, each exactly once."""
+    grouped = [s for names in rerun_log.STATE_GROUPS.values() for s in names]
+    assert sorted(grouped) == sorted(STATE_NAMES)
+    aero = [f for fields in rerun_log.AERO_GROUPS.values() for f in fields]
+    assert sorted(aero) == sorted(AERO_FIELDS)
+    assert len(INPUT_NAMES) == 4
+
+
+def test_several_flights_are_laid_out_apart():
+    n = 27
+    offsets = np.array([rerun_log.cell_offset(i, n) for i in range(n)])
+    assert rerun_log.grid_columns(n) == 9 and len(np.unique(offsets[:, 1])) == 3
+    gaps = np.linalg.norm(offsets[:, None] - offsets[None], axis=-1) + np.eye(n) * 1e9
+    # no two flights' +-2 m crash bounds overlap
+    assert gaps.min() >= 2 * rerun_log.CELL_HALF_WIDTH_M + 0.5
+    np.testing.assert_array_equal(rerun_log.cell_offset(0, 1), np.zeros(3))
+
+
+def test_summary_spans_flights_and_survives_a_short_one(flights):
+    summary = rerun_log.summary_signals(flights)
+    assert set(summary) == set(rerun_log.SUMMARY_SIGNALS)
+    times, values = summary["position_error_m"]
+    errors = [np.linalg.norm(f.position_error_ned, axis=1) for f in flights]
+    assert len(times) == max(len(e) for e in errors) and values.shape == (len(times), 3)
+    np.testing.assert_allclose(values[0], [min(e[0] for e in errors), np.median([e[0] for e in errors]),
+                                           max(e[0] for e in errors)])  # fmt: skip
+    late = len(times) - 1  # only the longer flights still fly here
+    still = [e[late] for e in errors if len(e) > late]
+    np.testing.assert_allclose(values[late], [min(still), np.median(still), max(still)])
+    assert np.all(values[:, 0] <= values[:, 1]) and np.all(values[:, 1] <= values[:, 2])
+
+
+def test_single_flight_recording_stays_simple(flights, tmp_path):
+    rrd = rerun_log.record_flights(flights[:1], tmp_path / "one.rrd")
+    paths = _entity_paths(rrd)
+    assert "/ground" in paths and "/flight_00/ground" not in paths
+    assert not any(p.startswith("/summary") for p in paths)
 
 
 def test_recording_pose_matches_mujoco(flights):

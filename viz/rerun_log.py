@@ -4,6 +4,14 @@ World frame: MuJoCo's z-up world (NED -> world is x, -y, -z about the set-point 
 models/scene.xml), so a recording lines up with the rendered video. Each flight lives under its own prefix
 `flight_00`, `flight_01`, ... (in the order given); a static `flight_NN/info` text names its start.
 
+One flight: the layout of the 3-D view beside its time series, over a ground grid `ground` (as before).
+Several flights: each `flight_NN` gets a static Transform3D that lays the flights out apart on a grid of
+cells CELL_SPACING_M apart (grid_columns(n) columns, 9 x 3 for the 27 starts), each over its own ground
+square `flight_NN/ground` of the +-2 m crash bounds, its set-point labelled with its start. The blueprint
+then has one tab "all flights" (every flight in 3-D, and `summary/...`: minimum, median and maximum across
+flights of the position error, heading error and reward) and one tab per flight with that flight alone in
+3-D beside its own time series (three or four lines a panel, as for a single flight).
+
 Entities of one flight (prefix `p`), all on the timeline "sim_time" (a duration, seconds):
 
 - `p/heli`: Transform3D per sample (position and body attitude); static child geometry read from the
@@ -14,14 +22,16 @@ Entities of one flight (prefix `p`), all on the timeline "sim_time" (a duration,
   main rotor, as the +z_B (FRD) reaction torque of `aero` implies.
 - `p/path`: LineStrips3D of the path so far; `p/setpoint`: Points3D (moves for `track`);
   `p/wind`: Arrows3D from the helicopter, 1 m per m/s of NED wind.
-- `p/states/<name>` for aero.STATE_NAMES (SI: m/s, rad/s, rad, m), `p/controls/<name>` for
-  aero.INPUT_NAMES [rad] (at the start of the step they act over), `p/reward/total` and
-  `p/reward/terms/<term>` (at the end of the step that earned them), `p/aero/<field>` for
-  heli_mj.flight.AERO_FIELDS (N, N m, m/s), and `p/error/position_m`.
+- Time series, one entity per group with one series per signal (names in its SeriesLines):
+  `p/states/<group>` for the groups of STATE_GROUPS (SI: m/s, rad/s, rad, m), `p/controls` for
+  aero.INPUT_NAMES [rad] (at the start of the step they act over), `p/reward/total` and `p/reward/terms`
+  (at the end of the step that earned them), `p/aero/<group>` for the groups of AERO_GROUPS (N, N m,
+  m/s), and `p/error/position_m`.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import shlex
 import shutil
@@ -41,7 +51,7 @@ from tqdm import tqdm
 
 from aero import INPUT_NAMES, STATE_NAMES, HeliParams
 from aero.state import EULER, POSITION_NED
-from heli_mj.flight import AERO_FIELDS, FlightRecord
+from heli_mj.flight import FlightRecord
 from heli_mj.frames import FLIP, mujoco_quat_from_euler
 from heli_mj.physics import SCENE_XML
 
@@ -68,6 +78,12 @@ STATE_GROUPS = {
     "rates": ("p", "q", "r"),
     "flapping": ("a", "b", "c", "d"),
 }
+"""Time-series entity `states/<group>` -> the states it holds (one series each, in this order)."""
+AERO_GROUPS = {
+    "rotor_loads": ("thrust_n", "tail_thrust_n", "torque_nm"),
+    "inflow": ("induced_velocity_mps", "tail_induced_velocity_mps"),
+}
+"""Time-series entity `aero/<group>` -> the heli_mj.flight.AERO_FIELDS it holds."""
 
 _BODY = "heli"
 _ROTORS = {"main_rotor": ("main_rotor_hub", 2), "tail_rotor": ("tail_rotor_hub", 1)}  # hub site, spin axis
@@ -76,10 +92,44 @@ _ROTORS = {"main_rotor": ("main_rotor_hub", 2), "tail_rotor": ("tail_rotor_hub",
 PATH_STRIDE = 5
 """Samples between the points of the logged path (0.15 s at the 0.03 s control step)."""
 
+CELL_SPACING_M = 5.0
+"""Distance between the cells of flights laid out apart [m]: the +-2 m crash bounds of each and 1 m between."""
+
+CELL_HALF_WIDTH_M = 2.0
+"""Half the side of the ground square drawn under each flight of several [m] (the crash bounds)."""
+
+PATH_COLOR = (255, 150, 20)
+SETPOINT_COLOR = (40, 230, 80)
+WIND_COLOR = (60, 170, 255)
+
+SUMMARY_SIGNALS = {
+    "position_error_m": "|position error| [m]",
+    "heading_error_deg": "|heading error| [deg]",
+    "reward": "reward per step",
+}
+"""`summary/<signal>` of a recording of several flights: its min, median and max across the flights."""
+
 
 def flight_prefix(index: int) -> str:
     """The entity prefix of the index-th flight of a recording: flight_00, flight_01, ..."""
     return f"flight_{index:02d}"
+
+
+def grid_columns(n: int) -> int:
+    """Columns of the grid that lays out n flights apart: about three times as wide as deep (9 for 27)."""
+    return max(1, min(n, math.ceil(math.sqrt(3 * n))))
+
+
+def cell_offset(index: int, n: int) -> np.ndarray:
+    """Where the index-th of n flights is drawn, relative to the world (3,) [m]: along +x by column, -y by row.
+
+    A single flight is not moved (zeros).
+    """
+    if n <= 1:
+        return np.zeros(3)
+    cols = grid_columns(n)
+    row, col = divmod(index, cols)
+    return np.array([col * CELL_SPACING_M, -row * CELL_SPACING_M, 0.0])
 
 
 def record_flights(
@@ -91,7 +141,7 @@ def record_flights(
     """Log flights into one Rerun recording, an .rrd file written atomically.
 
     Args:
-        flights: the flights, each logged under flight_prefix(i).
+        flights: the flights, each logged under flight_prefix(i); several are laid out apart (cell_offset).
         path: the .rrd to write. The data goes to a temporary file in the same folder first and replaces
             path only once it is complete, so a failure leaves no half-written .rrd.
         application_id: the Rerun application id.
@@ -108,18 +158,24 @@ def record_flights(
     if not flights:
         raise ValueError("record_flights needs at least one flight")
     prefixes = [flight_prefix(i) for i in range(len(flights))]
-    blueprint = make_blueprint(prefixes)
+    labels = [_start_text(f.start_ned) for f in flights]
+    blueprint = make_blueprint(prefixes, labels)
     rec = rr.RecordingStream(application_id)
     out = Path(path)
     tmp = _temp_path(out)
+    several = len(flights) > 1
     try:
         rec.set_sinks(rr.FileSink(str(tmp)))
         rec.send_blueprint(blueprint)
-        _log_world(rec)
+        _log_world(rec, several)
         bar = tqdm(zip(prefixes, flights, strict=True), total=len(flights), desc="record", unit="flight",
                    disable=not progress, leave=False)  # fmt: skip
-        for prefix, flight in bar:
-            log_flight(rec, flight, prefix, label=len(flights) > 1)
+        for i, (prefix, flight) in enumerate(bar):
+            if several:
+                rec.log(prefix, rr.Transform3D(translation=cell_offset(i, len(flights))), static=True)
+            log_flight(rec, flight, prefix, label=several)
+        if several:
+            log_summary(rec, flights)
         rec.flush(timeout_sec=30.0)
         rec.disconnect()
         os.chmod(tmp, 0o644)  # mkstemp made it private
@@ -128,6 +184,24 @@ def record_flights(
         if tmp.exists():
             rec.disconnect()
             tmp.unlink()
+    return out
+
+
+def write_blueprint_only(n_flights: int, path: str | Path, application_id: str = "heli-mj") -> Path:
+    """An .rrd with the blueprint of a recording of n_flights flights and no data: the viewer's empty state.
+
+    The browser check (viz.browser_check) compares a recording's screenshot against this one's.
+    """
+    if n_flights < 1:
+        raise ValueError("write_blueprint_only needs at least one flight")
+    prefixes = [flight_prefix(i) for i in range(n_flights)]
+    rec = rr.RecordingStream(application_id)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rec.set_sinks(rr.FileSink(str(out)))
+    rec.send_blueprint(make_blueprint(prefixes, [""] * n_flights))
+    rec.flush(timeout_sec=30.0)
+    rec.disconnect()
     return out
 
 
@@ -183,46 +257,105 @@ def open_viewer(path: str | Path) -> subprocess.Popen:
 # -- blueprint ----------------------------------------------------------------------------------------------
 
 
-def make_blueprint(prefixes: Sequence[str]) -> rrb.Blueprint:
-    """The layout: the 3-D view on the left; states, controls, reward and aero time series on the right.
+def make_blueprint(prefixes: Sequence[str], labels: Sequence[str] | None = None) -> rrb.Blueprint:
+    """The layout. One flight: the 3-D view on the left; its states, controls, reward and aero on the right.
 
-    Every time-series view shows its signal for all flights of the recording.
+    Several flights: a tab "all flights" (every flight laid out apart in 3-D, and the summary across
+    flights), then one tab per flight laid out as a single flight is, showing that flight alone.
 
     Args:
         prefixes: the entity prefix of each flight.
+        labels: a short name of each flight for its tab (its start), or None.
     """
+    time_panel = rrb.TimePanel(timeline=TIMELINE, play_state="paused")
+    if len(prefixes) == 1:
+        return rrb.Blueprint(_flight_layout(prefixes[0], "/"), time_panel, collapse_panels=False)
+    labels = list(labels) if labels is not None else [""] * len(prefixes)
+    tabs = [_overview_layout(len(prefixes))]
+    for prefix, label in zip(prefixes, labels, strict=True):
+        tabs.append(_flight_tab(prefix, name=f"{prefix[-2:]} {label}".strip()))
+    return rrb.Blueprint(rrb.Tabs(*tabs, active_tab=0), time_panel, collapse_panels=False)
 
-    def series(name: str, entities: Sequence[str]) -> rrb.TimeSeriesView:
-        contents = [f"+ /{p}/{e}" for p in prefixes for e in entities]
-        return rrb.TimeSeriesView(name=name, origin="/", contents=contents)
 
+def _flight_tab(prefix: str, name: str) -> rrb.Horizontal:
+    """One of several flights: it alone in 3-D, and its position, attitude, controls and reward.
+
+    Fewer panels than a single flight's layout: every view costs the recording a few kB and the viewer
+    time, and there is one tab per flight.
+    """
+    p = f"/{prefix}"
+    series = rrb.Grid(
+        _series("position [m]", [f"{p}/states/position"]),
+        _series("attitude [rad]", [f"{p}/states/attitude"]),
+        _series("controls [rad]", [f"{p}/controls"]),
+        _series("reward", [f"{p}/reward/total"]),
+        grid_columns=1,
+    )
+    scene = rrb.Spatial3DView(name=f"flight {name} (z up)", origin=p)
+    return rrb.Horizontal(scene, series, column_shares=[3, 2], name=name)
+
+
+def _series(name: str, entities: Sequence[str]) -> rrb.TimeSeriesView:
+    return rrb.TimeSeriesView(name=name, origin="/", contents=[f"+ {e}" for e in entities])
+
+
+def _flight_layout(prefix: str, origin: str) -> rrb.Horizontal:
+    """One flight: its 3-D view (rooted at origin) left; its time series right, a few lines per panel."""
+    p = f"/{prefix}"
     states = rrb.Tabs(
-        *(series(group, [f"states/{s}" for s in names]) for group, names in STATE_GROUPS.items()),
-        series("position error", ["error/position_m"]),
+        *(_series(group, [f"{p}/states/{group}"]) for group in STATE_GROUPS),
+        _series("position error", [f"{p}/error/position_m"]),
         name="states",
     )
-    controls = series("controls [rad]", [f"controls/{c}" for c in INPUT_NAMES])
-    reward = rrb.Tabs(series("reward", ["reward/total"]), series("reward terms", ["reward/terms/**"]))
-    aero = rrb.Tabs(
-        series("rotor loads", ["aero/thrust_n", "aero/tail_thrust_n", "aero/torque_nm"]),
-        series("inflow", ["aero/induced_velocity_mps", "aero/tail_induced_velocity_mps"]),
+    controls = _series("controls [rad]", [f"{p}/controls"])
+    reward = rrb.Tabs(
+        _series("reward", [f"{p}/reward/total"]), _series("reward terms", [f"{p}/reward/terms"])
     )
-    scene = rrb.Spatial3DView(name="3-D (z up)", origin="/")
+    aero = rrb.Tabs(*(_series(group.replace("_", " "), [f"{p}/aero/{group}"]) for group in AERO_GROUPS))
+    scene = rrb.Spatial3DView(name="3-D (z up)", origin=origin)
     right = rrb.Vertical(states, rrb.Horizontal(controls, reward), aero, row_shares=[2, 1, 1])
-    return rrb.Blueprint(rrb.Horizontal(scene, right, column_shares=[3, 2]), collapse_panels=False)
+    return rrb.Horizontal(scene, right, column_shares=[3, 2])
+
+
+def _overview_layout(n: int) -> rrb.Horizontal:
+    """Every flight laid out apart in one 3-D view, seen from the front and above; the summary to its right."""
+    cols = grid_columns(n)
+    rows = math.ceil(n / cols)
+    z = float(heli_geometry().setpoint_world[2])
+    centre = np.array([(cols - 1) * CELL_SPACING_M / 2, -(rows - 1) * CELL_SPACING_M / 2, z / 2])
+    width = cols * CELL_SPACING_M
+    eye = centre + np.array([0.0, -0.8 * width, 0.75 * width])
+    scene = rrb.Spatial3DView(
+        name=f"all {n} flights, {CELL_SPACING_M:g} m apart (z up)",
+        origin="/",
+        eye_controls=rrb.EyeControls3D(position=eye, look_target=centre, eye_up=(0.0, 0.0, 1.0)),
+        line_grid=rrb.LineGrid3D(visible=False),
+    )
+    summary = rrb.Vertical(
+        *(_series(f"{title}: min, median, max over flights", [f"/summary/{key}"]) for key, title in SUMMARY_SIGNALS.items()),
+        name="across flights",
+    )  # fmt: skip
+    return rrb.Horizontal(scene, summary, column_shares=[3, 2], name="all flights")
 
 
 # -- one flight ---------------------------------------------------------------------------------------------
 
 
-def _log_world(rec: rr.RecordingStream) -> None:
-    """Static world: z-up axes and a ground grid at z = 0."""
+def _log_world(rec: rr.RecordingStream, several: bool = False) -> None:
+    """Static world: z-up axes, and (for a single flight) a ground grid at z = 0."""
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    ticks = np.arange(-5.0, 5.01, 1.0)
-    lines = [[(t, -5.0, 0.0), (t, 5.0, 0.0)] for t in ticks] + [
-        [(-5.0, t, 0.0), (5.0, t, 0.0)] for t in ticks
+    if not several:
+        rec.log("ground", _ground_grid(5.0), static=True)
+
+
+def _ground_grid(half_width: float, centre: tuple[float, float] = (0.0, 0.0)) -> rr.LineStrips3D:
+    """A square ground grid at z = 0, 1 m between its lines."""
+    cx, cy = centre
+    ticks = np.arange(-half_width, half_width + 0.01, 1.0)
+    lines = [[(cx + t, cy - half_width, 0.0), (cx + t, cy + half_width, 0.0)] for t in ticks] + [
+        [(cx - half_width, cy + t, 0.0), (cx + half_width, cy + t, 0.0)] for t in ticks
     ]
-    rec.log("ground", rr.LineStrips3D(lines, colors=(90, 120, 80), radii=0.005), static=True)
+    return rr.LineStrips3D(lines, colors=(90, 120, 80), radii=0.005)
 
 
 def log_flight(rec: rr.RecordingStream, flight: FlightRecord, prefix: str, label: bool = False) -> None:
@@ -232,16 +365,19 @@ def log_flight(rec: rr.RecordingStream, flight: FlightRecord, prefix: str, label
         rec: the recording.
         flight: the flight.
         prefix: its entity prefix, e.g. "flight_00".
-        label: name each series with the flight's start too (for recordings of several flights).
+        label: one of several flights: label its set-point with its start, and draw its own ground square.
     """
     tag = _start_text(flight.start_ned)
     info = (
         f"task {flight.task}, start NED {tag} m, crashed {flight.crashed}, return {flight.reward.sum():.1f}"
     )
     rec.log(f"{prefix}/info", rr.TextDocument(info), static=True)
+    if label:
+        sp = heli_geometry().setpoint_world
+        rec.log(f"{prefix}/ground", _ground_grid(CELL_HALF_WIDTH_M, (sp[0], sp[1])), static=True)
     _log_body(rec, flight, prefix)
-    _log_scene(rec, flight, prefix)
-    _log_series(rec, flight, prefix, tag if label else "")
+    _log_scene(rec, flight, prefix, tag if label else None)
+    _log_series(rec, flight, prefix)
 
 
 def _start_text(start_ned: np.ndarray) -> str:
@@ -287,44 +423,107 @@ def _log_body(rec: rr.RecordingStream, flight: FlightRecord, prefix: str) -> Non
         rec.send_columns(f"{heli}/{rotor}", indexes=times, columns=cols)
 
 
-def _log_scene(rec: rr.RecordingStream, flight: FlightRecord, prefix: str) -> None:
-    """The path so far, the set-point and the wind arrow, per sample."""
+def _log_scene(rec: rr.RecordingStream, flight: FlightRecord, prefix: str, label: str | None = None) -> None:
+    """The path so far, the set-point (labelled with label where given) and the wind arrow, per sample."""
     times = _times(flight.time_s)
     pos = world_positions(flight).astype(np.float32)
     # The path so far, thinned to every PATH_STRIDE-th sample plus the current one: a full strip per sample
     # would grow with the square of the flight length.
     strips = [np.vstack([pos[:k:PATH_STRIDE], pos[k : k + 1]]) for k in range(len(pos))]
-    rec.log(f"{prefix}/path", rr.LineStrips3D([], colors=(30, 90, 200), radii=0.01), static=True)
+    rec.log(f"{prefix}/path", rr.LineStrips3D([], colors=PATH_COLOR, radii=0.015), static=True)
     rec.send_columns(f"{prefix}/path", indexes=times, columns=rr.LineStrips3D.columns(strips=strips))
-    setpoint = heli_geometry().setpoint_world + FLIP * flight.setpoint_ned
-    rec.log(f"{prefix}/setpoint", rr.Points3D([], colors=(30, 220, 60), radii=0.05), static=True)
+    setpoint = (heli_geometry().setpoint_world + FLIP * flight.setpoint_ned).astype(np.float32)
+    labels = None if label is None else [label]
+    rec.log(
+        f"{prefix}/setpoint",
+        rr.Points3D(
+            [],
+            colors=SETPOINT_COLOR,
+            radii=0.06,
+            labels=labels,
+            show_labels=True if label is not None else None,
+        ),
+        static=True,
+    )
     rec.send_columns(f"{prefix}/setpoint", indexes=times, columns=rr.Points3D.columns(positions=setpoint))
-    rec.log(f"{prefix}/wind", rr.Arrows3D(vectors=[], colors=(120, 200, 255), radii=0.01), static=True)
-    cols = rr.Arrows3D.columns(vectors=FLIP * flight.wind_ned, origins=pos)
+    rec.log(f"{prefix}/wind", rr.Arrows3D(vectors=[], colors=WIND_COLOR, radii=0.02), static=True)
+    cols = rr.Arrows3D.columns(vectors=(FLIP * flight.wind_ned).astype(np.float32), origins=pos)
     rec.send_columns(f"{prefix}/wind", indexes=times, columns=cols)
 
 
-def _log_series(rec: rr.RecordingStream, flight: FlightRecord, prefix: str, tag: str) -> None:
-    """Every scalar signal as one Scalars column each."""
+def _log_series(rec: rr.RecordingStream, flight: FlightRecord, prefix: str) -> None:
+    """The scalar signals, one entity per group (module docstring) holding one series per signal."""
     n = len(flight.controls)
     at_state, at_control, at_reward = flight.time_s, flight.time_s[:n], flight.time_s[1 : n + 1]
-    signals: list[tuple[str, str, np.ndarray, np.ndarray]] = []
-    for i, (name, unit) in enumerate(zip(STATE_NAMES, STATE_UNITS, strict=True)):
-        signals.append((f"states/{name}", f"{name} [{unit}]", at_state, flight.state[:, i]))
-    for i, name in enumerate(INPUT_NAMES):
-        signals.append((f"controls/{name}", f"{name} [rad]", at_control, flight.controls[:, i]))
-    signals.append(("reward/total", "reward", at_reward, flight.reward))
-    for term, values in flight.reward_terms.items():
-        signals.append((f"reward/terms/{term}", term, at_reward, values))
-    for field in AERO_FIELDS:
-        if field in flight.aero:
-            signals.append((f"aero/{field}", f"{field} [{AERO_UNITS[field]}]", at_state, flight.aero[field]))
+    index = {name: i for i, name in enumerate(STATE_NAMES)}
+    units = dict(zip(STATE_NAMES, STATE_UNITS, strict=True))
+    groups: list[tuple[str, list[str], np.ndarray, np.ndarray]] = []
+    for group, names in STATE_GROUPS.items():
+        cols = [index[s] for s in names]
+        groups.append(
+            (f"states/{group}", [f"{s} [{units[s]}]" for s in names], at_state, flight.state[:, cols])
+        )
+    groups.append(("controls", [f"{c} [rad]" for c in INPUT_NAMES], at_control, flight.controls))
+    groups.append(("reward/total", ["reward"], at_reward, flight.reward[:, None]))
+    if flight.reward_terms:
+        terms = list(flight.reward_terms)
+        values = np.stack([flight.reward_terms[t] for t in terms], axis=1)
+        groups.append(("reward/terms", terms, at_reward, values))
+    for group, fields in AERO_GROUPS.items():
+        present = [f for f in fields if f in flight.aero]
+        if present:
+            values = np.stack([flight.aero[f] for f in present], axis=1)
+            groups.append((f"aero/{group}", [f"{f} [{AERO_UNITS[f]}]" for f in present], at_state, values))
     error = np.linalg.norm(flight.position_error_ned, axis=1)
-    signals.append(("error/position_m", "|position error| [m]", at_state, error))
-    for entity, name, times, values in signals:
-        path = f"{prefix}/{entity}"
-        rec.log(path, rr.SeriesLines(names=f"{name} {tag}".strip()), static=True)
-        rec.send_columns(path, indexes=_times(times), columns=rr.Scalars.columns(scalars=values))
+    groups.append(("error/position_m", ["|position error| [m]"], at_state, error[:, None]))
+    for entity, names, times, values in groups:
+        _send_series(rec, f"{prefix}/{entity}", names, times, values)
+
+
+def _send_series(
+    rec: rr.RecordingStream, path: str, names: Sequence[str], times: np.ndarray, values: np.ndarray
+) -> None:
+    """One entity of len(names) series: static names, and a (len(times), len(names)) Scalars column."""
+    rec.log(path, rr.SeriesLines(names=list(names)), static=True)
+    rec.send_columns(
+        path, indexes=_times(times), columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float))
+    )
+
+
+def summary_signals(flights: Sequence[FlightRecord]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per-sample signals across flights: SUMMARY_SIGNALS key -> (times (m,) [s], (m, 3) min, median, max).
+
+    Sample k summarises the flights still flying at k (a crashed flight ends early); times are those of the
+    longest flight.
+    """
+    longest = max(flights, key=lambda f: len(f.time_s))
+
+    def stats(rows: list[np.ndarray], m: int) -> np.ndarray:
+        padded = np.full((len(rows), m), np.nan)
+        for i, r in enumerate(rows):
+            padded[i, : len(r)] = r
+        return np.stack([np.nanmin(padded, 0), np.nanmedian(padded, 0), np.nanmax(padded, 0)], axis=1)
+
+    m_state = len(longest.time_s)
+    m_step = len(longest.controls)
+    psi = STATE_NAMES.index("psi")
+    return {
+        "position_error_m": (
+            longest.time_s,
+            stats([np.linalg.norm(f.position_error_ned, axis=1) for f in flights], m_state),
+        ),
+        "heading_error_deg": (
+            longest.time_s,
+            stats([np.degrees(np.abs(f.state[:, psi])) for f in flights], m_state),
+        ),
+        "reward": (longest.time_s[1 : m_step + 1], stats([f.reward for f in flights], m_step)),
+    }
+
+
+def log_summary(rec: rr.RecordingStream, flights: Sequence[FlightRecord]) -> None:
+    """`summary/<signal>`: min, median and max across the flights of each of SUMMARY_SIGNALS."""
+    for key, (times, values) in summary_signals(flights).items():
+        _send_series(rec, f"summary/{key}", ["min", "median", "max"], times, values)
 
 
 # -- geometry from the MJCF ---------------------------------------------------------------------------------

@@ -1,0 +1,90 @@
+"""viz.browser_check and `heli check-recording`: a recording opened in the Rerun web viewer in headless Chromium.
+
+The browser test needs Debian's Chromium (`make test` installs it where missing, as root with apt-get) and
+the dev dependency Playwright; without them it is skipped, saying which is missing.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from helpers import one_line_error
+
+from viz import browser_check
+
+
+def test_viewer_state_is_read_from_its_protobuf():
+    """A GetViewerStateResponse built by hand: one recording with timeline sim_time, its cursor, one loading."""
+    enc = browser_check._encode_message
+
+    timeline = enc(1, enc(1, b"sim_time"))
+    cursor = enc(
+        3, enc(1, b"sim_time") + enc(3, bytes([1 << 3]) + browser_check._encode_varint(1_500_000_000))
+    )
+    recording = enc(1, b"Recording:heli-mj:abc") + enc(2, timeline) + cursor
+    state = enc(1, b"about:recording") + enc(3, recording) + enc(6, b"0.41.0") + enc(7, enc(1, b"f.rrd"))
+    parsed = browser_check.parse_viewer_state(state)
+    assert parsed.version == "0.41.0" and parsed.recordings == 1
+    assert parsed.timelines == ("sim_time",) and parsed.loading == ("f.rrd",)
+    assert parsed.cursor_ns == 1_500_000_000
+    empty = browser_check.parse_viewer_state(enc(6, b"0.41.0"))
+    assert empty.recordings == 0 and empty.timelines == () and empty.loading == () and empty.cursor_ns is None
+    with pytest.raises(ValueError, match="wire type"):
+        browser_check.protobuf_fields(bytes([0x0F]))  # field 1, wire type 7
+
+
+def test_set_time_request_encodes_the_time():
+    request = browser_check.set_time_request(2_000_000_000)
+    [(number, inner)] = browser_check.protobuf_fields(request)
+    [(field, time)] = browser_check.protobuf_fields(inner)
+    assert (number, field) == (6, 3) and browser_check.protobuf_fields(time) == [(1, 2_000_000_000)]
+
+
+def test_compare_tells_a_drawn_view_from_a_blank_one():
+    rng = np.random.default_rng(0)
+    empty = np.full((100, 200, 3), 240, dtype=np.uint8)
+    drawn = empty.copy()
+    drawn[40:60, 20:80] = rng.integers(0, 255, (20, 60, 3), dtype=np.uint8)  # inside THREE_D_REGION
+    changed, std = browser_check.compare(drawn, empty)
+    assert changed > browser_check.MIN_CHANGED_FRACTION and std > browser_check.MIN_PIXEL_STD
+    assert browser_check.compare(empty, empty) == (0.0, 0.0)
+    outside = empty.copy()
+    outside[:, 150:] = 0  # the right-hand panels only: the 3-D view is unchanged
+    assert browser_check.compare(outside, empty)[0] == 0.0
+
+
+def test_check_recording_cli_errors_in_one_line(tmp_path, run_heli):
+    r = run_heli("check-recording", str(tmp_path / "missing.rrd"))
+    assert r.returncode == 2 and "no recording" in one_line_error(r)
+    rrd = tmp_path / "x.rrd"
+    rrd.write_bytes(b"not checked: there is no Chromium")
+    r = run_heli("check-recording", str(rrd), env=dict(os.environ, HELI_CHROMIUM=str(tmp_path / "none")))
+    assert r.returncode == 1 and "no Chromium" in one_line_error(r)
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    """Three LQR hover flights of 1 s (the several-flight layout), written by `heli record`'s code."""
+    from agents.evaluate import evaluate
+    from viz.rerun_log import record_flights
+
+    starts = [(1.0, -1.0, 1.0), (0.0, 0.0, -1.0), (-1.0, 1.0, 0.0)]
+    _, flights = evaluate("lqr", "hover", seed=0, duration_s=1.0, keep_flights=True, starts=starts)
+    return record_flights(flights, tmp_path_factory.mktemp("rec") / "three.rrd")
+
+
+def test_recording_displays_in_headless_chromium(recording, tmp_path):
+    problem = browser_check.check_problem()
+    if problem is not None:
+        pytest.skip(problem)
+    out = tmp_path / "three.png"
+    result = browser_check.check_recording(recording, out, at_time_s=0.6, timeout_s=300)
+    assert result.ok, result.summary()
+    assert out.is_file() and result.empty_screenshot.is_file() and result.load_s > 0
+    shot = browser_check._png_pixels(out.read_bytes())
+    empty = browser_check._png_pixels(result.empty_screenshot.read_bytes())
+    assert shot.shape == empty.shape == (900, 1600, 3)
+    # the empty state really is empty: its 3-D view is (nearly) one colour, the recording's is not
+    assert browser_check.compare(empty, empty)[1] < result.pixel_std
