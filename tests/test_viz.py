@@ -12,6 +12,7 @@ import imageio.v2 as imageio
 import mujoco
 import numpy as np
 import pytest
+import rerun as rr
 
 import heli_mj
 from aero import INPUT_NAMES, STATE_NAMES
@@ -273,3 +274,25 @@ def test_non_finite_samples_repeat_the_last_good_state(flights):
     flight = dataclasses.replace(flights[0], state=state)
     n = len(state)
     np.testing.assert_array_equal(render.last_finite_indices(flight), [*range(n - 2), n - 3, n - 3])
+
+
+def test_static_style_does_not_hide_the_path_setpoint_and_wind(flights, monkeypatch, tmp_path):
+    """Their static logs carry only style: a static positions/strips/vectors component (even an empty one)
+    takes precedence over the per-sample one in Rerun, and the viewer would draw nothing."""
+    static: dict[str, list] = {}
+    real_log = rr.RecordingStream.log
+
+    def spy(self, path, *archetypes, **kwargs):
+        if kwargs.get("static"):
+            static.setdefault(str(path), []).extend(archetypes)
+        return real_log(self, path, *archetypes, **kwargs)
+
+    monkeypatch.setattr(rr.RecordingStream, "log", spy)
+    rec = rr.RecordingStream("test")
+    rec.set_sinks(rr.FileSink(str(tmp_path / "spy.rrd")))
+    rerun_log.log_flight(rec, flights[0], "flight_00", label=True)
+    for entity, field in (("path", "strips"), ("setpoint", "positions"), ("wind", "vectors")):
+        [style] = static[f"flight_00/{entity}"]
+        assert getattr(style, field) is None, f"{entity}: static {field} would hide the per-sample ones"
+        assert style.colors is not None
+    assert static["flight_00/setpoint"][0].labels is not None

@@ -77,11 +77,14 @@ class Shot:
     Attributes:
         screenshot: the PNG written.
         load_s: seconds from opening the page to the viewer holding all the data.
+        drawn_s: seconds from opening the page to the screenshot (two equal screenshots 1 s apart: the
+            viewer has drawn the data and is idle).
         pixels: (h, w, 3) uint8 the screenshot.
     """
 
     screenshot: Path
     load_s: float
+    drawn_s: float
     pixels: np.ndarray
 
 
@@ -93,6 +96,7 @@ class CheckResult:
         screenshot: the recording's screenshot (PNG).
         empty_screenshot: the empty state's screenshot (PNG).
         load_s: the recording's load time in the viewer [s].
+        drawn_s: the time until the viewer had drawn it and was idle [s].
         changed_fraction: the fraction of the 3-D view's pixels that differ from the empty state.
         pixel_std: the standard deviation of the 3-D view's grey levels in the recording's screenshot.
         rrd_bytes: the recording's size.
@@ -101,6 +105,7 @@ class CheckResult:
     screenshot: Path
     empty_screenshot: Path
     load_s: float
+    drawn_s: float
     changed_fraction: float
     pixel_std: float
     rrd_bytes: int
@@ -113,7 +118,7 @@ class CheckResult:
     def summary(self) -> str:
         """One line: size, load time and the two pixel measures."""
         return (
-            f"{self.rrd_bytes / 1e6:.2f} MB, loaded in {self.load_s:.1f} s; 3-D view: {100 * self.changed_fraction:.1f}% "
+            f"{self.rrd_bytes / 1e6:.2f} MB, loaded in {self.load_s:.1f} s, drawn in {self.drawn_s:.1f} s; 3-D view: {100 * self.changed_fraction:.1f}% "
             f"of pixels differ from the empty state (need {100 * MIN_CHANGED_FRACTION:g}%), grey-level std "
             f"{self.pixel_std:.1f} (need {MIN_PIXEL_STD:g})"
         )  # fmt: skip
@@ -444,7 +449,8 @@ def open_in_viewer(
                 break  # still changing (something plays): take it as it is
         screenshot.parent.mkdir(parents=True, exist_ok=True)
         screenshot.write_bytes(png)
-        return Shot(screenshot=screenshot, load_s=load_s, pixels=_png_pixels(png))
+        drawn_s = time.monotonic() - start
+        return Shot(screenshot=screenshot, load_s=load_s, drawn_s=drawn_s, pixels=_png_pixels(png))
     finally:
         context.close()
 
@@ -588,4 +594,4 @@ def check_recording(
         raise BrowserCheckError(f"Chromium: {str(e).splitlines()[0]}") from None
     changed, std = compare(shot.pixels, empty.pixels, region)
     return CheckResult(screenshot=screenshot, empty_screenshot=empty_png, load_s=shot.load_s,
-                       changed_fraction=changed, pixel_std=std, rrd_bytes=rrd.stat().st_size)  # fmt: skip
+                       drawn_s=shot.drawn_s, changed_fraction=changed, pixel_std=std, rrd_bytes=rrd.stat().st_size)  # fmt: skip

@@ -324,7 +324,7 @@ def _overview_layout(n: int) -> rrb.Horizontal:
     z = float(heli_geometry().setpoint_world[2])
     centre = np.array([(cols - 1) * CELL_SPACING_M / 2, -(rows - 1) * CELL_SPACING_M / 2, z / 2])
     width = cols * CELL_SPACING_M
-    eye = centre + np.array([0.0, -0.8 * width, 0.75 * width])
+    eye = centre + np.array([0.0, -0.55 * width, 0.5 * width])
     scene = rrb.Spatial3DView(
         name=f"all {n} flights, {CELL_SPACING_M:g} m apart (z up)",
         origin="/",
@@ -430,23 +430,17 @@ def _log_scene(rec: rr.RecordingStream, flight: FlightRecord, prefix: str, label
     # The path so far, thinned to every PATH_STRIDE-th sample plus the current one: a full strip per sample
     # would grow with the square of the flight length.
     strips = [np.vstack([pos[:k:PATH_STRIDE], pos[k : k + 1]]) for k in range(len(pos))]
-    rec.log(f"{prefix}/path", rr.LineStrips3D([], colors=PATH_COLOR, radii=0.015), static=True)
+    # Static style only (from_fields): a static *empty* strips/positions/vectors component would take
+    # precedence over the temporal one, and nothing would be drawn.
+    rec.log(f"{prefix}/path", rr.LineStrips3D.from_fields(colors=PATH_COLOR, radii=0.025), static=True)
     rec.send_columns(f"{prefix}/path", indexes=times, columns=rr.LineStrips3D.columns(strips=strips))
     setpoint = (heli_geometry().setpoint_world + FLIP * flight.setpoint_ned).astype(np.float32)
     labels = None if label is None else [label]
-    rec.log(
-        f"{prefix}/setpoint",
-        rr.Points3D(
-            [],
-            colors=SETPOINT_COLOR,
-            radii=0.06,
-            labels=labels,
-            show_labels=True if label is not None else None,
-        ),
-        static=True,
-    )
+    style = rr.Points3D.from_fields(colors=SETPOINT_COLOR, radii=0.06, labels=labels,
+                                    show_labels=True if label is not None else None)  # fmt: skip
+    rec.log(f"{prefix}/setpoint", style, static=True)
     rec.send_columns(f"{prefix}/setpoint", indexes=times, columns=rr.Points3D.columns(positions=setpoint))
-    rec.log(f"{prefix}/wind", rr.Arrows3D(vectors=[], colors=WIND_COLOR, radii=0.02), static=True)
+    rec.log(f"{prefix}/wind", rr.Arrows3D.from_fields(colors=WIND_COLOR, radii=0.02), static=True)
     cols = rr.Arrows3D.columns(vectors=(FLIP * flight.wind_ned).astype(np.float32), origins=pos)
     rec.send_columns(f"{prefix}/wind", indexes=times, columns=cols)
 
