@@ -7,6 +7,7 @@ the dev dependency Playwright; without them it is skipped, saying which is missi
 from __future__ import annotations
 
 import os
+import time
 
 import numpy as np
 import pytest
@@ -88,3 +89,22 @@ def test_recording_displays_in_headless_chromium(recording, tmp_path):
     assert shot.shape == empty.shape == (900, 1600, 3)
     # the empty state really is empty: its 3-D view is (nearly) one colour, the recording's is not
     assert browser_check.compare(empty, empty)[1] < result.pixel_std
+
+
+def test_web_viewer_server_leaves_no_process_behind():
+    """`.venv/bin/rerun` is a wrapper that starts the real binary: both must be gone after serve_web_viewer."""
+    if browser_check.rerun_cli() is None:
+        pytest.skip("no Rerun CLI")
+    psutil = pytest.importorskip("psutil")
+    before = {p.pid for p in psutil.Process().children(recursive=True)}
+    with browser_check.serve_web_viewer() as port:
+        assert port > 0
+        started = {p.pid for p in psutil.Process().children(recursive=True)} - before
+        assert started
+    time.sleep(0.5)
+    alive = [
+        pid
+        for pid in started
+        if psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+    ]
+    assert not alive, f"left running: {alive}"

@@ -27,6 +27,7 @@ import io
 import os
 import re
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -335,9 +336,10 @@ def serve_web_viewer(timeout_s: float = 60.0) -> Iterator[int]:
     web, grpc = free_port(), free_port()
     cmd = [str(cli), "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web), "--port", str(grpc)]
     env = dict(os.environ, RUST_LOG="warn")
-    proc = subprocess.Popen(
-        cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env
-    )
+    # Its own process group: .venv/bin/rerun is a Python wrapper that starts the real binary as a child,
+    # and both must go when the check ends.
+    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
+                            start_new_session=True)  # fmt: skip
     try:
         deadline = time.monotonic() + timeout_s
         while True:
@@ -361,12 +363,21 @@ def serve_web_viewer(timeout_s: float = 60.0) -> Iterator[int]:
             time.sleep(0.2)
         yield web
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        _end_group(proc)
+
+
+def _end_group(proc: subprocess.Popen) -> None:
+    """Stop a process started with start_new_session=True and every process of its group."""
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGKILL)  # the real binary, where the wrapper went first
 
 
 # -- the browser --------------------------------------------------------------------------------------------
