@@ -87,6 +87,12 @@ class TrainConfig:
             metavar="JSON",
         ),
     )
+    observe_integral: bool = _setting(
+        False,
+        "env",
+        "the networks also see the observation's error_integral (the observed position error and heading "
+        "integrated since the reset: what a memoryless policy needs against steady wind and another airframe)",
+    )
     frames: int = _setting(150_000, "collector", "total environment frames (on --resume: the new total)")
     init_random_frames: int = _setting(
         5_000, "collector", "frames of uniform-random actions before learning starts"
@@ -329,6 +335,7 @@ PRESETS["robust"] = dict(
     envs=16,
     frames_per_batch=256,
     task_options=ROBUST_TASK_OPTIONS,
+    observe_integral=True,
     frames=150_000,
     eval_every=8_192,
 )

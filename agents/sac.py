@@ -37,7 +37,8 @@ from agents.config import TrainConfig
 from agents.policy import build_actor_net
 
 # Scale each observation entry is divided by before it reaches the networks (its unit in brackets):
-# position error [m], body velocity [m/s], rates [rad/s], Euler angles [rad], flapping [rad], controls [rad].
+# position error [m], body velocity [m/s], rates [rad/s], Euler angles [rad], flapping [rad], controls [rad],
+# the error integral [m s, rad s] (seen only with TrainConfig.observe_integral).
 OBS_SCALE = {
     "position_error": 1.0,
     "velocity_body": 1.0,
@@ -47,6 +48,7 @@ OBS_SCALE = {
     "controls": 0.2,
     "reference_position": 1.0,
     "reference_velocity": 1.0,
+    "error_integral": 1.0,
 }
 
 
@@ -63,9 +65,13 @@ def set_threads(threads: int) -> None:
         pass
 
 
-def observation_keys(env: DMControlEnv) -> list[str]:
-    """The observation entries the networks see, in the env's order."""
-    return [k for k in env.observation_spec.keys() if k in OBS_SCALE]
+def observation_keys(env: DMControlEnv, observe_integral: bool = False) -> list[str]:
+    """The observation entries the networks see, in the env's order (`error_integral` only if asked)."""
+    return [
+        k
+        for k in env.observation_spec.keys()
+        if k in OBS_SCALE and (observe_integral or k != "error_integral")
+    ]
 
 
 def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
@@ -87,7 +93,7 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
         base = DMControlEnv(
             "helicopter", cfg.task, action_mode=cfg.action_mode, reward=cfg.reward, **cfg.task_options
         )
-    keys = observation_keys(base)
+    keys = observation_keys(base, cfg.observe_integral)
     sizes = [base.observation_spec[k].shape[-1] for k in keys]
     inv_scale = torch.cat([torch.full((n,), 1.0 / OBS_SCALE[k]) for k, n in zip(keys, sizes, strict=True)])
     env = TransformedEnv(

@@ -276,6 +276,11 @@ class BatchedHelicopter:
         """(N, 4) applied controls U = (d_col, d_lat, d_lon, d_ped) [rad]."""
         return self._ctrl.T.copy()
 
+    def commands(self) -> np.ndarray:
+        """(N, 4) commanded controls [rad], clipped to the actuator ranges: what the servos move toward (the
+        applied controls themselves without servos)."""
+        return self._command.T.copy()
+
     def wind_ned(self) -> np.ndarray:
         """(N, 3) NED wind [m/s]."""
         return self._wind.T.copy()

@@ -182,7 +182,8 @@ class BatchedEnvironment:
         self._wind_state = np.zeros((n, self.wind.state_size))
         self._state = np.tile(self.x_trim, (n, 1))
         self._controls = np.tile(self.u_trim, (n, 1))
-        self._previous_controls = self._controls.copy()
+        self._commands = self._controls.copy()
+        self._previous_commands = self._controls.copy()
         self._error_integral = np.zeros((n, rules.ERROR_INTEGRAL_LIMIT.size))
         self._observation = self.definition.observation(self._state, self.time_s, self._controls)
 
@@ -238,7 +239,7 @@ class BatchedEnvironment:
             self.physics.set_controls(self.u_trim, idx, immediate=True)
             self._command_delay.reset(self.u_trim, idx)
             self.physics.set_wind_ned(self.wind.wind_ned(self._wind_state[idx]), idx)
-            self._previous_controls[idx] = self.u_trim
+            self._previous_commands[idx] = self.u_trim
             self.steps[idx] = 0
             self.time_s[idx] = 0.0
             self.terminated[idx] = False
@@ -253,7 +254,7 @@ class BatchedEnvironment:
             ValueError: an action of the wrong shape or with a non-finite value (nothing is stepped).
         """
         action = rules.validated_action(action, self.definition.action_mode, (self.n,))
-        self._previous_controls = self._controls
+        self._previous_commands = self._commands
         physics = self.physics
         command = self.definition.controls(action, self._observation)
         physics.set_controls(self._command_delay.push(command))
@@ -265,7 +266,7 @@ class BatchedEnvironment:
             self.time_s += physics.timestep
         self._snapshot()
         reward, terms = self.definition.reward(
-            self._state, self.time_s, self._controls, self._previous_controls
+            self._state, self.time_s, self._commands, self._previous_commands
         )
         self.steps += 1
         self.truncated = self.steps >= self.step_limit
@@ -278,6 +279,7 @@ class BatchedEnvironment:
         (their sensor delay filled with the first measurement; the others keep their observation)."""
         self._state = self.physics.state()
         self._controls = self.physics.controls()
+        self._commands = self.physics.commands()
         d = self.definition
         true = d.observation(self._state, self.time_s, self._controls)
         if reset is None:

@@ -93,7 +93,7 @@ class Helicopter(base.Task):
         )
         self._state = self.x_trim.copy()  # the snapshot a step's observation, reward and termination read
         self._time_s = 0.0
-        self._previous_controls = self.u_trim.copy()
+        self._previous_commands = self.u_trim.copy()  # the reward's U_prev: the controller's last command
         self._wind_state = np.zeros(self.wind.state_size)
         self._observation = None  # what the agent saw last (through the sensors)
         self._error_integral = np.zeros(rules.ERROR_INTEGRAL_LIMIT.size)
@@ -116,7 +116,7 @@ class Helicopter(base.Task):
         physics.set_wind_ned(self.wind.wind_ned(self._wind_state))
         if episode.sensor_seed is not None:
             self._sensor_random = np.random.RandomState(episode.sensor_seed)
-        self._previous_controls = self.u_trim.copy()
+        self._previous_commands = self.u_trim.copy()
         self.reward_terms = {}
         self._new_episode = True
         super().initialize_episode(physics)  # calls after_step, which takes the first snapshot
@@ -157,7 +157,7 @@ class Helicopter(base.Task):
 
     def before_step(self, action, physics: Physics) -> None:
         action = rules.validated_action(action, self.action_mode)
-        self._previous_controls = physics.controls()
+        self._previous_commands = physics.commands()
         command = self.definition.controls(action, self._observation)
         physics.set_controls(self._command_delay.push(command))
         noise = self.wind.noise(self.random, 1)[0] if self.wind.draws_per_step else np.zeros(3)
@@ -174,7 +174,7 @@ class Helicopter(base.Task):
 
     def get_reward(self, physics: Physics) -> float:
         reward, terms = self.definition.reward(
-            self._state, self._time_s, physics.controls(), self._previous_controls
+            self._state, self._time_s, physics.commands(), self._previous_commands
         )
         self.reward_terms = {k: float(v) for k, v in terms.items()}
         return float(reward)

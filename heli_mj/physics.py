@@ -226,6 +226,11 @@ class Physics(engine.Physics):
         """The applied controls U = (d_col, d_lat, d_lon, d_ped) [rad]."""
         return self._ctrl.copy()
 
+    def commands(self) -> np.ndarray:
+        """The commanded controls [rad], clipped to the actuator ranges: what a servo moves toward (the
+        applied controls themselves without one)."""
+        return self._command.copy()
+
     def wind_ned(self) -> np.ndarray:
         """The wind velocity in NED [m/s]."""
         return self._userdata[_WIND].copy()

@@ -200,11 +200,13 @@ class TaskDefinition:
         return out
 
     def reward(
-        self, state: np.ndarray, time_s, controls_rad: np.ndarray, previous_controls_rad: np.ndarray
+        self, state: np.ndarray, time_s, commands_rad: np.ndarray, previous_commands_rad: np.ndarray
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """(the reward (...,), its terms name -> (...,))."""
+        """(the reward (...,), its terms name -> (...,)). The control terms are of the controller's commands
+        (the physics' `commands()`, this step's and the last), not of what the servos made of them: a servo
+        would otherwise hide a chattering command from the reward (without servos the two are the same)."""
         terms = rules.reward_terms(
-            self.reward_kind, state, self.setpoint_ned(time_s), controls_rad, previous_controls_rad
+            self.reward_kind, state, self.setpoint_ned(time_s), commands_rad, previous_commands_rad
         )
         return rules.total_reward(self.reward_kind, terms), terms
 

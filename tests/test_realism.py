@@ -219,3 +219,17 @@ def test_error_integral_is_clipped_at_its_limit():
     seen = np.array([env.step(np.zeros(4)).observation["error_integral"] for _ in range(100)])
     assert np.all(np.abs(seen) <= rules.ERROR_INTEGRAL_LIMIT)
     assert seen[-1, 0] == rules.ERROR_INTEGRAL_LIMIT[0] and seen[-1, 2] == -rules.ERROR_INTEGRAL_LIMIT[2]
+
+
+def test_reward_penalises_the_command_not_what_the_servo_made_of_it():
+    """A servo slews slowly; the reward's control-rate term must still see the full command jump, or SAC learns
+    to chatter behind the servo's filter."""
+    ideal = heli_mj.load("hover", task_kwargs={"start": CENTRE, "random": 0})
+    servo = heli_mj.load("hover", task_kwargs={"start": CENTRE, "actuators": "servo", "random": 0})
+    jump = np.array([1.0, -1.0, 1.0, -1.0])
+    for env in (ideal, servo):
+        env.reset()
+        env.step(jump)
+    assert np.all(np.abs(servo.physics.controls() - servo.physics.commands()) > 0.01)  # the servo lags
+    np.testing.assert_array_equal(servo.physics.commands(), ideal.physics.controls())
+    assert servo.task.reward_terms["smoothness"] == ideal.task.reward_terms["smoothness"] < 0.6
