@@ -72,6 +72,14 @@ class TrainConfig:
         "inter-op threads are 1",
     )
     compile: bool = _setting(False, "run", "torch.compile the SAC update")
+    init_from: str | None = _setting(
+        None,
+        "run",
+        "start from the networks (actor, critics, temperature) of this run folder's checkpoint, trained with "
+        "the same observations and actions; a warm start for a curriculum: its replay buffer, optimiser and "
+        "counters are not taken (unset: fresh networks)",
+        metavar="DIR",
+    )
     task: str = _setting("hover", "env", "helicopter task to train on (default hover)")
     action_mode: str = _setting("direct", "env", "action mode of the task")
     reward: str = _setting("thesis", "env", "training reward (see README)")
@@ -265,6 +273,7 @@ _PARSERS: dict[object, Callable[[str], object]] = {
     dict: parse_json_object,
     tuple[int, ...]: parse_int_list,
     float | None: float,
+    str | None: str,
     str | float: parse_auto_or_float,
 }
 

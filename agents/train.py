@@ -107,8 +107,9 @@ def _close_logger(logger) -> None:
             f.close()
 
 
-def load_run(run_dir: Path) -> tuple[TrainConfig, dict]:
-    """The config and training checkpoint of a run folder (for --resume), its replay file checked.
+def load_run(run_dir: Path, with_replay: bool = True) -> tuple[TrainConfig, dict]:
+    """The config and training checkpoint of a run folder (for --resume), its replay file checked unless
+    not `with_replay` (a warm start takes the networks only).
 
     Raises:
         CheckpointError: not a run folder, a corrupt checkpoint, or a missing or damaged replay buffer.
@@ -125,8 +126,29 @@ def load_run(run_dir: Path) -> tuple[TrainConfig, dict]:
             f"{run_dir / 'checkpoint.pt'} was written by another heli-mj version ({state['format']}, this one "
             f"reads {TRAIN_FORMAT}); start a new run"
         )
-    check_replay(run_dir, state["replay"])
+    if with_replay:
+        check_replay(run_dir, state["replay"])
     return cfg, state
+
+
+def _warm_start(loss, run_dir: Path) -> None:
+    """Load the networks and temperature of run_dir's checkpoint into loss (--init-from).
+
+    Raises:
+        CheckpointError: not a run folder, or networks of other sizes (observations, actions, layers).
+    """
+    _, state = load_run(run_dir, with_replay=False)
+    ours, theirs = loss.state_dict(), state.get("loss", {})
+    shape = {k: tuple(getattr(v, "shape", ())) for k, v in theirs.items()}
+    differ = sorted(set(shape) ^ set(ours)) + [
+        k for k in ours if k in shape and shape[k] != tuple(ours[k].shape)
+    ]
+    if differ:
+        raise CheckpointError(
+            f"--init-from {run_dir}: its networks do not fit this run's (observations, actions or layer sizes "
+            f"differ, first at {differ[0]})"
+        )
+    loss.load_state_dict(theirs)
 
 
 class _GracefulInterrupt:
@@ -189,6 +211,8 @@ def _build(cfg: TrainConfig, out: Path, resume: dict | None) -> _Run:
     update = make_update(loss, optimizer, target_updater)
     run = _Run(cfg, out, counters, env, policy_cfg, actor, actor_net, loss, optimizer,
                torch.compile(update) if cfg.compile else update, make_replay_buffer(cfg))  # fmt: skip
+    if resume is None and cfg.init_from is not None:
+        _warm_start(loss, Path(cfg.init_from))
     if resume is not None:
         loss.load_state_dict(resume["loss"])
         optimizer.load_state_dict(resume["optimizer"])

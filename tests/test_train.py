@@ -180,3 +180,24 @@ def test_training_defaults_to_one_torch_thread():
     code = "import torch; from agents.sac import set_threads; set_threads(1); print(torch.get_num_threads(), torch.get_num_interop_threads())"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["1", "1"]
+
+
+def test_init_from_starts_from_another_runs_networks(tmp_path, run_heli):
+    """--init-from: the networks of another run (a curriculum's first stage), not its counters; networks of
+    another observation size are refused in one line, before a run folder is made."""
+    first = tmp_path / "first"
+    r = run_heli("train", "--observe-integral", "--frames", "300", "--out", str(first), *TINY)
+    assert r.returncode == 0, r.stderr[-2000:]
+    second = tmp_path / "second"  # all its frames random: no update, so its actor is the first run's
+    r = run_heli("train", "--observe-integral", "--init-from", str(first), "--frames", "200", "--out", str(second),
+                 *TINY, "--init-random-frames", "300")  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert json.loads((second / "summary.json").read_text())["updates"] == 0
+    a, b = (torch.load(run / "policy_last.pt", weights_only=True) for run in (first, second))
+    assert "error_integral" in a["config"]["obs_keys"] and a["actor"].keys() == b["actor"].keys()
+    assert all(torch.equal(a["actor"][k], b["actor"][k]) for k in a["actor"])
+    r = run_heli(
+        "train", "--init-from", str(first), "--frames", "200", "--out", str(tmp_path / "third"), *TINY
+    )
+    assert r.returncode != 0 and "Traceback" not in r.stderr
+    assert "do not fit" in r.stderr.strip().splitlines()[-1] and not (tmp_path / "third").exists()
