@@ -68,8 +68,10 @@ def test_trial_of_a_killed_worker_is_failed_and_retried(tmp_path):
 
 def test_ctrl_c_on_tune_is_one_line(tmp_path):
     storage = f"journal:{tmp_path / 'journal.log'}"
-    proc = subprocess.Popen(tune_args(storage, tmp_path / "runs", "--trials", "3"), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=ENV)  # fmt: skip
+    # trials long enough (20k frames) that Ctrl-C lands inside the first: 300-frame ones all finished
+    # within the second below on a quiet machine
+    proc = subprocess.Popen(tune_args(storage, tmp_path / "runs", "--trials", "3", "--frames", "20000"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)  # fmt: skip
     wait_for(lambda: (tmp_path / "runs" / "trial_0000" / "returns.csv").exists() or proc.poll() is not None)
     time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
