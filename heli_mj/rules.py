@@ -143,11 +143,10 @@ def observation(
     setpoint_ned: np.ndarray,
     controls_rad: np.ndarray,
     reference: tuple[np.ndarray, np.ndarray] | None = None,
-    error_integral: np.ndarray | None = None,
 ) -> collections.OrderedDict:
     """The observation dict (entries as OBSERVATION_SIZES, then REFERENCE_OBSERVATION_SIZES if given).
 
-    `error_integral` (..., 4) is the host's running integral (`next_error_integral`); None: zeros."""
+    Its `error_integral` is zero: the host keeps the running integral (`next_error_integral`) and sets it."""
     obs = collections.OrderedDict()
     obs["position_error"] = position_error_ned(state, setpoint_ned)
     obs["velocity_body"] = state[..., VELOCITY_B].copy()
@@ -155,11 +154,7 @@ def observation(
     obs["euler"] = state[..., EULER].copy()
     obs["flapping"] = state[..., FLAPPING].copy()
     obs["controls"] = np.array(controls_rad, dtype=float)
-    obs["error_integral"] = (
-        np.zeros((*np.shape(state)[:-1], ERROR_INTEGRAL_LIMIT.size))
-        if error_integral is None
-        else np.array(error_integral, dtype=float)
-    )
+    obs["error_integral"] = np.zeros((*np.shape(state)[:-1], ERROR_INTEGRAL_LIMIT.size))
     if reference is not None:
         obs["reference_position"], obs["reference_velocity"] = (np.array(r, dtype=float) for r in reference)
     return obs
