@@ -99,6 +99,27 @@ class LQRController:
         return np.clip(du / self.action_span_rad, -1.0, 1.0)
 
 
+def trained_action_mode(spec) -> str | None:
+    """The action mode ("direct" or "gains") a `sac:PATH` or `onnx:PATH` policy was trained for, as its file
+    says; None for other controllers, or a file that does not say (loading it then reports what is wrong)."""
+    if not isinstance(spec, str):
+        return None
+    try:
+        if spec.startswith("sac:"):
+            from agents.policy import read_checkpoint
+
+            mode = read_checkpoint(spec[4:]).get("config", {}).get("action_mode")
+        elif spec.startswith("onnx:"):
+            from agents.onnx_policy import make_session
+
+            mode = dict(make_session(spec[5:]).get_modelmeta().custom_metadata_map).get("heli_mj.action_mode")
+        else:
+            return None
+    except Exception:  # unreadable: make_controller raises the one-line error
+        return None
+    return mode if mode in rules.ACTION_MODES else None
+
+
 def make_controller(spec: str, env) -> Controller:
     """A controller from its command-line name: "trim", "lqr", "sac:PATH" or "onnx:PATH" (`heli export`).
 

@@ -10,7 +10,7 @@ from tqdm import tqdm
 
 import heli_mj
 from agents.checks import SEEDS_PER_BASE, check_seed
-from agents.controllers import make_controller
+from agents.controllers import make_controller, trained_action_mode
 from agents.metrics import episode_metrics, summarize
 from heli_mj.batched_env import BatchedEnvironment
 from heli_mj.flight import FlightRecord, fly, fly_batched
@@ -36,7 +36,8 @@ def evaluate(
         task: a `helicopter` task name.
         seed: base seed in 0..agents.checks.MAX_SEED; start i uses seed * SEEDS_PER_BASE + i (wind, upsets).
         duration_s: episode length [s] (default: the task's).
-        task_kwargs: extra task arguments (e.g. action_mode, wind).
+        task_kwargs: extra task arguments (e.g. action_mode, wind). A `sac:`/`onnx:` policy's action mode
+            is the one its file names unless task_kwargs sets one.
         progress: show a progress bar.
         keep_flights: also return the FlightRecords.
         starts: NED start offsets (k, 3) [m] to fly instead of the 27; start i still seeds seed * 1000 + i.
@@ -53,6 +54,9 @@ def evaluate(
     if task not in heli_mj.TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {', '.join(heli_mj.TASKS)}")
     check_seed(seed, "seed")
+    mode = trained_action_mode(controller)
+    if mode is not None and "action_mode" not in (task_kwargs or {}):  # a policy flies in the mode it learnt
+        task_kwargs = {**(task_kwargs or {}), "action_mode": mode}
     starts = START_POINTS_NED if starts is None else np.asarray(starts, dtype=float).reshape(-1, 3)
     seeds = [seed * SEEDS_PER_BASE + i for i in range(len(starts))]
     name = controller if isinstance(controller, str) else getattr(controller, "name", "custom")

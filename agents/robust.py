@@ -13,7 +13,7 @@ import numpy as np
 from tqdm import tqdm
 
 import aero
-from agents.controllers import make_controller
+from agents.controllers import make_controller, trained_action_mode
 from agents.metrics import episode_metrics, summarize
 from heli_mj.airframe import DEFAULT_SPREAD, describe, draw_airframe, validated_spread
 from heli_mj.batched_env import BatchedEnvironment
@@ -71,6 +71,9 @@ def robust(
     options: dict = {}
     for factor in on:
         options.update(FACTORS[factor])
+    mode = trained_action_mode(controller)
+    if mode is not None:  # a policy flies in the mode it learnt
+        options["action_mode"] = mode
     random = np.random.RandomState(seed)
     nominal = aero.HeliParams()
     airframes = [draw_airframe(random, spread, nominal) if "airframes" in on else None for _ in range(count)]

@@ -281,7 +281,7 @@ class BatchedEnvironment:
         self._controls = self.physics.controls()
         self._commands = self.physics.commands()
         d = self.definition
-        true = d.observation(self._state, self.time_s, self._controls)
+        true = d.observation(self._state, self.time_s, self._commands)
         if reset is None:
             observation = self._sense(true)
             self._error_integral = d.integrate_error(self._error_integral, observation, False)

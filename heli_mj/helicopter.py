@@ -128,7 +128,7 @@ class Helicopter(base.Task):
         self._time_s = physics.data.time
         reset, self._new_episode = self._new_episode, False
         observation = self._sense(
-            self.definition.observation(self._state, self._time_s, physics.controls()), reset
+            self.definition.observation(self._state, self._time_s, physics.commands()), reset
         )
         self._error_integral = self.definition.integrate_error(self._error_integral, observation, reset)
         observation["error_integral"] = self._error_integral.copy()
@@ -166,10 +166,10 @@ class Helicopter(base.Task):
 
     def get_observation(self, physics: Physics):
         """Position error (NED, m), body velocity (m/s), body rates (rad/s), Euler angles (rad), flapping
-        (rad), the last applied controls (rad), the observed error's integral (m s, rad s); for `track` also
+        (rad), the last commanded controls (rad), the observed error's integral (m s, rad s); for `track` also
         the reference position and velocity; all through the task's sensors."""
         if self._observation is None:  # dm_control asks for the spec before the first reset
-            return self.definition.observation(physics.state(), physics.data.time, physics.controls())
+            return self.definition.observation(physics.state(), physics.data.time, physics.commands())
         return self._observation
 
     def get_reward(self, physics: Physics) -> float:

@@ -119,7 +119,8 @@ OBSERVATION_SIZES = collections.OrderedDict(
     position_error=3, velocity_body=3, angular_velocity=3, euler=3, flapping=4, controls=4, error_integral=4
 )
 """Observation entries, in order, and their sizes: position error (NED, m), body velocity (m/s), body rates
-(rad/s), Euler angles (rad), flapping (rad), the last applied controls (rad), and the time integral of the
+(rad/s), Euler angles (rad), flapping (rad), the last commanded controls (rad: what the servos were told,
+which the flight computer knows; with ideal actuators also the applied ones), and the time integral of the
 observed position error (NED, m s) and heading (rad s) since the reset (`error_integral`)."""
 ERROR_INTEGRAL_LIMIT = np.array([1.0, 1.0, 1.0, 0.5])
 """Each component of `error_integral` is clipped to +- this (x, y, z [m s], heading [rad s]): anti-windup,

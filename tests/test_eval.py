@@ -192,3 +192,33 @@ def test_eval_sequential_flag_gives_the_same_json(tmp_path, run_heli):
     assert docs[0]["summary"]["success"] == docs[1]["summary"]["success"]
     for eb, es in zip(docs[0]["episodes"], docs[1]["episodes"], strict=True):
         assert eb["final_position_error_m"] == pytest.approx(es["final_position_error_m"], rel=0, abs=1e-9)
+
+
+def test_a_gains_policy_flies_in_the_mode_its_file_names(tmp_path):
+    """`heli eval` / `heli robust` take the action mode from the policy file (.pt and its ONNX export)."""
+    from agents.controllers import trained_action_mode
+    from agents.export import export_onnx
+    from agents.robust import robust
+
+    env = heli_mj.load("hover")
+    keys = [k for k in env.observation_spec() if k != "error_integral"]
+    obs_dim = sum(int(np.prod(env.observation_spec()[k].shape)) for k in keys)
+    torch.manual_seed(0)
+    net = build_actor_net(obs_dim, 12, (16, 16))
+    cfg = {"obs_dim": obs_dim, "action_dim": 12, "hidden": [16, 16], "obs_keys": keys,
+           "obs_scale": [1.0] * obs_dim, "action_mode": "gains", "task": "hover"}  # fmt: skip
+    path = tmp_path / "g.pt"
+    save_policy(path, net, cfg)
+    onnx_path = tmp_path / "g.onnx"
+    export_onnx(path, onnx_path)
+    assert trained_action_mode(f"sac:{path}") == trained_action_mode(f"onnx:{onnx_path}") == "gains"
+    assert trained_action_mode("lqr") is None and trained_action_mode(f"sac:{tmp_path / 'none.pt'}") is None
+    doc, _ = evaluate(f"sac:{path}", "hover", duration_s=0.3, progress=False)  # no action_mode given
+    assert len(doc["episodes"]) == 27
+    doc_onnx, _ = evaluate(f"onnx:{onnx_path}", "hover", duration_s=0.3, progress=False)
+    assert [e["final_position_error_m"] for e in doc_onnx["episodes"]] == pytest.approx(
+        [e["final_position_error_m"] for e in doc["episodes"]], abs=1e-4
+    )
+    with pytest.raises(CheckpointError, match="12 actions"):  # an explicit mode still wins, and is checked
+        evaluate(f"sac:{path}", "hover", duration_s=0.3, task_kwargs={"action_mode": "direct"}, progress=False)
+    assert robust(f"sac:{path}", count=1, factors="actuators", progress=False)["summary"]["total"] == 27

@@ -233,3 +233,19 @@ def test_reward_penalises_the_command_not_what_the_servo_made_of_it():
     assert np.all(np.abs(servo.physics.controls() - servo.physics.commands()) > 0.01)  # the servo lags
     np.testing.assert_array_equal(servo.physics.commands(), ideal.physics.controls())
     assert servo.task.reward_terms["smoothness"] == ideal.task.reward_terms["smoothness"] < 0.6
+
+
+def test_controls_observation_is_the_command_in_both_hosts():
+    """The `controls` entry is what the flight computer commanded (a real one knows that, not where its servos
+    are): with servos it is the command, not the lagging servo position; the batched host agrees."""
+    from heli_mj.batched_env import BatchedEnvironment
+
+    jump = np.array([1.0, -1.0, 1.0, -1.0])
+    servo = heli_mj.load("hover", task_kwargs={"start": CENTRE, "actuators": "servo", "random": 0})
+    servo.reset()
+    ts = servo.step(jump)
+    assert np.all(np.abs(servo.physics.controls() - servo.physics.commands()) > 0.01)  # the servo lags
+    np.testing.assert_array_equal(ts.observation["controls"], servo.physics.commands())
+    batched = BatchedEnvironment("hover", seeds=[0], start=[CENTRE], actuators="servo")
+    batched.reset()
+    np.testing.assert_array_equal(batched.step(jump[None]).observation["controls"][0], ts.observation["controls"])
