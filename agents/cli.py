@@ -569,7 +569,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--duration", type=_duration, metavar="S", help="episode length in seconds (default: the task's)"
     )
-    ev.add_argument("--action-mode", choices=["direct", "gains"], help="the action mode to fly (default: the one a sac:/onnx: policy file names, else the task's)")
+    ev.add_argument(
+        "--action-mode",
+        choices=["direct", "gains"],
+        help="the action mode to fly (default: the one a sac:/onnx: policy file names, else the task's)",
+    )
     ev.add_argument("--json", metavar="FILE", type=_out_file(), help="write the results as JSON")
     ev.add_argument(
         "--sequential",

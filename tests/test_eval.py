@@ -220,5 +220,7 @@ def test_a_gains_policy_flies_in_the_mode_its_file_names(tmp_path):
         [e["final_position_error_m"] for e in doc["episodes"]], abs=1e-4
     )
     with pytest.raises(CheckpointError, match="12 actions"):  # an explicit mode still wins, and is checked
-        evaluate(f"sac:{path}", "hover", duration_s=0.3, task_kwargs={"action_mode": "direct"}, progress=False)
+        evaluate(
+            f"sac:{path}", "hover", duration_s=0.3, task_kwargs={"action_mode": "direct"}, progress=False
+        )
     assert robust(f"sac:{path}", count=1, factors="actuators", progress=False)["summary"]["total"] == 27

@@ -248,4 +248,6 @@ def test_controls_observation_is_the_command_in_both_hosts():
     np.testing.assert_array_equal(ts.observation["controls"], servo.physics.commands())
     batched = BatchedEnvironment("hover", seeds=[0], start=[CENTRE], actuators="servo")
     batched.reset()
-    np.testing.assert_array_equal(batched.step(jump[None]).observation["controls"][0], ts.observation["controls"])
+    np.testing.assert_array_equal(
+        batched.step(jump[None]).observation["controls"][0], ts.observation["controls"]
+    )
