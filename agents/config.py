@@ -101,6 +101,12 @@ class TrainConfig:
         "the networks also see the observation's error_integral (the observed position error and heading "
         "integrated since the reset: what a memoryless policy needs against steady wind and another airframe)",
     )
+    observe_history: bool = _setting(
+        False,
+        "env",
+        "the networks also see the observation's command_history (the two commands before the last: where "
+        "lagging servos are headed, which a policy needs with servos and delayed sensors)",
+    )
     frames: int = _setting(150_000, "collector", "total environment frames (on --resume: the new total)")
     init_random_frames: int = _setting(
         5_000, "collector", "frames of uniform-random actions before learning starts"

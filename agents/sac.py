@@ -38,7 +38,7 @@ from agents.policy import build_actor_net
 
 # Scale each observation entry is divided by before it reaches the networks (its unit in brackets):
 # position error [m], body velocity [m/s], rates [rad/s], Euler angles [rad], flapping [rad], controls [rad],
-# the error integral [m s, rad s] (seen only with TrainConfig.observe_integral).
+# the error integral [m s, rad s] and the command history [rad] (seen only if asked: OPTIONAL_OBSERVATIONS).
 OBS_SCALE = {
     "position_error": 1.0,
     "velocity_body": 1.0,
@@ -49,7 +49,10 @@ OBS_SCALE = {
     "reference_position": 1.0,
     "reference_velocity": 1.0,
     "error_integral": 1.0,
+    "command_history": 0.2,
 }
+OPTIONAL_OBSERVATIONS = {"error_integral": "observe_integral", "command_history": "observe_history"}
+"""Observation entries the networks see only when the TrainConfig field named here is set."""
 
 
 def set_threads(threads: int) -> None:
@@ -65,12 +68,12 @@ def set_threads(threads: int) -> None:
         pass
 
 
-def observation_keys(env: DMControlEnv, observe_integral: bool = False) -> list[str]:
-    """The observation entries the networks see, in the env's order (`error_integral` only if asked)."""
+def observation_keys(env: DMControlEnv, cfg: TrainConfig) -> list[str]:
+    """The observation entries the networks see, in the env's order (OPTIONAL_OBSERVATIONS only if cfg asks)."""
     return [
         k
         for k in env.observation_spec.keys()
-        if k in OBS_SCALE and (observe_integral or k != "error_integral")
+        if k in OBS_SCALE and (k not in OPTIONAL_OBSERVATIONS or getattr(cfg, OPTIONAL_OBSERVATIONS[k]))
     ]
 
 
@@ -93,7 +96,7 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
         base = DMControlEnv(
             "helicopter", cfg.task, action_mode=cfg.action_mode, reward=cfg.reward, **cfg.task_options
         )
-    keys = observation_keys(base, cfg.observe_integral)
+    keys = observation_keys(base, cfg)
     sizes = [base.observation_spec[k].shape[-1] for k in keys]
     inv_scale = torch.cat([torch.full((n,), 1.0 / OBS_SCALE[k]) for k, n in zip(keys, sizes, strict=True)])
     env = TransformedEnv(

@@ -204,7 +204,7 @@ def _build(cfg: TrainConfig, out: Path, resume: dict | None) -> _Run:
     set_threads(cfg.threads)
     torch.manual_seed(cfg.seed)  # networks and exploration; the environments are seeded by set_seed
     env = make_environment(cfg, seed=cfg.seed + counters["iteration"])
-    policy_cfg = _policy_config(cfg, env, observation_keys(env.base_env, cfg.observe_integral))
+    policy_cfg = _policy_config(cfg, env, observation_keys(env.base_env, cfg))
     actor, qvalue, actor_net = make_agent(cfg, env)
     loss, target_updater = make_loss(cfg, actor, qvalue)
     optimizer = make_optimizer(cfg, loss)

@@ -185,6 +185,7 @@ class BatchedEnvironment:
         self._commands = self._controls.copy()
         self._previous_commands = self._controls.copy()
         self._error_integral = np.zeros((n, rules.ERROR_INTEGRAL_LIMIT.size))
+        self._command_history = np.tile(self.u_trim, (n, rules.COMMAND_HISTORY_STEPS))
         self._observation = self.definition.observation(self._state, self.time_s, self._controls)
 
     @property
@@ -285,13 +286,18 @@ class BatchedEnvironment:
         if reset is None:
             observation = self._sense(true)
             self._error_integral = d.integrate_error(self._error_integral, observation, False)
+            self._command_history = d.shift_commands(self._command_history, self._previous_commands, False)
         else:  # the envs reset get their first observation; the others keep theirs
             first = self._sense({k: v[reset] for k, v in true.items()}, reset)
             observation = {k: v.copy() for k, v in self._observation.items()}
             for key, value in first.items():
                 observation[key][reset] = value
             self._error_integral[reset] = d.integrate_error(self._error_integral[reset], first, True)
+            self._command_history[reset] = d.shift_commands(
+                self._command_history[reset], self._previous_commands[reset], True
+            )
         observation["error_integral"] = self._error_integral.copy()
+        observation["command_history"] = self._command_history.copy()
         self._observation = observation
 
     def _sense(self, true: dict, reset: np.ndarray | None = None) -> dict:

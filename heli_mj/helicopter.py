@@ -97,6 +97,7 @@ class Helicopter(base.Task):
         self._wind_state = np.zeros(self.wind.state_size)
         self._observation = None  # what the agent saw last (through the sensors)
         self._error_integral = np.zeros(rules.ERROR_INTEGRAL_LIMIT.size)
+        self._command_history = np.tile(self.u_trim, rules.COMMAND_HISTORY_STEPS)
         self._command_delay = DelayLine(definition.actuators.delay_steps, (self.u_trim.size,))
         self._sensor_delay = DelayLine(definition.sensors.delay_steps, (definition.measured_size,))
         self._sensor_random: np.random.RandomState | None = None
@@ -132,6 +133,10 @@ class Helicopter(base.Task):
         )
         self._error_integral = self.definition.integrate_error(self._error_integral, observation, reset)
         observation["error_integral"] = self._error_integral.copy()
+        self._command_history = self.definition.shift_commands(
+            self._command_history, self._previous_commands, reset
+        )
+        observation["command_history"] = self._command_history.copy()
         self._observation = observation
         super().after_step(physics)
 
@@ -166,7 +171,8 @@ class Helicopter(base.Task):
 
     def get_observation(self, physics: Physics):
         """Position error (NED, m), body velocity (m/s), body rates (rad/s), Euler angles (rad), flapping
-        (rad), the last commanded controls (rad), the observed error's integral (m s, rad s); for `track` also
+        (rad), the last commanded controls (rad), the observed error's integral (m s, rad s), the two commands
+        before the last (rad); for `track` also
         the reference position and velocity; all through the task's sensors."""
         if self._observation is None:  # dm_control asks for the spec before the first reset
             return self.definition.observation(physics.state(), physics.data.time, physics.commands())

@@ -115,13 +115,26 @@ TRACK_PERIOD_S = 10.0
 """`track`: one lap [s]."""
 
 # -- observations -------------------------------------------------------------------------------------------
+COMMAND_HISTORY_STEPS = 2
+"""Commands kept in `command_history` besides the last (`controls`): with a servo's lag and the sensors' delay
+the state a controller needs includes where the servos are headed, which the recent commands tell (as
+Learning-to-Fly's action history does for a quadrotor's motor delay)."""
 OBSERVATION_SIZES = collections.OrderedDict(
-    position_error=3, velocity_body=3, angular_velocity=3, euler=3, flapping=4, controls=4, error_integral=4
+    position_error=3,
+    velocity_body=3,
+    angular_velocity=3,
+    euler=3,
+    flapping=4,
+    controls=4,
+    error_integral=4,
+    command_history=4 * COMMAND_HISTORY_STEPS,
 )
 """Observation entries, in order, and their sizes: position error (NED, m), body velocity (m/s), body rates
 (rad/s), Euler angles (rad), flapping (rad), the last commanded controls (rad: what the servos were told,
 which the flight computer knows; with ideal actuators also the applied ones), and the time integral of the
-observed position error (NED, m s) and heading (rad s) since the reset (`error_integral`)."""
+observed position error (NED, m s) and heading (rad s) since the reset (`error_integral`), and the commands
+(rad) of the COMMAND_HISTORY_STEPS steps before the last, newest first (`command_history`; trim before the
+first step)."""
 ERROR_INTEGRAL_LIMIT = np.array([1.0, 1.0, 1.0, 0.5])
 """Each component of `error_integral` is clipped to +- this (x, y, z [m s], heading [rad s]): anti-windup,
 so an integral wound up far from the set-point does not outlast the approach."""
@@ -147,7 +160,8 @@ def observation(
 ) -> collections.OrderedDict:
     """The observation dict (entries as OBSERVATION_SIZES, then REFERENCE_OBSERVATION_SIZES if given).
 
-    Its `error_integral` is zero: the host keeps the running integral (`next_error_integral`) and sets it."""
+    Its `error_integral` is zero and its `command_history` the controls repeated: the host keeps the running
+    integral (`next_error_integral`) and history (`next_command_history`) and sets them."""
     obs = collections.OrderedDict()
     obs["position_error"] = position_error_ned(state, setpoint_ned)
     obs["velocity_body"] = state[..., VELOCITY_B].copy()
@@ -156,6 +170,7 @@ def observation(
     obs["flapping"] = state[..., FLAPPING].copy()
     obs["controls"] = np.array(controls_rad, dtype=float)
     obs["error_integral"] = np.zeros((*np.shape(state)[:-1], ERROR_INTEGRAL_LIMIT.size))
+    obs["command_history"] = np.tile(obs["controls"], COMMAND_HISTORY_STEPS)
     if reference is not None:
         obs["reference_position"], obs["reference_velocity"] = (np.array(r, dtype=float) for r in reference)
     return obs
@@ -167,6 +182,12 @@ def next_error_integral(integral: np.ndarray, observation: dict, dt_s: float) ->
     +-ERROR_INTEGRAL_LIMIT. At a reset the integral is zero."""
     error = np.concatenate([observation["position_error"], observation["euler"][..., 2:]], axis=-1)
     return np.clip(integral + dt_s * error, -ERROR_INTEGRAL_LIMIT, ERROR_INTEGRAL_LIMIT)
+
+
+def next_command_history(history: np.ndarray, last_command: np.ndarray) -> np.ndarray:
+    """`command_history` (..., 4 COMMAND_HISTORY_STEPS) one control step on: the command that was `controls`
+    until now (..., 4) [rad] in front, the oldest dropped."""
+    return np.concatenate([last_command, history[..., : -np.shape(last_command)[-1]]], axis=-1)
 
 
 def reward_terms(

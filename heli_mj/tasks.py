@@ -183,6 +183,15 @@ class TaskDefinition:
         stepped = rules.next_error_integral(integral, observation, rules.CONTROL_TIMESTEP_S)
         return np.where(np.asarray(reset)[..., None], 0.0, stepped)
 
+    def shift_commands(
+        self, history: np.ndarray, last_command: np.ndarray, reset: np.ndarray | bool
+    ) -> np.ndarray:
+        """The `command_history` (..., 4 k) after a step whose previous command was last_command (..., 4)
+        [rad]; at a reset (where `reset` (...,)) last_command repeated (the trim the episode starts from)."""
+        stepped = rules.next_command_history(history, last_command)
+        restarted = np.tile(last_command, rules.COMMAND_HISTORY_STEPS)
+        return np.where(np.asarray(reset)[..., None], restarted, stepped)
+
     def measure(self, observation: dict, standard_noise: np.ndarray | None) -> np.ndarray:
         """The measured entries (sensors.MEASURED) flat (..., measured_size), with sensor noise sigma *
         standard_noise added when the sensors are noisy."""

@@ -13,6 +13,7 @@ from gymnasium.utils.env_checker import check_env
 
 import heli_mj
 import heli_mj.gym as heli_gym
+from heli_mj import rules
 
 # Gymnasium's checker warns about any unbounded Box; the dm_control observations are unbounded by design.
 UNBOUNDED = "Box observation space m"
@@ -82,8 +83,8 @@ def test_stable_baselines3_sac_trains_through_the_adapter():
                 policy_kwargs={"net_arch": [16, 16]}, device="cpu")  # fmt: skip
     model.learn(total_timesteps=300)
     assert model.num_timesteps == 300
-    assert (
-        model.replay_buffer.size() == 300 and model.replay_buffer.observations.shape[-1] == 24
+    assert model.replay_buffer.size() == 300 and model.replay_buffer.observations.shape[-1] == sum(
+        rules.OBSERVATION_SIZES.values()
     )  # rules.OBSERVATION_SIZES
     assert len(model.ep_info_buffer) >= 1  # at least one episode ended (crash or time limit) and was logged
     assert np.isfinite(model.logger.name_to_value["train/critic_loss"])

@@ -251,3 +251,28 @@ def test_controls_observation_is_the_command_in_both_hosts():
     np.testing.assert_array_equal(
         batched.step(jump[None]).observation["controls"][0], ts.observation["controls"]
     )
+
+
+def test_command_history_holds_the_commands_before_the_last_in_both_hosts():
+    """`command_history` is (U_(k-2), U_(k-3), ...) beside `controls` U_(k-1); trim repeated after a reset."""
+    from heli_mj.batched_env import BatchedEnvironment
+
+    env = heli_mj.load("hover", task_kwargs={"start": CENTRE, "actuators": "servo", "random": 0})
+    batched = BatchedEnvironment("hover", seeds=[0], start=[CENTRE], actuators="servo")
+    ts, first = env.reset(), batched.reset()
+    u_trim = env.task.u_trim
+    np.testing.assert_array_equal(
+        ts.observation["command_history"], np.tile(u_trim, rules.COMMAND_HISTORY_STEPS)
+    )
+    np.testing.assert_array_equal(first["command_history"][0], ts.observation["command_history"])
+    actions = np.random.RandomState(0).uniform(-1, 1, (5, 4))
+    commands = [u_trim]
+    for action in actions:
+        ts = env.step(action)
+        obs = batched.step(action[None]).observation
+        commands.append(env.physics.commands())
+        np.testing.assert_array_equal(ts.observation["controls"], commands[-1])
+        expected = [commands[max(len(commands) - 2 - j, 0)] for j in range(rules.COMMAND_HISTORY_STEPS)]
+        np.testing.assert_array_equal(ts.observation["command_history"], np.concatenate(expected))
+        np.testing.assert_array_equal(obs["command_history"][0], ts.observation["command_history"])
+    assert not np.allclose(ts.observation["command_history"][:4], ts.observation["command_history"][4:])
