@@ -142,6 +142,12 @@ class TrainConfig:
     critic_hidden: tuple[int, ...] = _setting(
         (256, 256), "network", "critic layer sizes, e.g. 256,256", metavar="N,N"
     )
+    privileged_critic: bool = _setting(
+        False,
+        "network",
+        "the critics also see what the sensors hide (the true state, the servos' positions, the wind): an "
+        "asymmetric actor-critic; the policy still sees only the observation (needs --envs > 1)",
+    )
     log_std_min: float = _setting(-20.0, "network", "lower clamp of the policy log-std")
     log_std_max: float = _setting(1.0, "network", "upper clamp of the policy log-std")
     init_log_std: float | None = _setting(
@@ -174,6 +180,10 @@ class TrainConfig:
         self._validate_numbers()
         if not isinstance(self.task_options, dict):
             raise ValueError(f"{flag('task_options')} must be a JSON object, got {self.task_options!r}")
+        if self.privileged_critic and self.envs < 2:
+            raise ValueError(
+                f"{flag('privileged_critic')} needs the batched environment: set {flag('envs')} >= 2"
+            )
 
     def _validate_counts(self) -> None:
         """The integer fields: counts of frames, samples, processes and threads."""

@@ -35,6 +35,8 @@ from torchrl.objectives.sac import SACLoss
 import heli_mj  # noqa: F401  (registers the domain with dm_control)
 from agents.config import TrainConfig
 from agents.policy import build_actor_net
+from heli_mj import rules
+from heli_mj.sensors import MEASURED
 
 # Scale each observation entry is divided by before it reaches the networks (its unit in brackets):
 # position error [m], body velocity [m/s], rates [rad/s], Euler angles [rad], flapping [rad], controls [rad],
@@ -51,6 +53,12 @@ OBS_SCALE = {
     "error_integral": 1.0,
     "command_history": 0.2,
 }
+PRIVILEGED_SCALE = [
+    *(OBS_SCALE[k] for k in MEASURED for _ in range(rules.OBSERVATION_SIZES[k])),
+    *[OBS_SCALE["controls"]] * 4,
+    *[5.0] * 3,  # wind [m/s]: gusty's steady part is up to 5
+]
+"""Per-element divisor of the critics' "privileged" input (`BatchedEnvironment.privileged()`)."""
 OPTIONAL_OBSERVATIONS = {"error_integral": "observe_integral", "command_history": "observe_history"}
 """Observation entries the networks see only when the TrainConfig field named here is set."""
 
@@ -88,6 +96,7 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
             cfg.task,
             seeds=seed,
             n=cfg.envs,
+            privileged=cfg.privileged_critic,
             action_mode=cfg.action_mode,
             reward=cfg.reward,
             **cfg.task_options,
@@ -99,12 +108,16 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
     keys = observation_keys(base, cfg)
     sizes = [base.observation_spec[k].shape[-1] for k in keys]
     inv_scale = torch.cat([torch.full((n,), 1.0 / OBS_SCALE[k]) for k, n in zip(keys, sizes, strict=True)])
+    norms = [ObservationNorm(loc=torch.zeros_like(inv_scale), scale=inv_scale, in_keys=["observation"])]
+    if cfg.privileged_critic:
+        inv = 1.0 / torch.tensor(PRIVILEGED_SCALE)
+        norms.append(ObservationNorm(loc=torch.zeros_like(inv), scale=inv, in_keys=["privileged"]))
     env = TransformedEnv(
         base,
         Compose(
             CatTensors(in_keys=keys, out_key="observation", del_keys=True, sort=False),
             DoubleToFloat(),
-            ObservationNorm(loc=torch.zeros_like(inv_scale), scale=inv_scale, in_keys=["observation"]),
+            *norms,
             RewardScaling(loc=0.0, scale=cfg.reward_scale),
             StepCounter(),
             RewardSum(),
@@ -161,7 +174,7 @@ def make_agent(cfg: TrainConfig, env: TransformedEnv) -> tuple[ProbabilisticActo
 
     qvalue = ValueOperator(
         MLP(out_features=1, num_cells=list(cfg.critic_hidden), activation_class=nn.ReLU),
-        in_keys=["action", "observation"],
+        in_keys=["action", "observation", *(["privileged"] if cfg.privileged_critic else [])],
     )
     with torch.no_grad():
         td = env.fake_tensordict()

@@ -16,7 +16,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from heli_mj.batched_env import BatchedEnvironment
+from heli_mj.batched_env import PRIVILEGED_SIZE, BatchedEnvironment
 
 
 class BatchedHelicopterEnv(EnvBase):
@@ -26,14 +26,24 @@ class BatchedHelicopterEnv(EnvBase):
         task: "hover", "hover_wind", "recover" or "track".
         seeds: N seeds, one per env, or a base seed (then n is required and the seeds are base..base+n-1).
         n: number of envs (default len(seeds)).
+        privileged: also output "privileged" (N, PRIVILEGED_SIZE), `BatchedEnvironment.privileged()`: the
+            state the sensors hide, for a critic in training (TrainConfig.privileged_critic).
         **options: time_limit, start, params, action_mode, wind, reward (see `BatchedEnvironment`).
 
     Unlike a dm_control env, stepping an env that is done without resetting it does not reset it: it flies
     on (TorchRL's collectors and `rollout` reset done envs before stepping them).
     """
 
-    def __init__(self, task: str = "hover", seeds: int | Sequence[int] = 0, n: int | None = None, **options):
+    def __init__(
+        self,
+        task: str = "hover",
+        seeds: int | Sequence[int] = 0,
+        n: int | None = None,
+        privileged: bool = False,
+        **options,
+    ):
         self.batched = BatchedEnvironment(task, seeds, n, **options)
+        self.privileged = privileged
         super().__init__(device="cpu", batch_size=torch.Size([self.batched.n]))
         self.task, self.n = task, self.batched.n
         self.u_trim = self.batched.u_trim
@@ -41,11 +51,11 @@ class BatchedHelicopterEnv(EnvBase):
 
     def _make_specs(self) -> None:
         shape = self.batch_size
+        sizes = dict(self.batched.observation_sizes)
+        if self.privileged:
+            sizes["privileged"] = PRIVILEGED_SIZE
         self.observation_spec = Composite(
-            {
-                key: Unbounded(shape=(*shape, size), dtype=torch.float64)
-                for key, size in self.batched.observation_sizes.items()
-            },
+            {key: Unbounded(shape=(*shape, size), dtype=torch.float64) for key, size in sizes.items()},
             shape=shape,
         )
         self.action_spec = Bounded(
@@ -83,6 +93,8 @@ class BatchedHelicopterEnv(EnvBase):
     def _output(self, observation: dict, reward: np.ndarray | None) -> TensorDictBase:
         b = self.batched
         out = {key: torch.from_numpy(np.ascontiguousarray(v)) for key, v in observation.items()}
+        if self.privileged:
+            out["privileged"] = torch.from_numpy(b.privileged())
         if reward is not None:
             out["reward"] = torch.from_numpy(np.asarray(reward, dtype=float).reshape(self.n, 1))
         out["done"] = torch.from_numpy((b.terminated | b.truncated).reshape(self.n, 1))

@@ -19,8 +19,12 @@ import aero
 from heli_mj import rules
 from heli_mj.actuators import DelayLine
 from heli_mj.batched import BatchedHelicopter
+from heli_mj.sensors import MEASURED
 from heli_mj.tasks import make_task
 from heli_mj.wind import Wind
+
+PRIVILEGED_SIZE = sum(rules.OBSERVATION_SIZES[k] for k in MEASURED) + 4 + 3
+"""Size of `BatchedEnvironment.privileged()`: the true measured entries, the applied controls, the wind."""
 
 _NOISE_CHUNK_STEPS = 1024
 """Largest number of control steps of wind noise an env draws ahead at once."""
@@ -283,6 +287,9 @@ class BatchedEnvironment:
         self._commands = self.physics.commands()
         d = self.definition
         true = d.observation(self._state, self.time_s, self._commands)
+        self._privileged = np.concatenate(
+            [*(true[k] for k in MEASURED), self._controls, self.physics.wind_ned()], axis=-1
+        )
         if reset is None:
             observation = self._sense(true)
             self._error_integral = d.integrate_error(self._error_integral, observation, False)
@@ -319,6 +326,12 @@ class BatchedEnvironment:
     def observation(self) -> dict[str, np.ndarray]:
         """Every env's observation of the last snapshot (through the sensors), name -> (N, k)."""
         return {k: v.copy() for k, v in self._observation.items()}
+
+    def privileged(self) -> np.ndarray:
+        """(N, PRIVILEGED_SIZE) what the sensors hide, for a critic in training only (an asymmetric
+        actor-critic): the measured entries without noise or delay (as sensors.MEASURED, SI units), the
+        servos' applied controls [rad] and the wind (NED) [m/s], of the last snapshot."""
+        return self._privileged.copy()
 
     def state(self) -> np.ndarray:
         """(N, 16) states of the last snapshot."""

@@ -234,3 +234,23 @@ def test_blown_up_helicopter_is_flagged_without_touching_the_others() -> None:
     flagged = batched.warnings()
     assert flagged[4] and flagged.sum() == 1
     assert np.all(np.isfinite(np.delete(batched.state(), 4, axis=0)))
+
+
+def test_privileged_is_what_the_sensors_hide() -> None:
+    """`privileged` (the asymmetric critic's input): the true measured entries, not the noisy delayed ones the
+    policy sees, then the servos' applied controls and the wind; TorchRL's checker accepts the env with it."""
+    from heli_mj.batched_env import PRIVILEGED_SIZE
+    from heli_mj.sensors import MEASURED
+
+    options = {"actuators": "servo", "sensors": "typical", "wind": "gusty"}
+    env = BatchedHelicopterEnv("hover", seeds=0, n=3, privileged=True, **options)
+    check_env_specs(env, seed=0)
+    td = env.rollout(4, break_when_any_done=False)
+    b = env.batched
+    assert td["next", "privileged"].shape == (3, 4, PRIVILEGED_SIZE)
+    true = b.definition.observation(b.state(), b.time_s, b.physics.commands())
+    expected = np.concatenate([*(true[k] for k in MEASURED), b.physics.controls(), b.physics.wind_ned()], -1)
+    np.testing.assert_allclose(td["next", "privileged"][:, -1].numpy(), expected, rtol=0, atol=1e-12)
+    seen = np.concatenate([td["next", k][:, -1].numpy() for k in MEASURED], -1)
+    assert not np.allclose(seen, expected[:, : seen.shape[-1]], atol=1e-3)  # the policy sees noise and delay
+    assert "privileged" not in BatchedHelicopterEnv("hover", seeds=0, n=2).observation_spec.keys()

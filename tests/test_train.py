@@ -201,3 +201,25 @@ def test_init_from_starts_from_another_runs_networks(tmp_path, run_heli):
     )
     assert r.returncode != 0 and "Traceback" not in r.stderr
     assert "do not fit" in r.stderr.strip().splitlines()[-1] and not (tmp_path / "third").exists()
+
+
+def test_privileged_critic_sees_the_hidden_state_and_the_policy_does_not(tmp_path, run_heli):
+    """--privileged-critic: the critics take the observation, the action and `privileged`; the saved policy
+    takes only the observation, so it flies without the hidden state. It needs the batched environment."""
+    from heli_mj.batched_env import PRIVILEGED_SIZE
+
+    out = tmp_path / "run"
+    r = run_heli("train", "--privileged-critic", "--envs", "2", "--task-options", '{"sensors": "typical"}',
+                 "--frames", "400", "--eval-every", "400", "--out", str(out), *TINY)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    state = torch.load(out / "checkpoint.pt", weights_only=False)["loss"]
+    policy = torch.load(out / "policy_last.pt", weights_only=True)
+    obs_dim = policy["config"]["obs_dim"]
+    critic_in = [
+        v.shape[-1] for k, v in state.items() if k.startswith("qvalue_network_params") and v.ndim == 3
+    ]
+    assert critic_in[0] == obs_dim + 4 + PRIVILEGED_SIZE
+    assert "privileged" not in policy["config"]["obs_keys"]
+    r = run_heli("train", "--privileged-critic", "--frames", "200", "--out", str(tmp_path / "single"), *TINY)
+    assert r.returncode != 0 and "Traceback" not in r.stderr
+    assert "--envs" in r.stderr.strip().splitlines()[-1] and not (tmp_path / "single").exists()
