@@ -142,6 +142,12 @@ class TrainConfig:
     critic_hidden: tuple[int, ...] = _setting(
         (256, 256), "network", "critic layer sizes, e.g. 256,256", metavar="N,N"
     )
+    nominal_envs: int = _setting(
+        0,
+        "env",
+        "of the --envs helicopters, this many fly the nominal task (without --task-options): a mix, so that a "
+        "policy trained with servos, sensors, wind or other airframes still flies the nominal helicopter",
+    )
     privileged_critic: bool = _setting(
         False,
         "network",
@@ -180,6 +186,10 @@ class TrainConfig:
         self._validate_numbers()
         if not isinstance(self.task_options, dict):
             raise ValueError(f"{flag('task_options')} must be a JSON object, got {self.task_options!r}")
+        if self.nominal_envs and not 0 < self.nominal_envs < self.envs:
+            raise ValueError(
+                f"{flag('nominal_envs')} must be 0 or between 1 and {flag('envs')} - 1 ({self.envs - 1})"
+            )
         if self.privileged_critic and self.envs < 2:
             raise ValueError(
                 f"{flag('privileged_critic')} needs the batched environment: set {flag('envs')} >= 2"

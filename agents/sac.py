@@ -90,17 +90,14 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
     in one `BatchedHelicopterEnv` of batch size [envs], env i seeded seed + i): one scaled float
     "observation" vector."""
     if cfg.envs > 1:
-        from agents.torchrl_env import BatchedHelicopterEnv
+        from agents.torchrl_env import BatchedHelicopterEnv, MixedHelicopterEnv
 
-        base = BatchedHelicopterEnv(
-            cfg.task,
-            seeds=seed,
-            n=cfg.envs,
-            privileged=cfg.privileged_critic,
-            action_mode=cfg.action_mode,
-            reward=cfg.reward,
-            **cfg.task_options,
-        )
+        common = dict(privileged=cfg.privileged_critic, action_mode=cfg.action_mode, reward=cfg.reward)
+        n_models = cfg.envs - cfg.nominal_envs
+        base = BatchedHelicopterEnv(cfg.task, seeds=seed, n=n_models, **common, **cfg.task_options)
+        if cfg.nominal_envs:
+            nominal = BatchedHelicopterEnv(cfg.task, seeds=seed + n_models, n=cfg.nominal_envs, **common)
+            base = MixedHelicopterEnv([base, nominal])
     else:
         base = DMControlEnv(
             "helicopter", cfg.task, action_mode=cfg.action_mode, reward=cfg.reward, **cfg.task_options

@@ -19,6 +19,20 @@ from torchrl.envs import EnvBase
 from heli_mj.batched_env import PRIVILEGED_SIZE, BatchedEnvironment
 
 
+def _set_specs(env: EnvBase, sizes: dict[str, int], action_size: int) -> None:
+    """The specs of a batch of `helicopter` envs: observation entries `sizes` (float64), action in [-1, 1],
+    reward (1,), done/terminated/truncated (1,)."""
+    shape = env.batch_size
+    env.observation_spec = Composite(
+        {key: Unbounded(shape=(*shape, size), dtype=torch.float64) for key, size in sizes.items()},
+        shape=shape,
+    )
+    env.action_spec = Bounded(low=-1.0, high=1.0, shape=(*shape, action_size), dtype=torch.float64)
+    env.reward_spec = Unbounded(shape=(*shape, 1), dtype=torch.float64)
+    flag = Categorical(n=2, shape=(*shape, 1), dtype=torch.bool)
+    env.done_spec = Composite(done=flag.clone(), terminated=flag.clone(), truncated=flag.clone(), shape=shape)
+
+
 class BatchedHelicopterEnv(EnvBase):
     """N `helicopter` envs of one task as one TorchRL environment (every task, action mode, reward, wind).
 
@@ -50,22 +64,10 @@ class BatchedHelicopterEnv(EnvBase):
         self._make_specs()
 
     def _make_specs(self) -> None:
-        shape = self.batch_size
         sizes = dict(self.batched.observation_sizes)
         if self.privileged:
             sizes["privileged"] = PRIVILEGED_SIZE
-        self.observation_spec = Composite(
-            {key: Unbounded(shape=(*shape, size), dtype=torch.float64) for key, size in sizes.items()},
-            shape=shape,
-        )
-        self.action_spec = Bounded(
-            low=-1.0, high=1.0, shape=(*shape, self.batched.action_size), dtype=torch.float64
-        )
-        self.reward_spec = Unbounded(shape=(*shape, 1), dtype=torch.float64)
-        flag = Categorical(n=2, shape=(*shape, 1), dtype=torch.bool)
-        self.done_spec = Composite(
-            done=flag.clone(), terminated=flag.clone(), truncated=flag.clone(), shape=shape
-        )
+        _set_specs(self, sizes, self.batched.action_size)
 
     @property
     def seeds(self) -> list[int]:
@@ -103,4 +105,54 @@ class BatchedHelicopterEnv(EnvBase):
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
 
 
-__all__ = ["BatchedHelicopterEnv"]
+class MixedHelicopterEnv(EnvBase):
+    """Groups of `BatchedHelicopterEnv` of one task (the same entries; other models: e.g. some helicopters
+    with servos, sensors, wind and airframe variation and some nominal) as one environment of batch size
+    [sum of the groups' n], the groups' envs in order.
+
+    Args:
+        groups: the BatchedHelicopterEnvs; they must have the same observation entries and action size.
+    """
+
+    def __init__(self, groups: Sequence[BatchedHelicopterEnv]):
+        self.groups = list(groups)
+        first = self.groups[0]
+        for g in self.groups[1:]:
+            if (
+                list(g.observation_spec.keys()) != list(first.observation_spec.keys())
+                or g.action_spec.shape[-1:] != first.action_spec.shape[-1:]
+            ):
+                raise ValueError(
+                    "the groups of a MixedHelicopterEnv must have the same observations and actions"
+                )
+        self._bounds = np.cumsum([0] + [g.n for g in self.groups])
+        super().__init__(device="cpu", batch_size=torch.Size([int(self._bounds[-1])]))
+        self.task, self.n, self.u_trim = first.task, int(self._bounds[-1]), first.u_trim
+        sizes = {k: first.observation_spec[k].shape[-1] for k in first.observation_spec.keys()}
+        _set_specs(self, sizes, first.action_spec.shape[-1])
+
+    @property
+    def seeds(self) -> list[int]:
+        """The seed of each env's RandomState (as last set)."""
+        return [s for g in self.groups for s in g.seeds]
+
+    def _set_seed(self, seed: int | None) -> None:
+        """Reseed env i (over all groups) with seed + i."""
+        if seed is not None:
+            for g, lo in zip(self.groups, self._bounds, strict=False):
+                g._set_seed(seed + int(lo))
+
+    def _split(self, tensordict: TensorDictBase | None, key: str):
+        """tensordict[key] cut into one TensorDict per group (None where absent)."""
+        value = None if tensordict is None else tensordict.get(key, None)
+        for g, lo, hi in zip(self.groups, self._bounds[:-1], self._bounds[1:], strict=True):
+            yield g, None if value is None else TensorDict({key: value[lo:hi]}, batch_size=g.batch_size)
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        return torch.cat([g._reset(part) for g, part in self._split(tensordict, "_reset")], 0)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return torch.cat([g._step(part) for g, part in self._split(tensordict, "action")], 0)
+
+
+__all__ = ["BatchedHelicopterEnv", "MixedHelicopterEnv"]

@@ -254,3 +254,39 @@ def test_privileged_is_what_the_sensors_hide() -> None:
     seen = np.concatenate([td["next", k][:, -1].numpy() for k in MEASURED], -1)
     assert not np.allclose(seen, expected[:, : seen.shape[-1]], atol=1e-3)  # the policy sees noise and delay
     assert "privileged" not in BatchedHelicopterEnv("hover", seeds=0, n=2).observation_spec.keys()
+
+
+def test_mixed_env_is_its_groups_side_by_side() -> None:
+    """MixedHelicopterEnv (`heli train --nominal-envs`): groups with other models as one env; each group's envs
+    fly as they would alone (same seeds, same actions, same observations), partial resets reach the right
+    group, and TorchRL's checker accepts it."""
+    from agents.torchrl_env import MixedHelicopterEnv
+
+    options = {"actuators": "servo", "sensors": "typical", "wind": "gusty"}
+    mixed = MixedHelicopterEnv(
+        [BatchedHelicopterEnv("hover", seeds=0, n=3, **options), BatchedHelicopterEnv("hover", seeds=3, n=2)]
+    )
+    check_env_specs(mixed, seed=0)
+    alone = [
+        BatchedHelicopterEnv("hover", seeds=0, n=3, **options),
+        BatchedHelicopterEnv("hover", seeds=3, n=2),
+    ]
+    mixed.set_seed(0)
+    td = mixed.reset()
+    parts = [env.reset() for env in alone]
+    actions = torch.from_numpy(np.random.RandomState(0).uniform(-1, 1, (4, 5, 4)))
+    for action in actions:
+        td = mixed.step(td.set("action", action))["next"]
+        parts = [
+            env.step(p.set("action", a))["next"]
+            for env, p, a in zip(alone, parts, (action[:3], action[3:]), strict=True)
+        ]
+        assert torch.equal(td["position_error"], torch.cat([p["position_error"] for p in parts]))
+    assert mixed.seeds == [0, 1, 2, 3, 4]
+    before = td["velocity_body"].clone()
+    mask = torch.tensor([[False], [False], [False], [True], [False]])
+    after = mixed.reset(td.set("_reset", mask))
+    assert torch.equal(after["velocity_body"][[0, 1, 2, 4]], before[[0, 1, 2, 4]])
+    assert not torch.equal(after["velocity_body"][3], before[3])
+    with pytest.raises(ValueError, match="same observations"):
+        MixedHelicopterEnv([BatchedHelicopterEnv("hover", n=2), BatchedHelicopterEnv("track", n=2)])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -146,6 +147,17 @@ def test_shipped_policy_hovers_from_27_starts_and_holds_in_wind(lqr_hover):
     assert hover["summary"]["max_settle_time_s"] <= 1.5 * lqr_hover["summary"]["max_settle_time_s"]
     wind, _ = evaluate(f"sac:{SHIPPED_POLICY}", "hover_wind", progress=False)
     assert wind["summary"]["success"] >= 25
+
+
+def test_shipped_gains_policy_hovers_from_27_starts():
+    """The thesis's recipe (SAC choosing the 12 feedback gains under the thesis reward): 27/27 on hover, flown
+    in the `gains` mode its file names."""
+    from agents.controllers import trained_action_mode
+
+    path = Path(__file__).resolve().parents[1] / "policies" / "hover_sac_gains.pt"
+    assert trained_action_mode(f"sac:{path}") == "gains"
+    hover, _ = evaluate(f"sac:{path}", "hover", progress=False)
+    assert hover["summary"]["success"] == 27
 
 
 @pytest.mark.parametrize("task", heli_mj.TASKS)

@@ -77,6 +77,7 @@ def test_interrupted_run_resumes_from_saved_counters(tmp_path, run_heli, heli_ex
         (["--resume", "/no/such/run"], "not a heli train run folder"),
         (["--preset", "slow"], "invalid choice"),
         (["--actor-hidden", "12,x"], "comma-separated integers"),
+        (["--envs", "4", "--nominal-envs", "4"], "--nominal-envs must be 0 or between 1 and --envs - 1 (3)"),
     ],
 )
 def test_train_bad_input_is_one_line(args, message, run_heli):
