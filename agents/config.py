@@ -368,12 +368,18 @@ ROBUST_TASK_OPTIONS = {"actuators": "servo", "sensors": "typical", "airframe": 0
 PRESETS["robust"] = dict(
     PRESETS["fast"],
     envs=16,
+    nominal_envs=8,
     frames_per_batch=256,
     task_options=ROBUST_TASK_OPTIONS,
     observe_integral=True,
+    observe_history=True,
+    privileged_critic=True,
     frames=150_000,
     eval_every=8_192,
 )
+"""`fast` on 16 batched helicopters, 8 with the benchmark's models and 8 nominal (so the policy does not lean
+on the servos' filter), the networks seeing the error integral and the command history, the critics also the
+hidden state (README "Training SAC": what each of these fixed)."""
 
 
 def preset_config(preset: str, **overrides) -> TrainConfig:
