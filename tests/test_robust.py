@@ -65,3 +65,22 @@ def test_robust_summary_statistics():
 def test_robust_bad_input_is_one_line(args, message, run_heli):
     r = run_heli("robust", *args)
     assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
+
+
+def test_shipped_robust_policy_beats_lqr_and_the_hover_policy_on_the_benchmark():
+    """policies/hover_sac_robust.pt (`heli train --preset robust --seed 1`): on the default benchmark at least
+    LQR's successes and more than hover_sac.pt's, while it still hovers 27/27 on nominal `hover` with a max
+    settle time within 1.5x LQR's."""
+    from pathlib import Path
+
+    from agents.evaluate import evaluate
+
+    policies = Path(__file__).resolve().parents[1] / "policies"
+    robust_doc = robust(f"sac:{policies / 'hover_sac_robust.pt'}", progress=False)["summary"]
+    lqr_doc = robust("lqr", progress=False)["summary"]
+    hover_doc = robust(f"sac:{policies / 'hover_sac.pt'}", progress=False)["summary"]
+    assert robust_doc["success"] >= lqr_doc["success"] and robust_doc["success"] > hover_doc["success"]
+    nominal, _ = evaluate(f"sac:{policies / 'hover_sac_robust.pt'}", "hover", progress=False)
+    lqr_nominal, _ = evaluate("lqr", "hover", progress=False)
+    assert nominal["summary"]["success"] == 27
+    assert nominal["summary"]["max_settle_time_s"] <= 1.5 * lqr_nominal["summary"]["max_settle_time_s"]
