@@ -71,16 +71,23 @@ def test_table_lists_every_start(lqr_hover):
     assert "success 27/27" in table
 
 
+def _random_policy_file(path, env, keys: list[str], action_mode: str, hidden: tuple[int, ...]):
+    """A policy file of a randomly initialised actor (torch seed 0) for env's `keys`; returns its net."""
+    obs_dim = sum(int(np.prod(env.observation_spec()[k].shape)) for k in keys)
+    action_dim = 4 if action_mode == "direct" else 12
+    torch.manual_seed(0)
+    net = build_actor_net(obs_dim, action_dim, hidden)
+    cfg = {"obs_dim": obs_dim, "action_dim": action_dim, "hidden": list(hidden), "obs_keys": keys,
+           "obs_scale": [1.0] * obs_dim, "action_mode": action_mode, "task": "hover"}  # fmt: skip
+    save_policy(path, net, cfg)
+    return net
+
+
 def test_sac_policy_file_round_trip(tmp_path):
     env = heli_mj.load("hover")
     keys = list(env.observation_spec())
-    obs_dim = sum(int(np.prod(env.observation_spec()[k].shape)) for k in keys)
-    torch.manual_seed(0)
-    net = build_actor_net(obs_dim, 4, (32, 32))
-    cfg = {"obs_dim": obs_dim, "action_dim": 4, "hidden": [32, 32], "obs_keys": keys,
-           "obs_scale": [1.0] * obs_dim, "action_mode": "direct", "task": "hover"}  # fmt: skip
     path = tmp_path / "p.pt"
-    save_policy(path, net, cfg)
+    net = _random_policy_file(path, env, keys, "direct", (32, 32))
     policy = make_controller(f"sac:{path}", env)
     ts = env.reset()
     action = policy(ts)
@@ -213,14 +220,10 @@ def test_a_gains_policy_flies_in_the_mode_its_file_names(tmp_path):
     from agents.robust import robust
 
     env = heli_mj.load("hover")
-    keys = [k for k in env.observation_spec() if k != "error_integral"]
-    obs_dim = sum(int(np.prod(env.observation_spec()[k].shape)) for k in keys)
-    torch.manual_seed(0)
-    net = build_actor_net(obs_dim, 12, (16, 16))
-    cfg = {"obs_dim": obs_dim, "action_dim": 12, "hidden": [16, 16], "obs_keys": keys,
-           "obs_scale": [1.0] * obs_dim, "action_mode": "gains", "task": "hover"}  # fmt: skip
     path = tmp_path / "g.pt"
-    save_policy(path, net, cfg)
+    _random_policy_file(
+        path, env, ["position_error", "velocity_body", "euler", "controls"], "gains", (16, 16)
+    )
     onnx_path = tmp_path / "g.onnx"
     export_onnx(path, onnx_path)
     assert trained_action_mode(f"sac:{path}") == trained_action_mode(f"onnx:{onnx_path}") == "gains"
