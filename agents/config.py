@@ -123,6 +123,12 @@ class TrainConfig:
         "helicopters flown together in one batched environment per collection step (default 1: the "
         "dm_control env); frames_per_batch is split across them",
     )
+    nominal_envs: int = _setting(
+        0,
+        "env",
+        "of the --envs helicopters, this many fly the nominal task (without --task-options): a mix, so that a "
+        "policy trained with servos, sensors, wind or other airframes still flies the nominal helicopter",
+    )
     batch_size: int = _setting(256, "replay", "replay batch size [frames]")
     buffer_size: int = _setting(1_000_000, "replay", "replay buffer capacity [frames]")
     utd_ratio: float = _setting(0.5, "optim", "gradient updates per collected frame")
@@ -141,12 +147,6 @@ class TrainConfig:
     )
     critic_hidden: tuple[int, ...] = _setting(
         (256, 256), "network", "critic layer sizes, e.g. 256,256", metavar="N,N"
-    )
-    nominal_envs: int = _setting(
-        0,
-        "env",
-        "of the --envs helicopters, this many fly the nominal task (without --task-options): a mix, so that a "
-        "policy trained with servos, sensors, wind or other airframes still flies the nominal helicopter",
     )
     privileged_critic: bool = _setting(
         False,
