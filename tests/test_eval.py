@@ -167,6 +167,13 @@ def test_shipped_gains_policy_hovers_from_27_starts():
     assert hover["summary"]["success"] == 27
 
 
+def test_shipped_track_policy_flies_the_figure_eight():
+    """policies/track_sac.pt: at least 25/27 on `track` by the evaluation's success rule."""
+    path = Path(__file__).resolve().parents[1] / "policies" / "track_sac.pt"
+    track, _ = evaluate(f"sac:{path}", "track", progress=False)
+    assert track["summary"]["success"] >= 25
+
+
 @pytest.mark.parametrize("task", heli_mj.TASKS)
 def test_batched_and_sequential_evaluations_agree(task):
     """The 27 starts flown as one batched environment and one by one through dm_control: the same
