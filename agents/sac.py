@@ -22,6 +22,7 @@ from torchrl.envs import (
     DMControlEnv,
     DoubleToFloat,
     EnvCreator,
+    ExcludeTransform,
     ObservationNorm,
     RewardScaling,
     RewardSum,
@@ -105,6 +106,7 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
     keys = observation_keys(base, cfg)
     sizes = [base.observation_spec[k].shape[-1] for k in keys]
     inv_scale = torch.cat([torch.full((n,), 1.0 / OBS_SCALE[k]) for k, n in zip(keys, sizes, strict=True)])
+    unused = [k for k in base.observation_spec.keys() if k not in keys and k != "privileged"]
     norms = [ObservationNorm(loc=torch.zeros_like(inv_scale), scale=inv_scale, in_keys=["observation"])]
     if cfg.privileged_critic:
         inv = 1.0 / torch.tensor(PRIVILEGED_SCALE)
@@ -113,6 +115,7 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
         base,
         Compose(
             CatTensors(in_keys=keys, out_key="observation", del_keys=True, sort=False),
+            *([ExcludeTransform(*unused)] if unused else []),  # entries no network reads: not in the replay
             DoubleToFloat(),
             *norms,
             RewardScaling(loc=0.0, scale=cfg.reward_scale),

@@ -191,6 +191,7 @@ class BatchedEnvironment:
         self._error_integral = np.zeros((n, rules.ERROR_INTEGRAL_LIMIT.size))
         self._command_history = np.tile(self.u_trim, (n, rules.COMMAND_HISTORY_STEPS))
         self._observation = self.definition.observation(self._state, self.time_s, self._controls)
+        self._true = self._observation  # what the sensors saw (before any reset: the trim)
 
     @property
     def observation_sizes(self) -> dict[str, int]:
@@ -286,10 +287,7 @@ class BatchedEnvironment:
         self._controls = self.physics.controls()
         self._commands = self.physics.commands()
         d = self.definition
-        true = d.observation(self._state, self.time_s, self._commands)
-        self._privileged = np.concatenate(
-            [*(true[k] for k in MEASURED), self._controls, self.physics.wind_ned()], axis=-1
-        )
+        true = self._true = d.observation(self._state, self.time_s, self._commands)
         if reset is None:
             observation = self._sense(true)
             self._error_integral = d.integrate_error(self._error_integral, observation, False)
@@ -331,7 +329,8 @@ class BatchedEnvironment:
         """(N, PRIVILEGED_SIZE) what the sensors hide, for a critic in training only (an asymmetric
         actor-critic): the measured entries without noise or delay (as sensors.MEASURED, SI units), the
         servos' applied controls [rad] and the wind (NED) [m/s], of the last snapshot."""
-        return self._privileged.copy()
+        measured = [self._true[k] for k in MEASURED]
+        return np.concatenate([*measured, self._controls, self.physics.wind_ned()], axis=-1)
 
     def state(self) -> np.ndarray:
         """(N, 16) states of the last snapshot."""
