@@ -20,16 +20,17 @@ def bench_train(
     compile_update: bool = False,
     threads: int = 1,
     progress: bool = False,
+    preset: str = "fast",
 ) -> dict:
     """SAC updates per second: TorchRL's SACLoss update (as `heli train` runs it) beside plain PyTorch.
 
-    Same networks (the `fast` preset's), batch and Adam, `threads` torch threads (the training default);
+    Same networks (`preset`'s), batch and Adam, `threads` torch threads (the training default);
     medians of interleaved rounds, with each figure's range and a warning when the rounds disagree by more
     than BUSY_SPREAD. progress: a bar (tqdm, stderr) over the rounds.
     """
     sac.set_threads(threads)
 
-    cfg = preset_config("fast")
+    cfg = preset_config(preset, envs=1, nominal_envs=0, privileged_critic=False)
     env = sac.make_environment(cfg, seed=0)
     actor, qvalue, _ = sac.make_agent(cfg, env)
     loss, target_updater = sac.make_loss(cfg, actor, qvalue)
@@ -57,6 +58,7 @@ def bench_train(
     doc["ratio"] = doc["torchrl_updates_per_s"] / doc["plain_torch_updates_per_s"]
     doc.update(spread_report(samples))
     doc.update(
+        preset=preset,
         batch_size=cfg.batch_size,
         actor_hidden=list(cfg.actor_hidden),
         critic_hidden=list(cfg.critic_hidden),

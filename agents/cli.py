@@ -134,7 +134,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
         doc = bench_train(
             repeats=args.repeats, min_time_s=max(args.min_time, 1.0), compile_update=args.compile,
-            threads=args.threads, progress=_progress(args),
+            threads=args.threads, progress=_progress(args), preset=args.preset,
         )  # fmt: skip
         doc.update(bench_collection(repeats=min(args.repeats, 3), progress=_progress(args)))
     for key, value in doc.items():
@@ -543,6 +543,12 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("what", choices=["sim", "train"], help="what to benchmark")
     bench.add_argument("--compile", action="store_true", help="train: torch.compile the TorchRL update")
     bench.add_argument(
+        "--preset",
+        choices=config_choices("preset"),
+        default="fast",
+        help="train: the heli train preset whose networks, batch and learning rate are measured (default fast)",
+    )
+    bench.add_argument(
         "--threads", type=_nonnegative_int, default=1, help="train: torch threads (default 1, as heli train)"
     )
     bench.add_argument("--json", metavar="FILE", type=_out_file(), help="also write the figures as JSON")
@@ -633,7 +639,10 @@ def build_parser() -> argparse.ArgumentParser:
         "train",
         help="train SAC (TorchRL) to hover",
         description="Soft Actor-Critic with TorchRL on the helicopter domain. Presets: 'fast' (tuned for a 2-core "
-        "CPU) and 'paper' (the thesis's table 4.1: actor 128x128, critic 256x256, batch 2048, lr 3e-3, gamma 0.99, "
+        "CPU), 'minute' (a hover in about a minute: 32 batched helicopters, one update per 16 frames, 64x64 "
+        "networks; stops at the first 27/27), 'quick' (fast on 4 batched helicopters, stopping at the first "
+        "27/27), 'robust' (servos, sensors, wind and other airframes; see README) and 'paper' (the thesis's "
+        "table 4.1: actor 128x128, critic 256x256, batch 2048, lr 3e-3, gamma 0.99, "
         "tau 5e-3, temperature 3 e^(-0.009 i), log-std in [-20, 1], gains action mode). Every preset value can be "
         "overridden by its flag. The run folder gets config.json, log/, returns.csv, evals.jsonl, curve.png, "
         "policy_best.pt, policy_last.pt, checkpoint.pt, replay/ and summary.json. Ctrl-C saves and exits; "

@@ -363,6 +363,23 @@ PRESETS = {
 PRESETS["quick"] = dict(PRESETS["fast"], envs=4, frames_per_batch=256, eval_every=4_096, stop_on_success=True)
 """Toward a hover in a minute (README "Training"): `fast` collecting from 4 batched helicopters, a cheap batched
 evaluation every 4,096 frames, stopping at the first 27/27."""
+PRESETS["minute"] = dict(
+    PRESETS["fast"],
+    envs=32,
+    frames_per_batch=2048,
+    utd_ratio=1 / 16,
+    actor_hidden=(64, 64),
+    critic_hidden=(64, 64),
+    lr=2e-3,
+    gamma=0.97,
+    tau=0.02,
+    frames=200_000,
+    eval_every=2_048,
+    stop_on_success=True,
+)
+"""A hover in a minute (README "Training SAC"): 32 batched helicopters with one update per 16 frames (the
+frames are cheap, the updates are not), 64x64 networks, a shorter horizon (gamma 0.97) and faster targets
+(tau 0.02), the 27-start evaluation every 2,048 frames, stopping at the first 27/27."""
 ROBUST_TASK_OPTIONS = {"actuators": "servo", "sensors": "typical", "airframe": 0.2, "wind": "gusty"}
 """The robustness benchmark's models (`heli robust`), randomised in training by the `robust` preset."""
 PRESETS["robust"] = dict(

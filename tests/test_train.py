@@ -99,7 +99,8 @@ def test_paper_preset_is_the_thesis_table():
     assert cfg.batch_size == 2048 and cfg.lr == 3e-3 and cfg.gamma == 0.99 and cfg.tau == 5e-3
     assert (cfg.log_std_min, cfg.log_std_max) == (-20.0, 1.0) and cfg.action_mode == "gains"
     assert thesis_alpha(0) == 3.0 and thesis_alpha(100) == pytest.approx(3.0 * 2.718281828**-0.9)
-    assert set(PRESETS) == {"fast", "paper", "quick", "robust"}  # the --preset choices of heli train and tune
+    # the --preset choices of heli train and tune
+    assert set(PRESETS) == {"fast", "minute", "paper", "quick", "robust"}
 
 
 def test_two_collection_workers(tmp_path, run_heli):
