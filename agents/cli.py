@@ -504,7 +504,7 @@ def _add_config_flags(p: argparse.ArgumentParser) -> None:
     for f in settings():
         kwargs = {"dest": f.name, "default": None, "help": f.metadata["help"]}
         if setting_type(f.name) is bool:
-            kwargs.update(action="store_const", const=True)
+            kwargs.update(action=argparse.BooleanOptionalAction)  # --no-X turns off a preset's X
         else:
             kwargs.update(type=_argparse_type(value_parser(f.name)), choices=choices(f.name))
             if "metavar" in f.metadata:

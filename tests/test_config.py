@@ -28,7 +28,7 @@ def test_train_flags_are_the_config_fields():
         for a in g._group_actions
     }
     assert set(in_groups) == {f.name for f in settings()}
-    assert all(in_groups[name] == [flag(name)] for name in in_groups)
+    assert all(in_groups[name][0] == flag(name) for name in in_groups)
     others = {a.dest for a in train._actions} - set(in_groups)
     assert others == {"help", "no_progress", "out", "resume"}
 
@@ -58,6 +58,19 @@ def test_flags_reach_the_config():
         "target_entropy": "auto",
         "task_options": {},
     }
+
+
+def test_a_switch_the_preset_turns_on_can_be_turned_off(tmp_path):
+    """`minute` stops at the first 27/27 and `robust` sees the integral; --no-X turns each off."""
+    from agents.cli import _new_run
+
+    for preset, switch in [("minute", "stop_on_success"), ("robust", "observe_integral")]:
+        out = str(tmp_path / preset)
+        on, _, _ = _new_run(_train_parser().parse_args(["--preset", preset, "--out", out]))
+        off, _, _ = _new_run(
+            _train_parser().parse_args(["--preset", preset, "--out", out, f"--no-{flag(switch)[2:]}"])
+        )
+        assert (getattr(on, switch), getattr(off, switch)) == (True, False)
 
 
 def test_old_configs_with_dead_fields_load():
