@@ -361,8 +361,8 @@ PRESETS = {
     ),
 }
 PRESETS["quick"] = dict(PRESETS["fast"], envs=4, frames_per_batch=256, eval_every=4_096, stop_on_success=True)
-"""Toward a hover in a minute (README "Training"): `fast` collecting from 4 batched helicopters, a cheap batched
-evaluation every 4,096 frames, stopping at the first 27/27."""
+"""`fast` collecting from 4 batched helicopters, a cheap batched evaluation every 4,096 frames, stopping at the
+first 27/27: the first step toward a hover in a minute (README "Training SAC"), which `minute` reaches."""
 PRESETS["minute"] = dict(
     PRESETS["fast"],
     envs=32,

@@ -225,3 +225,17 @@ def test_privileged_critic_sees_the_hidden_state_and_the_policy_does_not(tmp_pat
     r = run_heli("train", "--privileged-critic", "--frames", "200", "--out", str(tmp_path / "single"), *TINY)
     assert r.returncode != 0 and "Traceback" not in r.stderr
     assert "--envs" in r.stderr.strip().splitlines()[-1] and not (tmp_path / "single").exists()
+
+
+def test_minute_preset_trains_as_documented(tmp_path, run_heli):
+    """`--preset minute` as a user runs it, for two of its batches: 32 batched helicopters give 2,048 frames per
+    batch, each followed by 128 SAC updates (one per 16 frames) and a 27-start evaluation."""
+    out = tmp_path / "run"
+    r = run_heli("train", "--preset", "minute", "--frames", "4096", "--out", str(out))
+    assert r.returncode == 0, r.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["frames"], summary["updates"]) == (4096, 256)
+    evals = [json.loads(line)["frames"] for line in (out / "evals.jsonl").read_text().splitlines()]
+    assert evals == [2048, 4096]
+    cfg = json.loads((out / "config.json").read_text())
+    assert (cfg["envs"], cfg["actor_hidden"], cfg["critic_hidden"]) == (32, [64, 64], [64, 64])
