@@ -36,8 +36,7 @@ from torchrl.objectives.sac import SACLoss
 import heli_mj  # noqa: F401  (registers the domain with dm_control)
 from agents.config import TrainConfig
 from agents.policy import build_actor_net
-from heli_mj import rules
-from heli_mj.sensors import MEASURED
+from heli_mj.batched_env import PRIVILEGED_ENTRIES
 
 # Scale each observation entry is divided by before it reaches the networks (its unit in brackets):
 # position error [m], body velocity [m/s], rates [rad/s], Euler angles [rad], flapping [rad], controls [rad],
@@ -55,9 +54,11 @@ OBS_SCALE = {
     "command_history": 0.2,
 }
 PRIVILEGED_SCALE = [
-    *(OBS_SCALE[k] for k in MEASURED for _ in range(rules.OBSERVATION_SIZES[k])),
-    *[OBS_SCALE["controls"]] * 4,
-    *[5.0] * 3,  # wind [m/s]: gusty's steady part is up to 5
+    {**OBS_SCALE, "controls_applied": OBS_SCALE["controls"], "wind_ned": 5.0}[
+        k
+    ]  # gusty's steady wind: up to 5
+    for k, size in PRIVILEGED_ENTRIES.items()
+    for _ in range(size)
 ]
 """Per-element divisor of the critics' "privileged" input (`BatchedEnvironment.privileged()`)."""
 OPTIONAL_OBSERVATIONS = {"error_integral": "observe_integral", "command_history": "observe_history"}

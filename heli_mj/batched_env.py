@@ -9,6 +9,7 @@ behaves as that single environment does (tests/test_batched.py checks this step 
 
 from __future__ import annotations
 
+import collections
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -23,8 +24,13 @@ from heli_mj.sensors import MEASURED
 from heli_mj.tasks import make_task
 from heli_mj.wind import Wind
 
-PRIVILEGED_SIZE = sum(rules.OBSERVATION_SIZES[k] for k in MEASURED) + 4 + 3
-"""Size of `BatchedEnvironment.privileged()`: the true measured entries, the applied controls, the wind."""
+PRIVILEGED_ENTRIES = collections.OrderedDict(
+    [*((k, rules.OBSERVATION_SIZES[k]) for k in MEASURED), ("controls_applied", 4), ("wind_ned", 3)]
+)
+"""The parts of `BatchedEnvironment.privileged()`, in order, and their sizes: the measured entries without
+noise or delay (SI units), the servos' applied controls [rad] and the wind (NED) [m/s]."""
+PRIVILEGED_SIZE = sum(PRIVILEGED_ENTRIES.values())
+"""Size of `BatchedEnvironment.privileged()`."""
 
 _NOISE_CHUNK_STEPS = 1024
 """Largest number of control steps of wind noise an env draws ahead at once."""
@@ -327,8 +333,7 @@ class BatchedEnvironment:
 
     def privileged(self) -> np.ndarray:
         """(N, PRIVILEGED_SIZE) what the sensors hide, for a critic in training only (an asymmetric
-        actor-critic): the measured entries without noise or delay (as sensors.MEASURED, SI units), the
-        servos' applied controls [rad] and the wind (NED) [m/s], of the last snapshot."""
+        actor-critic): PRIVILEGED_ENTRIES of the last snapshot."""
         measured = [self._true[k] for k in MEASURED]
         return np.concatenate([*measured, self._controls, self.physics.wind_ned()], axis=-1)
 
