@@ -25,7 +25,11 @@ from heli_mj.tasks import make_task
 from heli_mj.wind import Wind
 
 PRIVILEGED_ENTRIES = collections.OrderedDict(
-    [*((k, rules.OBSERVATION_SIZES[k]) for k in MEASURED), ("controls_applied", 4), ("wind_ned", 3)]
+    [
+        *((k, rules.OBSERVATION_SIZES[k]) for k in MEASURED),
+        ("controls_applied", rules.OBSERVATION_SIZES["controls"]),
+        ("wind_ned", 3),
+    ]
 )
 """The parts of `BatchedEnvironment.privileged()`, in order, and their sizes: the measured entries without
 noise or delay (SI units), the servos' applied controls [rad] and the wind (NED) [m/s]."""
