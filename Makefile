@@ -3,13 +3,13 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup postgres chromium demo test lint bench check-recording clean clean-runs
+.PHONY: setup postgres chromium demo test lint docs bench results check-recording clean clean-runs
 
 $(BIN)/heli: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet --constraint constraints.txt torch==2.13.0
-	$(BIN)/pip install --quiet --constraint constraints.txt -e '.[dev,postgresql]'
+	$(BIN)/pip install --quiet --constraint constraints.txt -e '.[dev,postgresql,docs]'
 	touch $(BIN)/heli
 
 setup: $(BIN)/heli
@@ -41,8 +41,16 @@ lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
+# The documentation site into site/ (MkDocs, strict: a broken link or a missing reference fails the build).
+docs: setup
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
 bench: setup
 	$(BIN)/heli bench sim --json runs/bench_sim.json
+
+# The shipped controllers over seeds 0-9 into results/eval/ (docs/results.md; the table: python -m agents.report).
+results: setup
+	results/fly.sh
 
 # The 27 hover flights of LQR recorded and checked in headless Chromium (screenshot runs/hover_27.png).
 check-recording: setup chromium
@@ -51,7 +59,7 @@ check-recording: setup chromium
 
 # clean keeps runs/ (hours of training, the tuning studies); clean-runs removes it.
 clean:
-	rm -rf $(VENV) .pytest_cache
+	rm -rf $(VENV) .pytest_cache site
 
 clean-runs:
 	rm -rf runs

@@ -16,6 +16,9 @@ SEEDS_PER_BASE = 1000
 MAX_SEED = (2**32 - 1 - 26) // SEEDS_PER_BASE
 """Largest base seed [-]: numpy's RandomState takes 0 .. 2**32 - 1 and the evaluation seeds start i (0..26)
 with seed * 1000 + i, so a base seed above 4,294,967 would overflow on the last starts."""
+MAX_SEEDS = 100
+"""Most base seeds one many-seed evaluation flies (each adds 27 helicopters to the batch; `heli robust` 27 per
+airframe)."""
 MAX_DURATION_S = 3600.0
 """Longest episode a user may ask for [s] (one simulated hour, 120,000 control steps per start)."""
 
@@ -25,6 +28,30 @@ def check_seed(seed: int, name: str = "--seed") -> int:
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
         raise ValueError(f"{name} must be an integer in 0..{MAX_SEED}, got {seed!r}")
     return seed
+
+
+def parse_seeds(text: str, name: str = "--seeds") -> list[int]:
+    """Base seeds from "A-B" (A to B inclusive), "N" (a count: 0 .. N-1) or "A,B,C" (these); each in
+    0 .. MAX_SEED, at most MAX_SEEDS of them, none twice."""
+    text = str(text).strip()
+    try:
+        if "," in text:
+            seeds = [int(v) for v in text.split(",")]
+        elif "-" in text.lstrip("-"):
+            low, high = (int(v) for v in text.split("-", 1))
+            seeds = list(range(low, high + 1))
+        else:
+            seeds = list(range(int(text)))
+    except ValueError:
+        seeds = None
+    if not seeds or len(set(seeds)) != len(seeds) or len(seeds) > MAX_SEEDS:
+        raise ValueError(
+            f"{name} must be a range A-B, a count N or a list A,B,C of at most {MAX_SEEDS} distinct seeds, "
+            f"got {text!r}"
+        )
+    for seed in seeds:
+        check_seed(seed, f"{name}: each seed")
+    return seeds
 
 
 def check_int(value: int, name: str, minimum: int) -> int:

@@ -43,6 +43,27 @@ def _seed(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected an integer in 0..{MAX_SEED}, got {text!r}") from None
 
 
+def _seeds(text: str) -> list[int]:
+    from agents.checks import parse_seeds
+
+    try:
+        return parse_seeds(text, "")
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e).strip()) from None
+
+
+def _seed_flags(p: argparse.ArgumentParser, seed_help: str) -> None:
+    """--seed N (one evaluation, the default 0) or --seeds A-B|N|A,B,C (many, flown as one batch)."""
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--seed", type=_seed, default=0, help=f"{seed_help} (default 0)")
+    group.add_argument(
+        "--seeds", type=_seeds, metavar="A-B|N|A,B",
+        help="fly many base seeds together in batched environments (a range A-B, a count N for 0..N-1, or a list) "
+        "and report the success rate with its 95 %% Wilson interval, medians and p90s of settle time and "
+        "final error, the worst margin and the worst episode; the JSON keeps every episode with its seed",
+    )  # fmt: skip
+
+
 def _duration(text: str) -> float:
     from agents.checks import MAX_DURATION_S, check_duration
 
@@ -121,6 +142,18 @@ def _out_dir(text: str) -> str:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from agents.io import write_json
 
+    if args.what == "solve":
+        from agents.bench_solve import bench_solve, format_solve
+
+        try:
+            doc = bench_solve(args.preset, args.seeds, args.out, frames=args.frames, progress=_progress(args))
+        except ValueError as e:
+            raise UserError(str(e)) from None
+        print(format_solve(doc))
+        if args.json:
+            write_json(args.json, doc)
+            print(f"wrote {args.json}")
+        return 0
     if args.what == "sim":
         from agents.bench_sim import bench_batched, bench_eval, bench_sim
 
@@ -148,6 +181,19 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from agents import report
+
+    if args.check:
+        stale = report.stale()
+        for name in stale:
+            print(f"{name}: its tables differ from results/ (run heli report)")
+        return 1 if stale else 0
+    changed = report.write()
+    print("\n".join(f"wrote {name}" for name in changed) or "every table is up to date")
+    return 0
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from agents.demo import main
 
@@ -162,14 +208,20 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
-    task_kwargs = {"action_mode": args.action_mode} if args.action_mode else None
+    task_kwargs = dict(args.task_options or {})
+    if "start" in task_kwargs:
+        raise UserError("--task-options: 'start' is not an option here (heli eval flies the 27 starts)")
+    if args.action_mode:
+        task_kwargs["action_mode"] = args.action_mode
     try:
         doc, _ = evaluate(
-            args.controller, args.task, seed=args.seed, duration_s=args.duration, task_kwargs=task_kwargs,
-            batched=not args.sequential, progress=_progress(args),
+            args.controller, args.task, seed=args.seeds or args.seed, duration_s=args.duration,
+            task_kwargs=task_kwargs or None, batched=not args.sequential, progress=_progress(args),
         )  # fmt: skip
     except (CheckpointError, ControllerError) as e:
         raise UserError(str(e)) from None
+    except ValueError as e:  # a task option
+        raise UserError(str(e).splitlines()[0]) from None
     print(format_table(doc))
     if args.json:
         write_json(args.json, doc)
@@ -183,7 +235,7 @@ def _cmd_robust(args: argparse.Namespace) -> int:
     from agents.robust import format_robust, robust
 
     try:
-        doc = robust(args.controller, count=args.count, seed=args.seed, spread=args.spread,
+        doc = robust(args.controller, count=args.count, seed=args.seeds or args.seed, spread=args.spread,
                      factors=args.factors, progress=_progress(args))  # fmt: skip
     except CheckpointError as e:
         raise UserError(str(e)) from None
@@ -515,6 +567,7 @@ def _add_config_flags(p: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The `heli` parser: a subcommand per job, `heli train`'s flags generated from TrainConfig."""
     from agents.config import choices as config_choices
+    from agents.config import parse_json_object
 
     parser = _Parser(
         prog="heli",
@@ -538,15 +591,27 @@ def build_parser() -> argparse.ArgumentParser:
         "N = 1, 64, 512; medians of interleaved repeats on one core. train: SAC updates per "
         "second of the TorchRL update `heli train` uses beside a plain-PyTorch update with identical networks, "
         "batch and optimiser, and their ratio; and frames per second of collection with one and two environment "
-        "processes.",
+        "processes. solve: one whole heli train --preset P run per seed of --seeds, one after another, each "
+        "until its first good hover (27/27 with max settle <= 1.5x LQR's); frames and whole-process seconds to "
+        "the first 27/27 and to the good hover, with median, interquartile range and max (run it alone).",
     )
-    bench.add_argument("what", choices=["sim", "train"], help="what to benchmark")
+    bench.add_argument("what", choices=["sim", "train", "solve"], help="what to benchmark")
     bench.add_argument("--compile", action="store_true", help="train: torch.compile the TorchRL update")
     bench.add_argument(
         "--preset",
         choices=config_choices("preset"),
         default="fast",
-        help="train: the heli train preset whose networks, batch and learning rate are measured (default fast)",
+        help="train: the heli train preset whose networks, batch and learning rate are measured; solve: the "
+        "preset to train (default fast)",
+    )
+    bench.add_argument(
+        "--seeds", type=_seeds, default=list(range(100, 110)), metavar="A-B|N|A,B",
+        help="solve: training seeds, a range, a count or a list (default 100-109: seeds no preset was chosen on)",
+    )  # fmt: skip
+    bench.add_argument("--out", type=_out_dir, default="runs/solve",
+                       help="solve: folder for the runs, one per seed (default runs/solve)")  # fmt: skip
+    bench.add_argument(
+        "--frames", type=_positive_int, help="solve: most frames per run (default the preset's)"
     )
     bench.add_argument(
         "--threads", type=_nonnegative_int, default=1, help="train: torch threads (default 1, as heli train)"
@@ -571,7 +636,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="trim, lqr, sac:PATH to a policy file or onnx:PATH to an exported one (default lqr)",
     )
     ev.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
-    ev.add_argument("--seed", type=_seed, default=0, help="base seed for wind and upsets (default 0)")
+    _seed_flags(ev, "base seed for wind, upsets, the track's phase and start jitter")
     ev.add_argument(
         "--duration", type=_duration, metavar="S", help="episode length in seconds (default: the task's)"
     )
@@ -580,6 +645,11 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["direct", "gains"],
         help="the action mode to fly (default: the one a sac:/onnx: policy file names, else the task's)",
     )
+    ev.add_argument(
+        "--task-options", type=_argparse_type(parse_json_object), metavar="JSON",
+        help='more task arguments as a JSON object, e.g. \'{"start_jitter": 0.1}\' or \'{"wind": "gusty"}\' '
+        "(docs/environment.md describes every task option)",
+    )  # fmt: skip
     ev.add_argument("--json", metavar="FILE", type=_out_file(), help="write the results as JSON")
     ev.add_argument(
         "--sequential",
@@ -596,14 +666,12 @@ def build_parser() -> argparse.ArgumentParser:
         "speed, flapping time constant, hub stiffness, drag areas, blade pitch offsets), from the 27 starts of "
         "hover, with servo actuators (lag, rate limit, one step of delay), typical sensors (GNSS/IMU noise, one "
         "step of delay) and gusty weather (steady 0-5 m/s plus light Dryden turbulence), all as one batched "
-        "environment. The defaults are the published benchmark (README 'Robustness'). --factors flies one factor "
+        "environment. The defaults are the published benchmark (docs/evaluation.md). --factors flies one factor "
         "alone.",
     )
     rob.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
     rob.add_argument("--count", type=_positive_int, default=20, help="airframes (default 20)")
-    rob.add_argument(
-        "--seed", type=_nonnegative_int, default=0, help="seed of the airframes, wind and noise (default 0)"
-    )
+    _seed_flags(rob, "seed of the airframes, wind and noise")
     rob.add_argument(
         "--spread", type=float, default=0.2, help="airframe spread, fraction of nominal (default 0.2)"
     )
@@ -641,7 +709,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Soft Actor-Critic with TorchRL on the helicopter domain. Presets: 'fast' (tuned for a 2-core "
         "CPU), 'minute' (a hover in about a minute: 32 batched helicopters, one update per 16 frames, 64x64 "
         "networks; stops at the first 27/27), 'quick' (fast on 4 batched helicopters, stopping at the first "
-        "27/27), 'robust' (servos, sensors, wind and other airframes; see README) and 'paper' (the thesis's "
+        "27/27), 'robust' (servos, sensors, wind and other airframes; see docs/training.md) and 'paper' (the thesis's "
         "table 4.1: actor 128x128, critic 256x256, batch 2048, lr 3e-3, gamma 0.99, "
         "tau 5e-3, temperature 3 e^(-0.009 i), log-std in [-20, 1], gains action mode). Every preset value can be "
         "overridden by its flag. The run folder gets config.json, log/, returns.csv, evals.jsonl, curve.png, "
@@ -753,6 +821,16 @@ def build_parser() -> argparse.ArgumentParser:
         description="Evaluate the best controller available (the shipped SAC policy if present, else LQR) on "
         "hover and hover_wind from the 27 starts; print the tables and write JSON under --out.",
     )
+    rep = add(
+        "report",
+        help="write the result tables of the README and docs/results.md from results/",
+        description="Render the tables between the <!-- report:NAME --> markers of README.md and docs/results.md "
+        "from the evaluation JSONs in results/ (make results re-flies them).",
+    )
+    rep.add_argument("--check", action="store_true",
+                     help="write nothing; exit 1 where a table differs from its JSONs")  # fmt: skip
+    rep.set_defaults(func=_cmd_report)
+
     demo.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
     demo.set_defaults(func=_cmd_demo)
     return parser

@@ -82,7 +82,7 @@ class TrainConfig:
     )
     task: str = _setting("hover", "env", "helicopter task to train on (default hover)")
     action_mode: str = _setting("direct", "env", "action mode of the task")
-    reward: str = _setting("thesis", "env", "training reward (see README)")
+    reward: str = _setting("thesis", "env", "training reward (see docs/environment.md)")
     reward_scale: float = _setting(
         0.05, "env", "multiplier on the reward for learning (the thesis reward is ~19 per step at best)"
     )
@@ -162,6 +162,10 @@ class TrainConfig:
     logger: str = _setting("csv", "logger", "TorchRL logger backend (default csv)")
     eval_every: int = _setting(10_000, "logger", "frames between 27-start evaluations")
     stop_on_success: bool = _setting(False, "logger", "stop at the first 27/27 evaluation")
+    stop_settle: float | None = _setting(
+        None, "logger", "with --stop-on-success, stop only at a 27/27 evaluation whose max settle time is at "
+        "most this many seconds (a good hover; unset: the first 27/27)", metavar="S",
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
         self.validate()
@@ -225,6 +229,8 @@ class TrainConfig:
         check_float(self.log_std_max, flag("log_std_max"), self.log_std_min)
         if self.init_log_std is not None:
             check_float(self.init_log_std, flag("init_log_std"), -math.inf)
+        if self.stop_settle is not None:
+            check_float(self.stop_settle, flag("stop_settle"), 0.0)
         if self.target_entropy != "auto":
             check_float(self.target_entropy, flag("target_entropy"), -math.inf)
 
@@ -345,7 +351,7 @@ PRESETS = {
         utd_ratio=1.0,
         frames_per_batch=1000,
     ),
-    # Tuned for a 2-core CPU (README "Training"): the dm_control-style tolerance reward (1 inside 2 cm and
+    # Tuned for a 2-core CPU (docs/training.md): the dm_control-style tolerance reward (1 inside 2 cm and
     # 2 deg, long tails outside), a quiet first policy (mean at trim, log-std -1.5), a small initial
     # temperature, lr 1e-3, half an update per frame.
     "fast": dict(
@@ -362,7 +368,7 @@ PRESETS = {
 }
 PRESETS["quick"] = dict(PRESETS["fast"], envs=4, frames_per_batch=256, eval_every=4_096, stop_on_success=True)
 """`fast` collecting from 4 batched helicopters, a cheap batched evaluation every 4,096 frames, stopping at the
-first 27/27: the first step toward a hover in a minute (README "Training SAC"), which `minute` reaches."""
+first 27/27: the first step toward a hover in a minute (docs/training.md), which `minute` reaches."""
 PRESETS["minute"] = dict(
     PRESETS["fast"],
     envs=32,
@@ -377,7 +383,7 @@ PRESETS["minute"] = dict(
     eval_every=2_048,
     stop_on_success=True,
 )
-"""A hover in a minute (README "Training SAC"): 32 batched helicopters with one update per 16 frames (the
+"""A hover in a minute (docs/training.md): 32 batched helicopters with one update per 16 frames (the
 frames are cheap, the updates are not), 64x64 networks, a shorter horizon (gamma 0.97) and faster targets
 (tau 0.02), the 27-start evaluation every 2,048 frames, stopping at the first 27/27."""
 ROBUST_TASK_OPTIONS = {"actuators": "servo", "sensors": "typical", "airframe": 0.2, "wind": "gusty"}
@@ -396,7 +402,7 @@ PRESETS["robust"] = dict(
 )
 """`fast` on 16 batched helicopters, 8 with the benchmark's models and 8 nominal (so the policy does not lean
 on the servos' filter), the networks seeing the error integral and the command history, the critics also the
-hidden state (README "Training SAC": what each of these fixed)."""
+hidden state (docs/history.md: what each of these fixed)."""
 
 
 def preset_config(preset: str, **overrides) -> TrainConfig:

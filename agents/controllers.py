@@ -120,6 +120,10 @@ def trained_action_mode(spec) -> str | None:
     return mode if mode in rules.ACTION_MODES else None
 
 
+CONTROLLERS = ("trim", "lqr", "sac:PATH", "onnx:PATH")
+"""The controllers a command line names: action zero, the LQR, a `heli train` policy file, an ONNX export."""
+
+
 def make_controller(spec: str, env) -> Controller:
     """A controller from its command-line name: "trim", "lqr", "sac:PATH" or "onnx:PATH" (`heli export`).
 
@@ -145,4 +149,6 @@ def make_controller(spec: str, env) -> Controller:
         from agents.onnx_policy import load_onnx_policy
 
         return load_onnx_policy(spec[5:], env)
-    raise ControllerError(f"unknown controller {spec!r}; choose trim, lqr, sac:PATH or onnx:PATH")
+    raise ControllerError(
+        f"unknown controller {spec!r}; choose {', '.join(CONTROLLERS[:-1])} or {CONTROLLERS[-1]}"
+    )

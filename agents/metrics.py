@@ -20,6 +20,9 @@ SUCCESS_YAW_DEG = 5.0
 SUCCESS_WINDOW_S = 2.0
 """Length of the final window over which a successful flight holds both tolerances [s]."""
 
+GOOD_SETTLE_RATIO = 1.5
+"""A good hover: 27/27 with a max settle time at most this many times LQR's."""
+
 _TIME_EPS_S = 1e-9
 """Slack on sample times, so that float noise in time_s does not drop the window's boundary sample [s]."""
 _TOL_EPS = 1e-12
@@ -109,6 +112,9 @@ def episode_metrics(flight: FlightRecord) -> dict:
             control_effort: mean over the n steps of |U_k - U_trim|_2 [rad]; 0.0 when n = 0.
             chatter: mean over k = 1..n-1 of |U_k - U_(k-1)|_1 [rad per step]; 0.0 when n < 2.
             return: sum of the rewards; None if not finite.
+            window_max_position_error_m, window_max_yaw_error_deg: the largest e [m] and |psi| [deg] over the
+                success window (the episode's margin: a success has them within SUCCESS_RADIUS_M and
+                SUCCESS_YAW_DEG); None if the flight crashed or is shorter than the window.
     """
     time_s = np.asarray(flight.time_s, dtype=float)
     e_m = position_error_m(flight)
@@ -116,12 +122,15 @@ def episode_metrics(flight: FlightRecord) -> dict:
     crashed = bool(flight.crashed)
 
     success = False
+    window_e_m = window_psi_deg = None
     if not crashed and time_s.size and time_s[-1] - time_s[0] >= SUCCESS_WINDOW_S - _TIME_EPS_S:
         window = time_s >= time_s[-1] - SUCCESS_WINDOW_S - _TIME_EPS_S
         success = bool(
             np.all(e_m[window] <= SUCCESS_RADIUS_M + _TOL_EPS)
             and np.all(psi_abs[window] <= math.radians(SUCCESS_YAW_DEG) + _TOL_EPS)
         )
+        window_e_m = _float_or_none(np.max(e_m[window]))
+        window_psi_deg = _float_or_none(np.degrees(np.max(psi_abs[window])))
 
     settle_time_s = None
     if not crashed:
@@ -149,7 +158,18 @@ def episode_metrics(flight: FlightRecord) -> dict:
         "control_effort": _float_or_none(control_effort),
         "chatter": _float_or_none(chatter),
         "return": _float_or_none(np.sum(np.asarray(flight.reward, dtype=float))),
+        "window_max_position_error_m": window_e_m,
+        "window_max_yaw_error_deg": window_psi_deg,
     }
+
+
+def margin_ratio(episode: dict) -> float:
+    """How much of the success tolerances an episode used over its success window: max(e / SUCCESS_RADIUS_M,
+    |psi| / SUCCESS_YAW_DEG), <= 1 for a success; inf for a crash or a flight without a window."""
+    e_m, psi_deg = episode.get("window_max_position_error_m"), episode.get("window_max_yaw_error_deg")
+    if episode.get("crashed") or e_m is None or psi_deg is None:
+        return math.inf
+    return max(e_m / SUCCESS_RADIUS_M, psi_deg / SUCCESS_YAW_DEG)
 
 
 def _present(episodes: list[dict], key: str) -> list[float]:
@@ -174,6 +194,8 @@ def summarize(episodes: list[dict]) -> dict:
             mean_chatter: mean chatter [rad per step].
             mean_return: mean return.
             median_final_position_error_m: median final position error [m].
+            worst_window_position_error_m, worst_window_yaw_error_deg: the largest window error [m] and
+                heading error [deg] over the successful episodes: how close a success came to failing.
         Each statistic is taken over the episodes where the value is not None, and is None if there is none.
     """
     total = len(episodes)
@@ -193,4 +215,75 @@ def summarize(episodes: list[dict]) -> dict:
         "mean_chatter": float(np.mean(chatter)) if chatter else None,
         "mean_return": float(np.mean(returns)) if returns else None,
         "median_final_position_error_m": float(np.median(final_err)) if final_err else None,
+        **worst_margins(episodes),
     }
+
+
+def worst_margins(episodes: list[dict]) -> dict:
+    """The successful episodes' largest window position error [m] and heading error [deg] (None if none)."""
+    won = [ep for ep in episodes if ep.get("success")]
+    e_m, psi_deg = _present(won, "window_max_position_error_m"), _present(won, "window_max_yaw_error_deg")
+    return {
+        "worst_window_position_error_m": max(e_m) if e_m else None,
+        "worst_window_yaw_error_deg": max(psi_deg) if psi_deg else None,
+    }
+
+
+def wilson_interval(successes: int, total: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (scipy's `binomtest(...).proportion_ci`).
+
+    Args:
+        successes: successful episodes (0..total).
+        total: episodes (>= 1).
+        confidence: the interval's confidence level.
+
+    Returns:
+        (low, high) bounds of the success rate, in [0, 1].
+    """
+    from scipy.stats import binomtest
+
+    ci = binomtest(int(successes), int(total)).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
+def _percentile(values: list[float], q: float) -> float | None:
+    return float(np.percentile(values, q)) if values else None
+
+
+def many_summary(episodes: list[dict]) -> dict:
+    """`summarize` plus what a set of many episodes (many seeds, many airframes) is reported by.
+
+    Returns:
+        `summarize`'s keys and:
+            crashes: number of crashed episodes.
+            success_rate_ci95: the success rate's 95 % Wilson interval [low, high]; None without episodes.
+            median_settle_time_s, p90_settle_time_s: over the episodes that settle [s].
+            p90_final_position_error_m: 90th percentile of the final position error [m].
+            worst: the episode with the largest `margin_ratio` (a failure before any success): its seed
+                (where the episodes carry one), start, success and window errors.
+    """
+    summary = summarize(episodes)
+    settle = _present(episodes, "settle_time_s")
+    final = _present(episodes, "final_position_error_m")
+    total = len(episodes)
+    worst = max(episodes, key=margin_ratio, default=None)
+    summary.update(
+        crashes=sum(1 for ep in episodes if ep.get("crashed")),
+        success_rate_ci95=list(wilson_interval(summary["success"], total)) if total else None,
+        median_settle_time_s=float(np.median(settle)) if settle else None,
+        p90_settle_time_s=_percentile(settle, 90),
+        p90_final_position_error_m=_percentile(final, 90),
+        worst=None if worst is None else {
+            k: worst.get(k) for k in ("seed", "start", "success", "crashed", "final_position_error_m",
+                                      "window_max_position_error_m", "window_max_yaw_error_deg")
+        },
+    )  # fmt: skip
+    return summary
+
+
+def margin_text(summary: dict) -> str:
+    """The summary's worst margin in words: "worst success 0.081 m of 0.1 m, 3.9 of 5 deg"."""
+    e_m, psi_deg = summary.get("worst_window_position_error_m"), summary.get("worst_window_yaw_error_deg")
+    if e_m is None or psi_deg is None:
+        return "no success"
+    return f"worst success {e_m:.3f} m of {SUCCESS_RADIUS_M:g} m, {psi_deg:.1f} of {SUCCESS_YAW_DEG:g} deg"

@@ -1,23 +1,21 @@
 """`heli robust`: the robustness benchmark. N airframes x the 27 starts on `hover`, with servo actuators,
 typical sensors, airframe variation and gusty weather all on, flown as one batched environment.
 
-The defaults (count, seed, spread) define the published benchmark (README "Robustness"). Each factor can be
+The defaults (count, seed, spread) define the published benchmark (docs/evaluation.md). Each factor can be
 flown alone (`factors`), so a user sees which one a controller does not survive.
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Sequence
 
 import numpy as np
-from tqdm import tqdm
 
 import aero
-from agents.controllers import make_controller, trained_action_mode
-from agents.metrics import episode_metrics, summarize
+from agents.controllers import trained_action_mode
+from agents.evaluate import fly_many, per_seed
+from agents.metrics import episode_metrics, many_summary, margin_text
 from heli_mj.airframe import DEFAULT_SPREAD, describe, draw_airframe, validated_spread
-from heli_mj.batched_env import BatchedEnvironment
-from heli_mj.flight import fly_batched
 from heli_mj.starts import START_POINTS_NED
 
 DEFAULT_COUNT = 20
@@ -38,7 +36,7 @@ ALL = "all"
 def robust(
     controller: str,
     count: int = DEFAULT_COUNT,
-    seed: int = DEFAULT_SEED,
+    seed: int | Sequence[int] = DEFAULT_SEED,
     spread: float = DEFAULT_SPREAD,
     factors: str = ALL,
     progress: bool = True,
@@ -49,14 +47,16 @@ def robust(
         controller: "trim", "lqr", "sac:PATH" or "onnx:PATH".
         count: airframes (>= 1).
         seed: seed of the airframe draws; env (a, s) of airframe a and start s is seeded
-            seed * SEED_STRIDE + 27 a + s (wind, sensor noise).
+            seed * SEED_STRIDE + 27 a + s (wind, sensor noise). A sequence of seeds flies each seed's
+            benchmark, all as one batched environment, and returns the many-seed document (`seeds`, each
+            episode with its `seed`, `per_seed`).
         spread: airframe spread in [0, 0.9] (each scaled parameter within +-spread of nominal).
         factors: "all" or one of FACTORS (only that factor on; the others nominal).
 
     Returns:
         The JSON document: controller, seed, count, spread, factors, episodes (heli eval's, plus the
-        airframe flown), summary (heli eval's plus crashes, median_settle_time_s,
-        p90_final_position_error_m).
+        airframe flown), summary (`agents.metrics.many_summary`: heli eval's plus crashes, the Wilson
+        interval, medians, p90s and the worst episode).
     """
     if factors != ALL and factors not in FACTORS:
         raise ValueError(f"unknown factor {factors!r}; choose {ALL} or one of {', '.join(FACTORS)}")
@@ -64,9 +64,8 @@ def robust(
         raise ValueError(f"count must be a whole number >= 1, got {count!r}")
     spread = validated_spread(spread)
     n_starts = len(START_POINTS_NED)
-    max_seed = (2**32 - 1 - count * n_starts) // SEED_STRIDE
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= max_seed:
-        raise ValueError(f"seed must be an integer in 0..{max_seed} (for {count} airframes), got {seed!r}")
+    many = not isinstance(seed, (int, np.integer))
+    seeds = _checked_seeds(list(seed) if many else [seed], count)
     on = list(FACTORS) if factors == ALL else [factors]
     options: dict = {}
     for factor in on:
@@ -74,58 +73,61 @@ def robust(
     mode = trained_action_mode(controller)
     if mode is not None:  # a policy flies in the mode it learnt
         options["action_mode"] = mode
-    random = np.random.RandomState(seed)
     nominal = aero.HeliParams()
-    airframes = [draw_airframe(random, spread, nominal) if "airframes" in on else None for _ in range(count)]
-    benv = BatchedEnvironment(
-        "hover",
-        seeds=[seed * SEED_STRIDE + n_starts * a + s for a in range(count) for s in range(n_starts)],
-        start=np.tile(START_POINTS_NED, (count, 1)),
+    airframes = []  # per seed, `count` airframes (None: nominal)
+    for b in seeds:
+        random = np.random.RandomState(b)
+        airframes += [
+            draw_airframe(random, spread, nominal) if "airframes" in on else None for _ in range(count)
+        ]
+    flights = fly_many(
+        controller, "hover", [b * SEED_STRIDE + n_starts * a + s for b in seeds for a in range(count) for s in range(n_starts)],
+        np.tile(START_POINTS_NED, (len(seeds) * count, 1)),
         airframes=[p for p in airframes for _ in range(n_starts)] if "airframes" in on else None,
-        **options,
-    )
-    policy = make_controller(controller, benv)
-    steps = math.ceil(benv.step_limit)
-    with tqdm(total=steps, desc=f"robust {controller} ({count} x {n_starts})", unit="step", disable=not progress,
-              leave=False) as bar:  # fmt: skip
-
-        def act(observation: dict) -> np.ndarray:
-            bar.update()
-            return policy.act(observation)
-
-        flights = fly_batched(benv, act)
+        task_kwargs=options, progress=progress, label="robust",
+    )  # fmt: skip
     episodes = []
     for i, flight in enumerate(flights):
         metrics = episode_metrics(flight)
         airframe = airframes[i // n_starts]
         metrics["airframe"] = describe(airframe) if airframe is not None else None
+        if many:
+            metrics["seed"] = seeds[i // (count * n_starts)]
         episodes.append(metrics)
-    return {
+    doc = {
         "controller": controller,
-        "seed": seed,
+        **({"seeds": seeds} if many else {"seed": seed}),
         "count": count,
         "spread": spread,
         "factors": factors,
         "task_options": {k: str(v) for k, v in options.items()},
         "episodes": episodes,
-        "summary": robust_summary(episodes),
+        "summary": many_summary(episodes),
     }
+    if many:
+        doc["per_seed"] = per_seed(episodes, seeds)
+    return doc
 
 
-def robust_summary(episodes: list[dict]) -> dict:
-    """`heli eval`'s summary plus crashes, the median settle time [s] and the 90th percentile of the
-    final position error [m]."""
-    summary = summarize(episodes)
-    settle = [e["settle_time_s"] for e in episodes if e["settle_time_s"] is not None]
-    final = [e["final_position_error_m"] for e in episodes if e["final_position_error_m"] is not None]
-    summary["crashes"] = sum(1 for e in episodes if e["crashed"])
-    summary["median_settle_time_s"] = float(np.median(settle)) if settle else None
-    summary["p90_final_position_error_m"] = float(np.percentile(final, 90)) if final else None
-    return summary
+def _checked_seeds(seeds: list, count: int) -> list[int]:
+    """Benchmark seeds whose env seeds (seed * SEED_STRIDE + 27 a + s) fit numpy's RandomState."""
+    max_seed = (2**32 - 1 - count * len(START_POINTS_NED)) // SEED_STRIDE
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or not 0 <= s <= max_seed:
+            raise ValueError(f"seed must be an integer in 0..{max_seed} (for {count} airframes), got {s!r}")
+    if not seeds:
+        raise ValueError("give at least one seed")
+    return [int(s) for s in seeds]
 
 
 def format_robust(doc: dict) -> str:
-    """One table row per airframe and a summary line."""
+    """One table row per airframe and a summary line (a many-seed run: one row per seed)."""
+    if "seeds" in doc:
+        from agents.evaluate import format_seeds
+
+        return format_seeds(
+            {**doc, "task": f"the benchmark ({doc['count']} airframes, factors {doc['factors']})"}
+        )
     lines = [
         f"{doc['controller']}: {doc['count']} airframes (spread {doc['spread']:g}, seed {doc['seed']}) x 27 starts "
         f"on hover, factors: {doc['factors']}",
@@ -146,6 +148,6 @@ def format_robust(doc: dict) -> str:
     p90 = "-" if s["p90_final_position_error_m"] is None else f"{s['p90_final_position_error_m']:.3f}"
     lines.append(
         f"success {s['success']}/{s['total']} ({100 * s['success_rate']:.1f} %), crashes {s['crashes']}, "
-        f"median settle {settle} s, p90 final error {p90} m"
+        f"median settle {settle} s, p90 final error {p90} m; {margin_text(s)}"
     )
     return "\n".join(lines)

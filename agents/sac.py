@@ -66,7 +66,7 @@ OPTIONAL_OBSERVATIONS = {"error_integral": "observe_integral", "command_history"
 
 
 def set_threads(threads: int) -> None:
-    """The threading policy of training (README "Threads"): `threads` intra-op threads (0: torch's default)
+    """The threading policy of training (docs/training.md, "Threads"): `threads` intra-op threads (0: torch's default)
     and one inter-op thread. One thread is the default because it never collapses: with two threads on a
     2-core machine, one other busy process makes torch's threads wait for each other (measured: a SAC update
     7-69/s with 2 threads against about 550/s with 1)."""

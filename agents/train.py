@@ -285,7 +285,9 @@ def _evaluation(run: _Run, progress: bool) -> dict:
     frames, wall_s = run.counters["frames"], run.counters["wall_s"]
     s = _eval_policy(run.actor_net, run.policy_cfg, run.cfg, progress)["summary"]
     with (run.out / "evals.jsonl").open("a") as f:
-        f.write(json.dumps({"frames": frames, "wall_s": wall_s, "summary": s}) + "\n")
+        f.write(
+            json.dumps({"frames": frames, "wall_s": wall_s, "unix_time_s": time.time(), "summary": s}) + "\n"
+        )
     if run.best["score"] is None or _score(s) > tuple(run.best["score"]):
         run.best = {"score": list(_score(s)), "summary": s, "frames": frames}
         save_policy(run.out / "policy_best.pt", run.actor_net, run.policy_cfg)
@@ -293,6 +295,16 @@ def _evaluation(run: _Run, progress: bool) -> dict:
         run.first_success = {"frames": frames, "wall_s": wall_s, "summary": s}
     _save(run)
     return s
+
+
+def _stops(cfg: TrainConfig, run: _Run) -> bool:
+    """--stop-on-success: a 27/27 evaluation was reached (with --stop-settle, the best one settles in time)."""
+    if run.first_success is None:
+        return False
+    if cfg.stop_settle is None:
+        return True
+    settle = run.best["summary"]["max_settle_time_s"]
+    return run.best["summary"]["success"] == run.best["summary"]["total"] and settle <= cfg.stop_settle
 
 
 def _finish(run: _Run) -> dict:
@@ -358,7 +370,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
                 logger.log_scalar(key, value, step=counters["frames"])
             pbar.update(batch.numel())
             pbar.set_postfix(ret=f"{last_return:.0f}", eval=last_eval, upd=counters["updates"])
-            if cfg.stop_on_success and run.first_success is not None:
+            if cfg.stop_on_success and _stops(cfg, run):
                 break
             if interrupt.requested:
                 _save(run)

@@ -190,6 +190,7 @@ class BatchedEnvironment:
         self.seed(seed_list)
         self.steps = np.zeros(n, dtype=int)
         self.time_s = np.zeros(n)
+        self.phase_s = np.zeros(n)  # each episode's reference phase (`track`) [s]
         self.start_ned = np.zeros((n, 3))
         self.terminated = np.zeros(n, dtype=bool)
         self.truncated = np.zeros(n, dtype=bool)
@@ -200,7 +201,7 @@ class BatchedEnvironment:
         self._previous_commands = self._controls.copy()
         self._error_integral = np.zeros((n, rules.ERROR_INTEGRAL_LIMIT.size))
         self._command_history = np.tile(self.u_trim, (n, rules.COMMAND_HISTORY_STEPS))
-        self._observation = self.definition.observation(self._state, self.time_s, self._controls)
+        self._observation = self.definition.observation(self._state, self.task_time_s(), self._controls)
         self._true = self._observation  # what the sensors saw (before any reset: the trim)
 
     @property
@@ -243,6 +244,7 @@ class BatchedEnvironment:
                 )
                 states[row] = episode.state
                 self.start_ned[i] = episode.start_ned
+                self.phase_s[i] = episode.phase_s
                 self._wind_state[i] = episode.wind_state
                 self.episode_airframes[i] = episode.airframe
                 if self._noise is not None:
@@ -282,7 +284,7 @@ class BatchedEnvironment:
             self.time_s += physics.timestep
         self._snapshot()
         reward, terms = self.definition.reward(
-            self._state, self.time_s, self._commands, self._previous_commands
+            self._state, self.task_time_s(), self._commands, self._previous_commands
         )
         self.steps += 1
         self.truncated = self.steps >= self.step_limit
@@ -297,7 +299,7 @@ class BatchedEnvironment:
         self._controls = self.physics.controls()
         self._commands = self.physics.commands()
         d = self.definition
-        true = self._true = d.observation(self._state, self.time_s, self._commands)
+        true = self._true = d.observation(self._state, self.task_time_s(), self._commands)
         if reset is None:
             observation = self._sense(true)
             self._error_integral = d.integrate_error(self._error_integral, observation, False)
@@ -349,13 +351,17 @@ class BatchedEnvironment:
         """(N, 4) applied controls [rad]."""
         return self._controls.copy()
 
+    def task_time_s(self) -> np.ndarray:
+        """(N,) each task's clock: the time since its reset plus its episode's reference phase [s]."""
+        return self.time_s + self.phase_s
+
     def setpoint_ned(self) -> np.ndarray:
         """(N, 3) set-points [m] at each env's time."""
-        return self.definition.setpoint_ned(self.time_s)
+        return self.definition.setpoint_ned(self.task_time_s())
 
     def crashed(self) -> np.ndarray:
         """(N,) the crash rules on the last snapshot."""
-        return self.definition.crashed(self._state, self.time_s, self.physics.warnings())
+        return self.definition.crashed(self._state, self.task_time_s(), self.physics.warnings())
 
 
 def seed_list_of(seeds: int | Sequence[int], n: int | None) -> list[int]:

@@ -92,7 +92,8 @@ class Helicopter(base.Task):
             (n,), np.float64, -np.ones(n), np.ones(n), name=f"{definition.action_mode}_action"
         )
         self._state = self.x_trim.copy()  # the snapshot a step's observation, reward and termination read
-        self._time_s = 0.0
+        self._task_time_s = 0.0  # the task's clock of that snapshot: time since the reset plus the phase [s]
+        self._phase_s = 0.0  # the episode's reference phase (`track`) [s]
         self._previous_commands = self.u_trim.copy()  # the reward's U_prev: the controller's last command
         self._wind_state = np.zeros(self.wind.state_size)
         self._observation = None  # what the agent saw last (through the sensors)
@@ -108,6 +109,7 @@ class Helicopter(base.Task):
         physics.raise_on_warning = False  # a MuJoCo warning ends the episode as a crash instead
         episode = self.definition.draw_episode(self.random)
         self.start_ned = episode.start_ned
+        self._phase_s = episode.phase_s
         if self.definition.airframe is not None:
             physics.set_airframe(episode.airframe)
         physics.set_state(episode.state)
@@ -126,10 +128,10 @@ class Helicopter(base.Task):
         """Snapshot the state once, and what the sensors make of it: the step's observation, reward and
         termination all read it."""
         self._state = physics.state()
-        self._time_s = physics.data.time
+        self._task_time_s = self.task_time_s(physics)
         reset, self._new_episode = self._new_episode, False
         observation = self._sense(
-            self.definition.observation(self._state, self._time_s, physics.commands()), reset
+            self.definition.observation(self._state, self._task_time_s, physics.commands()), reset
         )
         self._error_integral = self.definition.integrate_error(self._error_integral, observation, reset)
         observation["error_integral"] = self._error_integral.copy()
@@ -152,9 +154,13 @@ class Helicopter(base.Task):
             self._sensor_delay.reset(measured)
         return d.with_measurement(observation, self._sensor_delay.push(measured))
 
+    def task_time_s(self, physics: Physics) -> float:
+        """The task's clock: the time since the reset plus the episode's reference phase [s]."""
+        return physics.data.time + self._phase_s
+
     def setpoint_ned(self, physics: Physics) -> np.ndarray:
         """The set-point at the current time (NED) [m]."""
-        return self.definition.setpoint_ned(physics.data.time)
+        return self.definition.setpoint_ned(self.task_time_s(physics))
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
         del physics
@@ -180,14 +186,16 @@ class Helicopter(base.Task):
 
     def get_reward(self, physics: Physics) -> float:
         reward, terms = self.definition.reward(
-            self._state, self._time_s, physics.commands(), self._previous_commands
+            self._state, self._task_time_s, physics.commands(), self._previous_commands
         )
         self.reward_terms = {k: float(v) for k, v in terms.items()}
         return float(reward)
 
     def crashed(self, physics: Physics) -> bool:
         """The crash rules of `heli_mj.rules.crashed`, with MuJoCo's warnings as the simulator warning."""
-        return bool(self.definition.crashed(self._state, self._time_s, np.any(physics.data.warning.number)))
+        return bool(
+            self.definition.crashed(self._state, self._task_time_s, np.any(physics.data.warning.number))
+        )
 
     def get_termination(self, physics: Physics) -> float | None:
         return 0.0 if self.crashed(physics) else None

@@ -112,7 +112,11 @@ TRACK_HALF_LENGTH_M = 1.0
 TRACK_HEAVE_M = 0.25
 """`track`: climb on the forward half, descent on the way back [m] (so every axis of the reference moves)."""
 TRACK_PERIOD_S = 10.0
-"""`track`: one lap [s]."""
+"""`track`: one lap [s]; each episode's reference starts at a phase drawn uniformly from [0, TRACK_PERIOD_S)."""
+TRACK_START_JITTER_M = 0.2
+"""`track`: default `start_jitter` [m], so that its seed moves the starts as well as the lap's phase."""
+MAX_START_JITTER_M = 0.5
+"""Largest `start_jitter` [m]: a 1 m start offset plus the jitter stays inside the +-2 m crash box."""
 
 # -- observations -------------------------------------------------------------------------------------------
 COMMAND_HISTORY_STEPS = 2

@@ -38,14 +38,16 @@ def hover_trim(params: aero.HeliParams | None = None) -> tuple[np.ndarray, np.nd
 
 @dataclass
 class Episode:
-    """What a reset draws: the start offset (3,) NED [m], the initial 16-state, the wind model state, the
-    airframe flown (None: nominal) and the seed of the episode's sensor noise (None: perfect sensors)."""
+    """What a reset draws: the start offset (3,) NED [m] from the set-point, the initial 16-state, the wind
+    model state, the airframe flown (None: nominal), the seed of the episode's sensor noise (None: perfect
+    sensors) and the reference's phase [s] (the task time at the reset: `track` starts its lap there)."""
 
     start_ned: np.ndarray
     state: np.ndarray
     wind_state: np.ndarray
     airframe: aero.HeliParams | None = None
     sensor_seed: int | None = None
+    phase_s: float = 0.0
 
 
 class TaskDefinition:
@@ -56,7 +58,7 @@ class TaskDefinition:
         steps: control steps per episode.
         start: fixed NED start offset (x, y, z) [m]; default: one of the 27 starts drawn per episode.
         action_mode: "direct" (4 actions about the trim) or "gains" (the thesis's 12 feedback gains).
-        wind: None, a wind model name ("none", "constant", "random_walk", "dryden") or a Wind instance.
+        wind: None, a wind model name (a key of `heli_mj.wind.WIND_MODELS`) or a Wind instance.
         reward: "tolerance" (default; dm_control style, in [0, 1]), "thesis" (3.67-3.70) or "shaped" (thesis
             terms, heading weighted 2/rad, speed and rate damping; for learning).
         params: aero parameters of the nominal helicopter (default docs/MODEL.md's): the trim and the
@@ -65,6 +67,9 @@ class TaskDefinition:
         sensors: "perfect" (default), "typical" (`heli_mj.sensors`) or a SensorModel.
         airframe: None (nominal), a spread in [0, 0.9] (an airframe drawn per episode, `heli_mj.airframe`)
             or a HeliParams (this airframe every episode). Controllers are not told.
+        start_jitter: radius [m] of the ball, in [0, rules.MAX_START_JITTER_M], from which a perturbation of
+            each start (drawn or fixed) is drawn per episode; 0 (default; `track`: rules.TRACK_START_JITTER_M)
+            draws nothing, so the thesis's 27 starts stay exact.
 
     Raises:
         ValueError: for any option outside these, naming it.
@@ -84,6 +89,7 @@ class TaskDefinition:
         actuators=None,
         sensors=None,
         airframe=None,
+        start_jitter: float = 0.0,
     ):
         if not isinstance(action_mode, str) or action_mode not in rules.ACTION_MODES:
             raise ValueError(f"action_mode must be 'direct' or 'gains', got {action_mode!r}")
@@ -96,6 +102,7 @@ class TaskDefinition:
                 start = np.zeros(0)
             if start.shape != (3,) or not np.all(np.isfinite(start)):
                 raise ValueError(f"start must be a finite NED offset (x, y, z) in m, got {start!r}")
+        self.start_jitter_m = _validated_jitter(start_jitter)
         self.name = name
         self.steps = int(steps)
         self.start = start
@@ -128,14 +135,18 @@ class TaskDefinition:
     def draw_episode(
         self, random: np.random.RandomState, start: np.ndarray | None = None, airframe=None
     ) -> Episode:
-        """Every draw of a reset, in order: the start, the task's own (upsets), the wind's, the airframe's
-        (when drawn) and the sensor-noise seed (when the sensors are noisy).
+        """Every draw of a reset, in order: the start, its jitter (when `start_jitter` > 0), the reference's
+        phase (`track`), the task's own (upsets), the wind's, the airframe's (when drawn) and the sensor-noise
+        seed (when the sensors are noisy).
 
         `start` (3,) [m] and `airframe` (a HeliParams) override the task's for this episode (the batched
         environment's per-env starts and airframes)."""
         start = self._draw_start(random) if start is None else np.array(start, dtype=float)
+        if self.start_jitter_m > 0.0:
+            start = start + rules.random_ball(random, self.start_jitter_m)
+        phase_s = self._draw_phase(random)
         x0 = self.x_trim.copy()
-        x0[POSITION_NED] = start
+        x0[POSITION_NED] = self.setpoint_ned(phase_s) + start
         self._perturb(x0, random)
         wind_state = self.wind.reset(random)
         if airframe is None:
@@ -143,12 +154,17 @@ class TaskDefinition:
             if isinstance(airframe, float):
                 airframe = draw_airframe(random, airframe, self.params)
         sensor_seed = int(random.randint(2**31)) if self.noisy_sensors else None
-        return Episode(start, x0, wind_state, airframe, sensor_seed)
+        return Episode(start, x0, wind_state, airframe, sensor_seed, phase_s)
 
     def _draw_start(self, random: np.random.RandomState) -> np.ndarray:
         if self.start is not None:
             return self.start.copy()
         return START_POINTS_NED[random.randint(len(START_POINTS_NED))].copy()
+
+    def _draw_phase(self, random: np.random.RandomState) -> float:
+        """The reference's phase at the reset [s] (0 without a draw where the set-point is still)."""
+        del random
+        return 0.0
 
     def _perturb(self, x0: np.ndarray, random: np.random.RandomState) -> None:
         """Draw the task's own departures from trim into x0 (none for `hover`)."""
@@ -241,9 +257,13 @@ class RecoverDefinition(TaskDefinition):
 class TrackDefinition(TaskDefinition):
     """`track`: follow a set-point moving round a figure-eight (2 m by 1 m, +-0.25 m in height, one lap per
     10 s); the reference position and velocity are observed and the position error is to the moving
-    reference. Starts at one of the 27 offsets from the reference's start point (or at `start`)."""
+    reference. Each episode's lap starts at a phase drawn from the task's RandomState; the helicopter starts
+    at one of the 27 offsets (or at `start`), jittered by `start_jitter`, from the reference's start point."""
 
     moving_setpoint = True
+
+    def _draw_phase(self, random):
+        return float(random.uniform(0.0, rules.TRACK_PERIOD_S))
 
     def setpoint_ned(self, time_s):
         return rules.track_reference(time_s)[0]
@@ -256,14 +276,31 @@ TASKS = collections.OrderedDict(
     hover=(TaskDefinition, rules.EPISODE_STEPS, {}),
     hover_wind=(TaskDefinition, rules.EPISODE_STEPS, {"wind": "random_walk"}),
     recover=(RecoverDefinition, rules.EPISODE_STEPS, {}),
-    track=(TrackDefinition, rules.TRACK_STEPS, {}),
+    track=(TrackDefinition, rules.TRACK_STEPS, {"start_jitter": rules.TRACK_START_JITTER_M}),
 )
 """Task name -> (definition class, control steps per episode, default options)."""
+TASK_OPTIONS = (
+    "start", "action_mode", "wind", "reward", "params", "actuators", "sensors", "airframe", "start_jitter",
+)  # fmt: skip
+"""The options every task takes (`make_task`, the dm_control task_kwargs, the batched environment)."""
+
+
+def _validated_jitter(start_jitter) -> float:
+    """A start jitter radius in [0, rules.MAX_START_JITTER_M] [m]."""
+    try:
+        value = float(start_jitter)
+    except (TypeError, ValueError):
+        value = math.nan
+    if isinstance(start_jitter, bool) or not 0.0 <= value <= rules.MAX_START_JITTER_M:
+        raise ValueError(
+            f"start_jitter must be a number of metres in [0, {rules.MAX_START_JITTER_M:g}], got {start_jitter!r}"
+        )
+    return value
 
 
 def make_task(name: str, **options) -> TaskDefinition:
-    """The definition of task `name` with options (start, action_mode, wind, reward, params, actuators,
-    sensors, airframe).
+    """The definition of task `name` with options (TASK_OPTIONS: start, action_mode, wind, reward, params,
+    actuators, sensors, airframe, start_jitter).
 
     Raises:
         ValueError: for an unknown task or option, naming it.
@@ -271,17 +308,17 @@ def make_task(name: str, **options) -> TaskDefinition:
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; choose one of {', '.join(TASKS)}")
     cls, steps, defaults = TASKS[name]
-    allowed = ("start", "action_mode", "wind", "reward", "params", "actuators", "sensors", "airframe")
-    unknown = sorted(set(options) - set(allowed))
+    unknown = sorted(set(options) - set(TASK_OPTIONS))
     if unknown:
         raise ValueError(
-            f"unknown task option(s) {unknown} for {name!r}; the options are {', '.join(allowed)}"
+            f"unknown task option(s) {unknown} for {name!r}; the options are {', '.join(TASK_OPTIONS)}"
         )
     return cls(name=name, steps=steps, **{**defaults, **options})
 
 
 __all__ = [
     "TASKS",
+    "TASK_OPTIONS",
     "Episode",
     "RecoverDefinition",
     "TaskDefinition",

@@ -179,7 +179,7 @@ light turbulence on top."""
 
 
 def make_wind(spec: str | Wind | None) -> Wind:
-    """A wind model from a name ('none', 'constant', 'random_walk', 'dryden'), an instance, or None.
+    """A wind model from a name (a key of WIND_MODELS), an instance, or None (still air).
 
     Raises:
         ValueError: for anything else (an unknown name, a list, a number), naming the value.

@@ -351,9 +351,12 @@ def test_recover_starts_upset_within_limits():
 
 
 def test_track_reference_moves_and_is_observed():
-    env = heli_mj.load("track")  # trim hovers at the origin, never more than 2 m from the reference
-    ts = env.reset()
-    np.testing.assert_allclose(ts.observation["reference_position"], 0.0)
+    env = heli_mj.load("track", task_kwargs={"random": 3})
+    ts = env.reset()  # the lap starts at a phase drawn from the seed, the helicopter off its start point
+    start_point = env.task.setpoint_ned(env.physics)
+    np.testing.assert_allclose(ts.observation["reference_position"], start_point)
+    np.testing.assert_allclose(env.physics.position_ned() - start_point, env.task.start_ned, atol=1e-12)
+    env.physics.set_state(env.task.x_trim)  # trim at the origin: never more than 1.2 m from the reference
     refs = []
     for _ in range(300):
         ts = env.step(np.zeros(4))

@@ -144,34 +144,18 @@ def test_lqr_tracks_the_figure_eight():
     assert doc["summary"]["median_final_position_error_m"] < 0.1
 
 
-def test_shipped_policy_hovers_from_27_starts_and_holds_in_wind(lqr_hover):
-    """The shipped SAC policy: 27/27 on hover within 1.5x LQR's max settle time, >= 25/27 in the thesis wind."""
+def test_the_demo_flies_the_shipped_policy():
+    """`heli demo` flies policies/hover_sac.pt; what it is claimed to fly is checked in tests/test_claims.py."""
     from agents.demo import SHIPPED_POLICY, best_controller
 
     assert SHIPPED_POLICY.is_file() and best_controller() == f"sac:{SHIPPED_POLICY}"
-    hover, _ = evaluate(f"sac:{SHIPPED_POLICY}", "hover", progress=False)
-    assert hover["summary"]["success"] == 27
-    assert hover["summary"]["max_settle_time_s"] <= 1.5 * lqr_hover["summary"]["max_settle_time_s"]
-    wind, _ = evaluate(f"sac:{SHIPPED_POLICY}", "hover_wind", progress=False)
-    assert wind["summary"]["success"] >= 25
 
 
-def test_shipped_gains_policy_hovers_from_27_starts():
-    """The thesis's recipe (SAC choosing the 12 feedback gains under the thesis reward): 27/27 on hover, flown
-    in the `gains` mode its file names."""
+def test_a_gains_policy_file_names_its_mode():
     from agents.controllers import trained_action_mode
 
     path = Path(__file__).resolve().parents[1] / "policies" / "hover_sac_gains.pt"
     assert trained_action_mode(f"sac:{path}") == "gains"
-    hover, _ = evaluate(f"sac:{path}", "hover", progress=False)
-    assert hover["summary"]["success"] == 27
-
-
-def test_shipped_track_policy_flies_the_figure_eight():
-    """policies/track_sac.pt: at least 25/27 on `track` by the evaluation's success rule."""
-    path = Path(__file__).resolve().parents[1] / "policies" / "track_sac.pt"
-    track, _ = evaluate(f"sac:{path}", "track", progress=False)
-    assert track["summary"]["success"] >= 25
 
 
 @pytest.mark.parametrize("task", heli_mj.TASKS)

@@ -278,6 +278,8 @@ def test_metrics_are_json_serialisable_plain_types() -> None:
         "control_effort",
         "chatter",
         "return",
+        "window_max_position_error_m",
+        "window_max_yaw_error_deg",
     }
     text = json.dumps(m, allow_nan=False)
     assert json.loads(text) == m

@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from agents.robust import FACTORS, robust, robust_summary
+from agents.metrics import many_summary
+from agents.robust import FACTORS, robust
 
 
 def test_robust_cli_writes_the_documented_json(tmp_path, run_heli):
@@ -44,13 +45,13 @@ def test_each_factor_alone_and_all_together_cost_the_lqr_successes():
     assert alone["actuators"]["success"] == 27
 
 
-def test_robust_summary_statistics():
+def test_many_episode_summary_statistics():
     episodes = [
         {"success": i % 2 == 0, "crashed": i == 3, "settle_time_s": None if i == 3 else float(i),
          "final_position_error_m": 0.01 * i, "max_yaw_error_deg": 1.0, "chatter": 0.0, "return": 1.0}
         for i in range(10)
     ]  # fmt: skip
-    s = robust_summary(episodes)
+    s = many_summary(episodes)
     assert s["crashes"] == 1 and s["success"] == 5
     assert s["median_settle_time_s"] == pytest.approx(np.median([0, 1, 2, 4, 5, 6, 7, 8, 9]))
     assert s["p90_final_position_error_m"] == pytest.approx(np.percentile(0.01 * np.arange(10), 90))
@@ -65,22 +66,3 @@ def test_robust_summary_statistics():
 def test_robust_bad_input_is_one_line(args, message, run_heli):
     r = run_heli("robust", *args)
     assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
-
-
-def test_shipped_robust_policy_beats_lqr_and_the_hover_policy_on_the_benchmark():
-    """policies/hover_sac_robust.pt (`heli train --preset robust --seed 1`): on the default benchmark at least
-    LQR's successes and more than hover_sac.pt's, while it still hovers 27/27 on nominal `hover` with a max
-    settle time within 1.5x LQR's."""
-    from pathlib import Path
-
-    from agents.evaluate import evaluate
-
-    policies = Path(__file__).resolve().parents[1] / "policies"
-    robust_doc = robust(f"sac:{policies / 'hover_sac_robust.pt'}", progress=False)["summary"]
-    lqr_doc = robust("lqr", progress=False)["summary"]
-    hover_doc = robust(f"sac:{policies / 'hover_sac.pt'}", progress=False)["summary"]
-    assert robust_doc["success"] >= lqr_doc["success"] and robust_doc["success"] > hover_doc["success"]
-    nominal, _ = evaluate(f"sac:{policies / 'hover_sac_robust.pt'}", "hover", progress=False)
-    lqr_nominal, _ = evaluate("lqr", "hover", progress=False)
-    assert nominal["summary"]["success"] == 27
-    assert nominal["summary"]["max_settle_time_s"] <= 1.5 * lqr_nominal["summary"]["max_settle_time_s"]

@@ -1,0 +1,162 @@
+"""`heli bench solve`: how long a `heli train` preset takes to solve `hover`, seed after seed.
+
+Each seed is one whole `heli train --preset P --seed S --stop-on-success --stop-settle G` process (start-up,
+evaluations and checkpoints included), where G is GOOD_SETTLE_RATIO x LQR's max settle time: the run goes on
+past its first 27/27 until an evaluation is a good hover. From the run's evals.jsonl: the frames and the
+whole-process seconds to the first 27/27 and to the first good hover, with the median, interquartile range
+and max over the seeds. Run it with nothing else on the machine: a second CPU-bound process slows a torch run
+many times over.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from tqdm import tqdm
+
+from agents.evaluate import cell, evaluate
+from agents.metrics import GOOD_SETTLE_RATIO
+
+MILESTONES = ("first_27", "good")
+"""What each seed's row reports: its first 27/27 evaluation, its first good hover."""
+
+
+def _milestones(evals_path: Path, launch_unix_s: float, good_settle_s: float) -> dict:
+    """Frames and whole-process seconds at the first 27/27 row and the first good row of evals.jsonl (None
+    where never reached)."""
+    out = {f"{m}_{k}": None for m in MILESTONES for k in ("frames", "s", "max_settle_s")}
+    rows = [json.loads(line) for line in evals_path.read_text().splitlines() if line.strip()]
+    for row in rows:
+        s = row["summary"]
+        if s["success"] != s["total"]:
+            continue
+        reached = {"first_27": True, "good": s["max_settle_time_s"] <= good_settle_s + 1e-9}
+        for m in MILESTONES:
+            if reached[m] and out[f"{m}_frames"] is None:
+                out[f"{m}_frames"] = int(row["frames"])
+                out[f"{m}_s"] = float(row["unix_time_s"] - launch_unix_s)
+                out[f"{m}_max_settle_s"] = float(s["max_settle_time_s"])
+    return out
+
+
+def _quantile(ordered: list[float], q: float) -> float | None:
+    """The q-quantile (linear interpolation) of sorted values, where a seed that never got there counts as
+    later than every other (inf); None where the quantile falls on such a seed."""
+    position = q * (len(ordered) - 1)
+    lo, hi = math.floor(position), math.ceil(position)
+    if math.isinf(ordered[hi]):
+        return None
+    return ordered[lo] + (ordered[hi] - ordered[lo]) * (position - lo)
+
+
+def _stats(values: list[float | None]) -> dict:
+    """Median, quartiles and max over every seed, a seed that never got there counted as later than any
+    (so a figure is None where it falls on such seeds), and how many seeds got there."""
+    ordered = sorted(math.inf if v is None else float(v) for v in values)
+    quantiles = {
+        k: _quantile(ordered, q) for k, q in (("q25", 0.25), ("median", 0.5), ("q75", 0.75), ("max", 1.0))
+    }
+    return {"reached": sum(v is not None for v in values), **quantiles}
+
+
+def bench_solve(
+    preset: str,
+    seeds: Sequence[int],
+    out_dir: str | Path,
+    frames: int | None = None,
+    progress: bool = True,
+) -> dict:
+    """Train `preset` once per seed, one run after another, and time each run to its milestones.
+
+    Args:
+        preset: a `heli train` preset.
+        seeds: training seeds (quote seeds that did not choose the preset).
+        out_dir: a folder for the runs (one sub-folder per seed, which must not exist yet).
+        frames: the most frames per run (default: the preset's).
+        progress: a progress bar over the seeds.
+
+    Returns:
+        {"preset", "seeds", "good_settle_s", "lqr_max_settle_s", "runs": [per seed: seed, whole-process
+        seconds, frames and seconds to each milestone, exit status], "summary": {key: median, q25, q75, max,
+        reached}}.
+
+    Raises:
+        ValueError: a run folder that exists already.
+    """
+    out_dir = Path(out_dir)
+    runs = [out_dir / f"{preset}_seed{seed}" for seed in seeds]
+    taken = [str(r) for r in runs if r.exists()]
+    if taken:
+        raise ValueError(f"run folder {taken[0]} exists already; give another --out")
+    lqr_settle = evaluate("lqr", "hover", progress=False)[0]["summary"]["max_settle_time_s"]
+    good_settle_s = GOOD_SETTLE_RATIO * lqr_settle
+    rows = []
+    bar = tqdm(seeds, desc=f"solve {preset}", unit="seed", disable=not progress)
+    for seed, run in zip(bar, runs, strict=True):
+        cmd = [
+            sys.executable,
+            "-m",
+            "agents.cli",
+            "train",
+            "--preset",
+            preset,
+            "--seed",
+            str(seed),
+            "--out",
+            str(run),
+            "--stop-on-success",
+            "--stop-settle",
+            f"{good_settle_s:.6g}",
+            "--no-progress",
+        ]
+        if frames is not None:
+            cmd += ["--frames", str(frames)]
+        run.parent.mkdir(parents=True, exist_ok=True)
+        launch = time.time()
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        whole_s = time.time() - launch
+        evals = run / "evals.jsonl"
+        row = {"seed": seed, "exit_status": done.returncode, "whole_process_s": whole_s}
+        row.update(_milestones(evals, launch, good_settle_s) if evals.is_file() else {})
+        if done.returncode != 0:
+            row["error"] = (done.stderr.strip().splitlines() or ["(no output)"])[-1]
+        rows.append(row)
+    keys = [f"{m}_{k}" for m in MILESTONES for k in ("frames", "s")] + ["whole_process_s"]
+    return {
+        "preset": preset,
+        "seeds": list(seeds),
+        "lqr_max_settle_s": lqr_settle,
+        "good_settle_s": good_settle_s,
+        "runs": rows,
+        "summary": {k: _stats([r.get(k) for r in rows]) for k in keys},
+    }
+
+
+def format_solve(doc: dict) -> str:
+    """One row per seed and the median, IQR and max of each figure."""
+    lines = [
+        f"heli train --preset {doc['preset']}: time to solve hover (good hover: 27/27 with max settle <= "
+        f"{doc['good_settle_s']:.2f} s = {GOOD_SETTLE_RATIO:g} x LQR's {doc['lqr_max_settle_s']:.2f} s)",
+        f"{'seed':>6} {'27/27 frames':>12} {'27/27 s':>8} {'good frames':>11} {'good s':>7} {'process s':>9}",
+    ]
+    for r in doc["runs"]:
+        lines.append(
+            f"{r['seed']:>6} {cell(r.get('first_27_frames'), ',d'):>12} {cell(r.get('first_27_s'), '.1f'):>8} "
+            f"{cell(r.get('good_frames'), ',d'):>11} {cell(r.get('good_s'), '.1f'):>7} "
+            f"{r['whole_process_s']:>9.1f}"
+            + (f"  exit {r['exit_status']}: {r['error']}" if r.get("error") else "")
+        )
+    for key, label in (("first_27_s", "to the first 27/27"), ("good_s", "to a good hover")):
+        st = doc["summary"][key]
+        lines.append(
+            f"{label}: median {cell(st['median'], '.1f')} s (IQR {cell(st['q25'], '.1f')}-{cell(st['q75'], '.1f')}), "
+            f"max {cell(st['max'], '.1f')} s, reached by {st['reached']}/{len(doc['runs'])} seeds ('-': a seed "
+            "that did not get there within its frames)"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,154 @@
+"""What each shipped policy is claimed to fly, in one place, and the check that it still does.
+
+A claim names a controller, a task, the seeds it is checked on and its bounds. The bounds were set from the
+many-seed table of docs/results.md (seeds 0-9) with room below what the flights showed; the checks fly other
+seeds (10-13), so a claim holds on seeds that did not choose it. tests/test_claims.py checks every claim in
+the test process and again in a subprocess with numpy's SIMD dispatch lowered
+(`NPY_DISABLE_CPU_FEATURES=X86_V3`, the float path of another CPU).
+
+Run the checks as `python -m agents.claims` (exit status 1 and one line per claim that fails), or with
+`--claims FILE.json` for other claims in the same form (a JSON list of `Claim` fields).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from agents.metrics import GOOD_SETTLE_RATIO, margin_ratio
+
+POLICIES_DIR = Path(__file__).resolve().parents[1] / "policies"
+"""The shipped policy files."""
+CHECK_SEEDS = (10, 11, 12, 13)
+"""The base seeds the claims are checked on (the results table, which chose the bounds, flies 0-9)."""
+BENCHMARK = "benchmark"
+"""The task name of a claim on the robustness benchmark (`heli robust`'s defaults, per seed)."""
+JITTER = {"start_jitter": 0.1}
+"""The perturbed starts of `hover` on which seed-dependent hover claims are checked [m]."""
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A shipped controller's claim on one task.
+
+    Attributes:
+        name: what is claimed, as the docs say it.
+        controller: "lqr", or a policy file name in policies/ (flown as sac:policies/NAME).
+        task: the task flown, or BENCHMARK (`heli robust`'s default benchmark of each seed).
+        seeds: the base seeds flown (one seed for `hover`'s fixed starts: every seed flies the same).
+        task_options: more task options (e.g. JITTER).
+        min_success_rate: the least success rate over the episodes.
+        max_settle_vs_lqr: the largest max settle time as a multiple of LQR's on the same task and seeds
+            (None: not claimed).
+        max_margin_ratio: the largest `agents.metrics.margin_ratio` of a successful episode (how much of the
+            0.1 m / 5 deg tolerances the closest success used; None: not claimed).
+    """
+
+    name: str
+    controller: str
+    task: str
+    seeds: tuple[int, ...] = CHECK_SEEDS
+    task_options: dict = field(default_factory=dict)
+    min_success_rate: float = 1.0
+    max_settle_vs_lqr: float | None = None
+    max_margin_ratio: float | None = None
+
+    @property
+    def spec(self) -> str:
+        return self.controller if self.controller == "lqr" else f"sac:{POLICIES_DIR / self.controller}"
+
+
+CLAIMS = (
+    Claim("hover_sac.pt hovers from all 27 starts within 1.5x LQR's settle time", "hover_sac.pt", "hover",
+          seeds=(0,), max_settle_vs_lqr=GOOD_SETTLE_RATIO, max_margin_ratio=0.9),
+    Claim("hover_sac.pt hovers from perturbed starts", "hover_sac.pt", "hover", task_options=JITTER,
+          min_success_rate=0.97, max_settle_vs_lqr=GOOD_SETTLE_RATIO),
+    Claim("hover_sac.pt holds the thesis wind", "hover_sac.pt", "hover_wind", min_success_rate=0.9),
+    Claim("hover_sac.pt recovers from upsets", "hover_sac.pt", "recover", min_success_rate=0.95),
+    Claim("hover_sac_gains.pt (the thesis's recipe) hovers from most perturbed starts", "hover_sac_gains.pt",
+          "hover", task_options=JITTER, min_success_rate=0.9),
+    Claim("hover_sac_robust.pt hovers from all 27 starts within 1.5x LQR's settle time", "hover_sac_robust.pt",
+          "hover", seeds=(0,), max_settle_vs_lqr=GOOD_SETTLE_RATIO),
+    Claim("hover_sac_robust.pt hovers from perturbed starts", "hover_sac_robust.pt", "hover",
+          task_options=JITTER, min_success_rate=0.95),
+    Claim("hover_sac_robust.pt flies much of the robustness benchmark", "hover_sac_robust.pt", BENCHMARK,
+          seeds=(1,), min_success_rate=0.35),
+    Claim("track_sac.pt flies part of the randomised figure-eight", "track_sac.pt", "track",
+          min_success_rate=0.25),
+)  # fmt: skip
+"""Every shipped policy's claims (docs/results.md shows the figures they were set from)."""
+
+
+def check(claim: Claim, progress: bool = False) -> tuple[bool, str]:
+    """Fly a claim; (whether it holds, one line of what was flown against what is claimed)."""
+    from agents.evaluate import evaluate
+    from agents.robust import robust
+
+    seeds = list(claim.seeds)
+    options = dict(claim.task_options) or None
+    if claim.task == BENCHMARK:
+        doc = robust(claim.spec, seed=seeds, progress=progress)
+    else:
+        doc = evaluate(claim.spec, claim.task, seed=seeds, task_kwargs=options, progress=progress)[0]
+    summary, episodes = doc["summary"], doc["episodes"]
+    rate = summary["success_rate"]
+    failures = []
+    if rate < claim.min_success_rate:
+        failures.append(f"success rate {rate:.3f} < {claim.min_success_rate:g}")
+    measured = [f"success {summary['success']}/{summary['total']}"]
+    if claim.max_settle_vs_lqr is not None:
+        if claim.task == BENCHMARK:
+            raise ValueError(f"{claim.name}: a benchmark claim has no settle bound")
+        lqr = evaluate("lqr", claim.task, seed=seeds, task_kwargs=options, progress=progress)[0]["summary"]
+        settle, bound = summary["max_settle_time_s"], claim.max_settle_vs_lqr * lqr["max_settle_time_s"]
+        measured.append(f"max settle {settle} s (bound {bound:.2f} s)")
+        if settle is None or settle > bound:
+            failures.append(f"max settle {settle} s > {bound:.2f} s")
+    if claim.max_margin_ratio is not None:
+        worst = max((margin_ratio(e) for e in episodes if e["success"]), default=math.inf)
+        measured.append(f"worst margin ratio {worst:.2f} (bound {claim.max_margin_ratio:g})")
+        if worst > claim.max_margin_ratio:
+            failures.append(f"worst margin ratio {worst:.2f} > {claim.max_margin_ratio:g}")
+    verdict = "holds" if not failures else "FAILS: " + "; ".join(failures)
+    return not failures, f"{claim.name} ({claim.task}, seeds {seeds}): {', '.join(measured)}: {verdict}"
+
+
+def _load_claims(path: str) -> tuple[Claim, ...]:
+    """Claims from a JSON list of Claim fields."""
+    rows = json.loads(Path(path).read_text())
+    names = {f.name for f in dataclasses.fields(Claim)}
+    claims = []
+    for row in rows:
+        unknown = sorted(set(row) - names)
+        if unknown:
+            raise ValueError(f"{path}: unknown claim field(s) {unknown}")
+        claims.append(Claim(**{**row, "seeds": tuple(row.get("seeds", CHECK_SEEDS))}))
+    return tuple(claims)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m agents.claims", description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--claims", metavar="FILE.json", help="check these claims instead of the shipped ones"
+    )
+    args = parser.parse_args(argv)
+    try:
+        claims = _load_claims(args.claims) if args.claims else CLAIMS
+    except (OSError, ValueError, TypeError) as e:
+        print(f"python -m agents.claims: error: {e}", file=sys.stderr)
+        return 2
+    held = True
+    for claim in claims:
+        ok, line = check(claim)
+        held &= ok
+        print(line, flush=True)
+    return 0 if held else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

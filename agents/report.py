@@ -1,0 +1,133 @@
+"""The result tables of the README and docs/results.md, rendered from the evaluation JSONs in `results/`.
+
+`heli report` writes each table between its markers (`<!-- report:NAME -->` and `<!-- /report -->`) in the
+README and docs/results.md; `heli report --check` (and tests/test_report.py) fails where a table differs
+from what its JSONs say. `make results` re-flies the JSONs (`results/fly.sh`).
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import re
+from pathlib import Path
+
+from agents.evaluate import cell
+from agents.metrics import SUCCESS_RADIUS_M, SUCCESS_YAW_DEG, many_summary
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "results"
+"""The evaluation JSONs: `eval/CONTROLLER_TASK.json` (`heli eval`), `robust/CONTROLLER.json.gz` (`heli
+robust`, gzipped)."""
+CONTROLLERS = ("lqr", "hover_sac", "hover_sac_robust", "hover_sac_gains", "track_sac")
+"""The shipped controllers, in the tables' order (a policy by its file name in policies/, without .pt)."""
+TASKS = ("hover", "hover_jitter", "hover_wind", "recover", "track")
+"""The evaluations of each controller (file-name suffixes of results/eval/)."""
+TASK_TITLES = {"hover": "hover", "hover_jitter": "hover, perturbed starts", "hover_wind": "hover_wind",
+               "recover": "recover", "track": "track"}  # fmt: skip
+DOCUMENTS = ("README.md", "docs/results.md")
+"""The files whose tables `heli report` writes."""
+_BLOCK = re.compile(r"(<!-- report:(\w+) -->\n)(.*?)(<!-- /report -->)", re.S)
+
+
+def _name(controller: str) -> str:
+    return controller if controller == "lqr" else f"`{controller}.pt`"
+
+
+def _load(path: Path) -> dict | None:
+    """An evaluation JSON, or its gzipped copy (path + ".gz"); None if neither exists."""
+    if path.is_file():
+        return json.loads(path.read_text())
+    packed = path.with_name(path.name + ".gz")
+    return json.loads(gzip.decompress(packed.read_bytes())) if packed.is_file() else None
+
+
+def _seeds(doc: dict) -> str:
+    seeds = doc.get("seeds", [doc.get("seed")])
+    if len(seeds) > 1 and seeds == list(range(seeds[0], seeds[-1] + 1)):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ",".join(str(s) for s in seeds)
+
+
+def _rate(doc: dict | None) -> str:
+    if doc is None:
+        return "-"
+    s = many_summary(doc["episodes"])
+    return f"{100 * s['success_rate']:.1f} %"
+
+
+def headline(results: Path = RESULTS) -> str:
+    """One row per shipped controller: its success rate on each task and on the robustness benchmark."""
+    head = "| controller | " + " | ".join(TASK_TITLES[t] for t in TASKS) + " | benchmark |"
+    lines = [head, "|---" * (len(TASKS) + 2) + "|"]
+    for c in CONTROLLERS:
+        cells = [_rate(_load(results / "eval" / f"{c}_{t}.json")) for t in TASKS]
+        cells.append(_rate(_load(results / "robust" / f"{c}.json")))
+        lines.append(f"| {_name(c)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _row(name: str, task: str, doc: dict) -> str:
+    s = many_summary(doc["episodes"])
+    ci = s["success_rate_ci95"]
+    worst = "-"
+    if s["worst_window_position_error_m"] is not None:
+        worst = f"{s['worst_window_position_error_m']:.4f}, {s['worst_window_yaw_error_deg']:.1f}"
+    return (
+        f"| {name} | {task} | {_seeds(doc)} | {s['success']}/{s['total']} ({100 * s['success_rate']:.1f} %) "
+        f"| {100 * ci[0]:.1f}-{100 * ci[1]:.1f} % | {cell(s['max_settle_time_s'], '.2f')} "
+        f"| {cell(s['median_settle_time_s'], '.2f')} | {cell(s['p90_final_position_error_m'], '.3f')} | {worst} "
+        f"| {cell(s['max_yaw_error_deg'], '.1f')} | {cell(s['mean_chatter'], '.4f')} |"
+    )
+
+
+_HEADER = (
+    "| controller | task | seeds | success | 95 % interval | max settle s | median settle s | p90 final error m "
+    f"| worst success (m of {SUCCESS_RADIUS_M:g}, deg of {SUCCESS_YAW_DEG:g}) | max yaw deg | mean chatter rad/step |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def evaluations(results: Path = RESULTS) -> str:
+    """Every controller on every task it was flown on, and on the benchmark: one row each, with the
+    interval, settle times, final error and the worst successful margin."""
+    lines = [_HEADER]
+    for c in CONTROLLERS:
+        for t in TASKS:
+            doc = _load(results / "eval" / f"{c}_{t}.json")
+            if doc is not None:
+                lines.append(_row(_name(c), TASK_TITLES[t], doc))
+        doc = _load(results / "robust" / f"{c}.json")
+        if doc is not None:
+            lines.append(_row(_name(c), "benchmark (`heli robust`)", doc))
+    return "\n".join(lines)
+
+
+TABLES = {"headline": headline, "evaluations": evaluations}
+"""Marker name -> the function rendering its table."""
+
+
+def rendered(text: str, results: Path = RESULTS) -> str:
+    """text with every marked table replaced by its rendering."""
+
+    def replace(m: re.Match) -> str:
+        if m.group(2) not in TABLES:
+            raise ValueError(f"unknown report table {m.group(2)!r}; the tables are {', '.join(TABLES)}")
+        return f"{m.group(1)}{TABLES[m.group(2)](results)}\n{m.group(4)}"
+
+    return _BLOCK.sub(replace, text)
+
+
+def stale(root: Path = ROOT, results: Path = RESULTS) -> list[str]:
+    """The documents whose tables differ from their JSONs."""
+    return [d for d in DOCUMENTS if (root / d).read_text() != rendered((root / d).read_text(), results)]
+
+
+def write(root: Path = ROOT, results: Path = RESULTS) -> list[str]:
+    """Rewrite every marked table; the documents that changed."""
+    from agents.io import write_atomic
+
+    changed = stale(root, results)
+    for d in changed:
+        write_atomic(root / d, rendered((root / d).read_text(), results).encode())
+    return changed

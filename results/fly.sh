@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Re-fly the shipped controllers' evaluations over seeds 0-9 into results/eval/ and their robustness
+# benchmarks into results/robust/ (gzipped); `heli report` renders the tables of the README and
+# docs/results.md from them. About 10 minutes on one core.
+# Usage: results/fly.sh [OUT_DIR]   (default results; set NPY_DISABLE_CPU_FEATURES=X86_V3 for the
+# lowered float path and give another OUT_DIR).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out="${1:-results}"
+mkdir -p "$out/eval" "$out/robust"
+heli=.venv/bin/heli
+py=.venv/bin/python
+seeds=0-9
+# The controllers and tasks of the tables (agents/report.py) and the perturbed starts of the claims.
+controllers=$("$py" -c 'from agents.report import CONTROLLERS; print(*CONTROLLERS)')
+all_tasks=$("$py" -c 'from agents.report import TASKS; print(*TASKS)')
+jitter=$("$py" -c 'import json; from agents.claims import JITTER; print(json.dumps(JITTER))')
+for c in $controllers; do
+  spec="$c"; [ "$c" = lqr ] || spec="sac:policies/$c.pt"
+  tasks="$all_tasks"
+  [ "$c" = track_sac ] && tasks="track"  # it reads track's reference entries, which the hover tasks lack
+  for t in $tasks; do
+    case "$t" in
+      hover) args=(--task hover --seed 0) ;;  # the 27 fixed starts: every seed flies the same flights
+      hover_jitter) args=(--task hover --seeds "$seeds" --task-options "$jitter") ;;
+      *) args=(--task "$t" --seeds "$seeds") ;;
+    esac
+    "$heli" eval --controller "$spec" "${args[@]}" --no-progress --json "$out/eval/${c}_${t}.json" | tail -n 4
+  done
+  if [ "$c" != track_sac ]; then  # the benchmark is hover's
+    "$heli" robust --controller "$spec" --seeds "$seeds" --no-progress --json "$out/robust/$c.json" | tail -n 4
+    gzip -9 -f "$out/robust/$c.json"
+  fi
+done

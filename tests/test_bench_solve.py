@@ -1,0 +1,62 @@
+"""`heli bench solve`: time to solve over seeds, and the stop at a good hover it relies on."""
+
+from __future__ import annotations
+
+import json
+from types import SimpleNamespace
+
+import pytest
+
+from agents.bench_solve import _milestones, format_solve
+from agents.config import preset_config
+from agents.train import _stops
+
+
+def _evals(path, rows):
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    return path
+
+
+def _row(frames, success, settle, t):
+    return {"frames": frames, "wall_s": t - 1, "unix_time_s": 1000.0 + t,
+            "summary": {"success": success, "total": 27, "max_settle_time_s": settle}}  # fmt: skip
+
+
+def test_milestones_are_the_first_27_and_the_first_good_hover(tmp_path):
+    evals = _evals(tmp_path / "e.jsonl", [_row(2048, 20, None, 10), _row(4096, 27, 4.0, 20),
+                                          _row(6144, 26, 2.0, 30), _row(8192, 27, 2.5, 40)])  # fmt: skip
+    m = _milestones(evals, 1000.0, good_settle_s=2.88)
+    assert (m["first_27_frames"], m["first_27_s"]) == (4096, 20.0)
+    assert (m["good_frames"], m["good_s"], m["good_max_settle_s"]) == (8192, 40.0, 2.5)
+    never = _milestones(_evals(tmp_path / "n.jsonl", [_row(2048, 26, 1.0, 5)]), 1000.0, 2.88)
+    assert never["first_27_frames"] is None and never["good_s"] is None
+
+
+@pytest.mark.parametrize(
+    "stop_settle, best, stops",
+    [(None, {"success": 27, "total": 27, "max_settle_time_s": 4.0}, True),
+     (2.9, {"success": 27, "total": 27, "max_settle_time_s": 4.0}, False),
+     (2.9, {"success": 27, "total": 27, "max_settle_time_s": 2.5}, True)],
+)  # fmt: skip
+def test_stop_on_success_waits_for_a_good_hover_with_stop_settle(stop_settle, best, stops):
+    cfg = preset_config("minute", stop_settle=stop_settle)
+    run = SimpleNamespace(first_success={"frames": 1}, best={"summary": best})
+    assert _stops(cfg, run) is stops
+    assert _stops(cfg, SimpleNamespace(first_success=None, best={"summary": best})) is False
+
+
+def test_bench_solve_cli_runs_each_seed_as_a_whole_process(tmp_path, run_heli):
+    out, path = tmp_path / "solve", tmp_path / "solve.json"
+    args = ("bench", "solve", "--preset", "minute", "--seeds", "5,2", "--frames", "2048", "--out", str(out))
+    r = run_heli(*args, "--json", str(path))
+    assert r.returncode == 0, r.stderr[-2000:]
+    doc = json.loads(path.read_text())
+    assert doc["seeds"] == [5, 2] and [row["seed"] for row in doc["runs"]] == [5, 2]
+    assert doc["good_settle_s"] == pytest.approx(1.5 * doc["lqr_max_settle_s"])
+    for row in doc["runs"]:
+        assert row["exit_status"] == 0 and row["whole_process_s"] > 0
+        assert (out / f"minute_seed{row['seed']}" / "evals.jsonl").is_file()
+    assert set(doc["summary"]["first_27_s"]) == {"reached", "median", "q25", "q75", "max"}
+    assert "to a good hover" in format_solve(doc) and "to a good hover" in r.stdout
+    r = run_heli(*args)  # the run folders exist now: refused in one line, nothing overwritten
+    assert r.returncode == 2 and "exists already" in r.stderr and "Traceback" not in r.stderr

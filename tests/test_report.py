@@ -1,0 +1,54 @@
+"""The result tables are what the JSONs say, and the JSONs what the code flies."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+
+from agents import report
+from agents.evaluate import evaluate
+
+
+def test_every_table_is_rendered_from_its_jsons():
+    assert report.stale() == [], "run `heli report` (after `make results`) to regenerate the tables"
+    for name in report.TABLES:
+        assert any(f"<!-- report:{name} -->" in (report.ROOT / d).read_text() for d in report.DOCUMENTS), name
+
+
+def test_a_table_edited_by_hand_is_caught(tmp_path):
+    for d in report.DOCUMENTS:
+        (tmp_path / d).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(report.ROOT / d, tmp_path / d)
+    readme = tmp_path / "README.md"
+    text = readme.read_text()
+    row = next(ln for ln in text.splitlines() if ln.startswith("| lqr |"))
+    readme.write_text(text.replace(row, row.replace(" %", "0 %", 1)))
+    assert report.stale(tmp_path) == ["README.md"]
+    assert report.write(tmp_path) == ["README.md"] and report.stale(tmp_path) == []
+    assert readme.read_text() == text
+
+
+def test_a_changed_json_is_caught(tmp_path):
+    results = tmp_path / "results"
+    shutil.copytree(report.RESULTS, results)
+    path = results / "eval" / "lqr_hover.json"
+    doc = json.loads(path.read_text())
+    doc["episodes"][0]["success"] = False
+    path.write_text(json.dumps(doc))
+    assert set(report.stale(results=results)) == set(report.DOCUMENTS)
+
+
+def test_the_lqr_hover_row_is_what_lqr_flies():
+    """LQR on `hover` is deterministic and the same on every float path: re-flown, it gives its JSON."""
+    shipped = json.loads((report.RESULTS / "eval" / "lqr_hover.json").read_text())
+    flown, _ = evaluate("lqr", "hover", seed=shipped["seed"], progress=False)
+    assert flown["episodes"] == shipped["episodes"] and flown["summary"] == shipped["summary"]
+
+
+def test_the_readme_is_a_guide_whose_figures_come_from_the_renderer():
+    text = (report.ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 220
+    outside = re.sub(r"<!-- report:\w+ -->.*?<!-- /report -->", "", text, flags=re.S)
+    assert not re.search(r"\b20\d\d-\d\d-\d\d\b|this round|first round", outside)  # no run history
+    assert not re.findall(r"\d+(?:\.\d+)? ?%|\b\d+/\d+\b", outside)  # results only through the renderer
