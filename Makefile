@@ -3,38 +3,42 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup postgres chromium demo test lint docs bench results check-recording clean clean-runs
+.PHONY: setup postgres chromium xvfb demo test lint docs bench results check-recording clean clean-runs
 
 $(BIN)/heli: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet --constraint constraints.txt torch==2.13.0
-	$(BIN)/pip install --quiet --constraint constraints.txt -e '.[dev,postgresql,docs]'
+	$(BIN)/pip install --quiet --constraint constraints.txt -e '.[all,dev,postgresql,docs]'
 	touch $(BIN)/heli
 
 setup: $(BIN)/heli
 
-# The PostgreSQL server binaries for the tuning test (tests/test_tune_postgres.py starts a throw-away server
-# on 127.0.0.1): Debian's postgresql package where they are missing, when root with apt-get.
-postgres:
-	@ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || command -v initdb >/dev/null 2>&1 || \
-	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && apt-get update -qq && \
-	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq postgresql >/dev/null; } || \
-	  echo "no PostgreSQL server binaries (need root and apt-get): the PostgreSQL test will be skipped"
+# $(call debian,CHECK,PACKAGES,WHAT): Debian's PACKAGES where the shell test CHECK fails, when root with
+# apt-get; otherwise a note that WHAT is skipped. Nothing is downloaded from anywhere but Debian's archive.
+debian = { $(1); } >/dev/null 2>&1 || \
+  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && apt-get update -qq && \
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(2) >/dev/null; } || \
+  echo "no $(2) (need root and apt-get): $(3) will be skipped"
 
-# Chromium for the browser check of recordings (tests/test_browser_check.py, `heli check-recording`): Debian's
-# chromium package where none is on PATH, when root with apt-get. Playwright (a dev dependency from PyPI)
-# drives it; no browser is downloaded from anywhere else.
+# The PostgreSQL server binaries for the tuning test (tests/test_tune_postgres.py starts a throw-away server
+# on 127.0.0.1).
+postgres:
+	@$(call debian,ls /usr/lib/postgresql/*/bin/initdb || command -v initdb,postgresql,the PostgreSQL test)
+
+# Chromium for the browser check of recordings (tests/test_browser_check.py, `heli check-recording`).
+# Playwright (a dev dependency from PyPI) drives it; no browser is downloaded from anywhere else.
 chromium:
-	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
-	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && apt-get update -qq && \
-	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium fonts-liberation >/dev/null; } || \
-	  echo "no Chromium (need root and apt-get): the browser check test will be skipped"
+	@$(call debian,command -v chromium || command -v chromium-browser,chromium fonts-liberation,the browser check test)
+
+# A virtual X screen for the viewer window test (tests/test_viewer.py, `heli view`).
+xvfb:
+	@$(call debian,command -v Xvfb,xvfb,the viewer window test)
 
 demo: setup
 	$(BIN)/heli demo
 
-test: setup postgres chromium
+test: setup postgres chromium xvfb
 	$(BIN)/pytest
 
 lint: setup

@@ -22,8 +22,6 @@ from pathlib import Path
 
 from agents.metrics import GOOD_SETTLE_RATIO, margin_ratio
 
-POLICIES_DIR = Path(__file__).resolve().parents[1] / "policies"
-"""The shipped policy files."""
 CHECK_SEEDS = (10, 11, 12, 13)
 """The base seeds the claims are checked on (the results table, which chose the bounds, flies 0-9)."""
 BENCHMARK = "benchmark"
@@ -38,7 +36,7 @@ class Claim:
 
     Attributes:
         name: what is claimed, as the docs say it.
-        controller: "lqr", or a policy file name in policies/ (flown as sac:policies/NAME).
+        controller: "lqr", or a shipped policy's file name (flown as sac:NAME: agents/policies).
         task: the task flown, or BENCHMARK (`heli robust`'s default benchmark of each seed).
         seeds: the base seeds flown (one seed for `hover`'s fixed starts: every seed flies the same).
         task_options: more task options (e.g. JITTER).
@@ -60,7 +58,7 @@ class Claim:
 
     @property
     def spec(self) -> str:
-        return self.controller if self.controller == "lqr" else f"sac:{POLICIES_DIR / self.controller}"
+        return self.controller if self.controller == "lqr" else f"sac:{self.controller}"
 
 
 CLAIMS = (

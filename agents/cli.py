@@ -470,6 +470,30 @@ def _cmd_check_recording(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
+def _cmd_view(args: argparse.Namespace) -> int:
+    import heli_mj
+    from agents.controllers import make_controller
+    from agents.errors import CheckpointError, ControllerError
+    from viz.viewer import view, viewer_problem
+
+    problem = viewer_problem()
+    if problem is not None:
+        raise UserError(problem)
+    if args.task not in heli_mj.TASKS:
+        raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    task_kwargs = {"random": args.seed}
+    if args.start is not None:
+        task_kwargs["start"] = args.start
+    env_kwargs = None if args.duration is None else {"time_limit": args.duration}
+    env = heli_mj.load(args.task, task_kwargs=task_kwargs, environment_kwargs=env_kwargs)
+    try:
+        policy = make_controller(args.controller, env)
+    except (CheckpointError, ControllerError) as e:
+        raise UserError(str(e).splitlines()[0]) from None
+    view(env, policy, title=f"heli-mj: {args.controller} on {args.task}")
+    return 0
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
     from viz.render import RenderError, check_size, render_flight, render_flights_tiled
 
@@ -754,6 +778,18 @@ def build_parser() -> argparse.ArgumentParser:
                      help="seconds to wait for the viewer on each page (default 600)")  # fmt: skip
     chk.set_defaults(func=_cmd_check_recording)
 
+    vw = add(
+        "view",
+        help="watch a controller fly in dm_control's interactive viewer (a window)",
+        description="Open dm_control's viewer (a GLFW window) on the task, flown by the controller in real "
+        "time. It opens paused: space starts and pauses, backspace restarts the episode, drag turns the camera, "
+        "F1 lists the keys. "
+        "Needs a display; on a machine without one, heli render writes a video and heli record a Rerun "
+        "recording.",
+    )
+    _flight_args(vw, "NED start offset in m (default: the task's own start)")
+    vw.set_defaults(func=_cmd_view)
+
     ren = add(
         "render",
         help="render flights to MP4 off-screen (EGL)",
@@ -836,7 +872,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def choose_gl_backend() -> None:
+    """MuJoCo's GL backend for this process, before anything imports mujoco, unless the environment chose
+    one: EGL (off-screen; Mesa provides it in software) where there is no display, otherwise MuJoCo's
+    default, GLFW, which also opens `heli view`'s window. The project's one place that sets MUJOCO_GL:
+    importing heli_mj sets nothing (heli_mj/__init__.py)."""
+    from viz.viewer import display_available
+
+    if "MUJOCO_GL" not in os.environ and not display_available():
+        os.environ["MUJOCO_GL"] = "egl"
+        os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+
 def main(argv: list[str] | None = None) -> int:
+    choose_gl_backend()
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # a bad argument (one line printed, status 2), or --help (0)
@@ -849,6 +898,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"heli {args.command}: interrupted", file=sys.stderr)
         return 130
+    except ModuleNotFoundError as e:  # an optional dependency of this subcommand (pyproject.toml's extras)
+        from agents.extras import missing_extra_message
+
+        message = missing_extra_message(e)
+        if message is None:
+            raise
+        print(f"heli {args.command}: error: {message}", file=sys.stderr)
+        return 2
     except OSError as e:  # a full disk or an unwritable file: every output is written atomically
         from agents.io import write_failure
 

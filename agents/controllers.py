@@ -106,9 +106,10 @@ def trained_action_mode(spec) -> str | None:
         return None
     try:
         if spec.startswith("sac:"):
+            from agents.policies import policy_file
             from agents.policy import read_checkpoint
 
-            mode = read_checkpoint(spec[4:]).get("config", {}).get("action_mode")
+            mode = read_checkpoint(policy_file(spec[4:])).get("config", {}).get("action_mode")
         elif spec.startswith("onnx:"):
             from agents.onnx_policy import make_session
 
@@ -121,7 +122,8 @@ def trained_action_mode(spec) -> str | None:
 
 
 CONTROLLERS = ("trim", "lqr", "sac:PATH", "onnx:PATH")
-"""The controllers a command line names: action zero, the LQR, a `heli train` policy file, an ONNX export."""
+"""The controllers a command line names: action zero, the LQR, a `heli train` policy file (or a shipped
+policy's name, `sac:hover_sac`: agents/policies), an ONNX export."""
 
 
 def make_controller(spec: str, env) -> Controller:
@@ -142,9 +144,10 @@ def make_controller(spec: str, env) -> Controller:
             weights[POSITION_NED] = LQR_TRACK_POSITION_WEIGHT
         return LQRController(rules.ACTION_SPAN_RAD.copy(), state_weights=weights)
     if spec.startswith("sac:"):
+        from agents.policies import policy_file
         from agents.policy import load_policy
 
-        return load_policy(spec[4:], env)
+        return load_policy(policy_file(spec[4:]), env)
     if spec.startswith("onnx:"):
         from agents.onnx_policy import load_onnx_policy
 

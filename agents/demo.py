@@ -6,8 +6,9 @@ from pathlib import Path
 
 from agents.evaluate import evaluate, format_table
 from agents.io import write_json
+from agents.policies import SHIPPED_DIR
 
-SHIPPED_POLICY = Path(__file__).resolve().parents[1] / "policies" / "hover_sac.pt"
+SHIPPED_POLICY = SHIPPED_DIR / "hover_sac.pt"
 """The trained policy that ships with the project (see policies/README.md)."""
 
 

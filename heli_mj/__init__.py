@@ -3,17 +3,12 @@
 Importing this package registers the domain: `dm_control.suite.load("helicopter", "hover")` and
 `torchrl.envs.DMControlEnv("helicopter", "hover")` then work, as does `heli_mj.load("hover")`.
 
-Importing it also chooses MuJoCo's off-screen GL backend for the process, unless the environment already
-did: MUJOCO_GL=egl and PYOPENGL_PLATFORM=egl (EGL renders without a display; Mesa provides it in software).
-mujoco and dm_control pick their backend once, when first imported, so this has to run before either is
-imported: the project's other packages import heli_mj first for this reason (viz/__init__.py), and so must
-a script that imports mujoco itself and wants to render.
+Importing it changes nothing else in the process. Rendering follows MuJoCo's own convention: mujoco and
+dm_control pick their GL backend once, at their first import, from the environment variable MUJOCO_GL. On
+a machine without a display, set `MUJOCO_GL=egl` before starting Python (EGL renders off-screen; Mesa
+provides it in software); then the import order of mujoco, dm_control and heli_mj does not matter. The
+`heli` command does this itself where there is no display (agents/cli.py).
 """
-
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # the project's one place for the GL backend
-os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 from heli_mj import helicopter
 from heli_mj.helicopter import load

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+from importlib.resources import files
 from pathlib import Path
 
 import mujoco
@@ -22,7 +23,8 @@ from heli_mj.frames import (
     state_from_mujoco,
 )
 
-MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+MODELS_DIR = Path(str(files("heli_mj.models")))
+"""models/ of the repository: the package data `heli_mj.models` (pyproject.toml maps the folder)."""
 SCENE_XML = MODELS_DIR / "scene.xml"
 BODY = "heli"
 """The helicopter's free body in models/heli.xml."""

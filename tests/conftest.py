@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import os
+
+# The tests render off-screen, display or not (MuJoCo's convention; importing heli_mj sets nothing). Worker
+# processes and `heli` subprocesses inherit it; tests/test_viewer.py removes it for its window.
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
 import subprocess
 from collections.abc import Callable
 

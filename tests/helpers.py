@@ -53,7 +53,7 @@ def one_line_error(r) -> str:
 
 
 ENV = dict(os.environ)
-"""The environment of the worker processes (heli_mj sets MUJOCO_GL itself)."""
+"""The environment of the worker processes (MUJOCO_GL=egl from tests/conftest.py)."""
 
 
 def tune_args(storage: str, out: Path, *extra: str) -> list[str]:

@@ -70,9 +70,12 @@ def test_mujoco_gl_is_chosen_in_one_place():
         for f in _files(".py")
         if f != Path(__file__).resolve()
         for n, line in enumerate(f.read_text().splitlines(), 1)
-        if re.search(r"""["'](MUJOCO_GL|PYOPENGL_PLATFORM)["']\s*[\]:,)]""", line)
+        if re.search(r"""(environ\[|setdefault\(|putenv\()["'](MUJOCO_GL|PYOPENGL_PLATFORM)["']""", line)
     ]
-    assert setters == ["heli_mj/__init__.py:15", "heli_mj/__init__.py:16"]
+    # the heli command (agents/cli.py: choose_gl_backend) and the test session (tests/conftest.py); no library
+    # module sets it on import
+    assert {s.split(":")[0] for s in setters} == {"agents/cli.py", "tests/conftest.py"}, setters
+    assert len(setters) == 4, setters
     assert "MUJOCO_GL" not in (ROOT / "Makefile").read_text()
 
 

@@ -1,11 +1,9 @@
 """Off-screen video of flights: replay recorded states through the MuJoCo scene, render with EGL, write MP4.
 
-Rendering needs an OpenGL context without a display: MuJoCo's EGL backend, which Mesa provides in software
-(about 11 ms a 640x480 frame with models/scene.xml's cheap visual settings, docs/DESIGN.md). The package
-`viz` imports heli_mj first, which sets MUJOCO_GL=egl and PYOPENGL_PLATFORM=egl (unless already set) before
-mujoco loads. mujoco picks its GL backend once, when first imported, so if anything imported mujoco (or
-dm_control) earlier with another MUJOCO_GL, it cannot switch: set MUJOCO_GL=egl in the environment before
-starting Python, or import heli_mj (or viz) first. make_renderer turns a failing context into a RenderError
+Rendering without a display needs MuJoCo's EGL backend, which Mesa provides in software (about 11 ms a
+640x480 frame with models/scene.xml's cheap visual settings, docs/DESIGN.md). mujoco picks its GL backend
+once, when first imported, from MUJOCO_GL: set MUJOCO_GL=egl in the environment before starting Python (the
+`heli` command does where there is no display). make_renderer turns a failing context into a RenderError
 naming the fix.
 
 Videos are H.264 (libx264, yuv420p) MP4 files written by imageio's ffmpeg plugin to a temporary file beside
