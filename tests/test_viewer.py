@@ -96,7 +96,9 @@ def _python(code: str, env: dict) -> subprocess.CompletedProcess:
 
 def test_import_heli_mj_changes_no_environment_variable():
     env = {k: v for k, v in os.environ.items() if k not in _GL_VARS}
-    r = _python("import os; before = dict(os.environ); import heli_mj; print(dict(os.environ) == before)", env)
+    r = _python(
+        "import os; before = dict(os.environ); import heli_mj; print(dict(os.environ) == before)", env
+    )
     assert r.stdout.strip() == "True", r.stderr[-2000:]
 
 
