@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup postgres chromium xvfb demo test lint docs bench results check-recording clean clean-runs
+.PHONY: setup postgres chromium xvfb demo test lint docs wheel-check bench results check-recording clean clean-runs
 
 $(BIN)/heli: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -48,6 +48,10 @@ lint: setup
 # The documentation site into site/ (MkDocs, strict: a broken link or a missing reference fails the build).
 docs: setup
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
+# The wheel in fresh virtual environments outside the checkout: the core alone, then with `learning`.
+wheel-check: setup
+	.ci/wheel-check
 
 bench: setup
 	$(BIN)/heli bench sim --json runs/bench_sim.json

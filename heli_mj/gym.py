@@ -6,14 +6,15 @@ imports this module itself. Not imported by `import heli_mj`, so that the domain
 
 The environment is the dm_control task, translated:
 - Observation: the task's observation dict (SI units, the task's order: see `observation_keys`)
-  concatenated into one float64 Box vector, so that a plain MLP policy (SB3's "MlpPolicy") takes it.
-- Action: the task's action spec as a Box ([-1, 1]^4 for action_mode "direct", ^12 for "gains").
+  concatenated into one float32 Box vector, so that a plain MLP policy (SB3's "MlpPolicy") takes it.
+- Action: the task's action spec as a float32 Box ([-1, 1]^4 for action_mode "direct", ^12 for "gains").
 - Episode end: dm_env discount 0 (a crash) is `terminated`; the task's time limit (last step, discount 1)
-  is `truncated`. No TimeLimit wrapper is added: the task ends its episodes itself.
+  is `truncated`. The registered ids carry that limit as `max_episode_steps` (the task's control steps),
+  so `gymnasium.make`'s TimeLimit truncates at the same step as the task itself.
 - Seeding: `reset(seed=s)` re-seeds the task's RandomState (every draw of the task: start, upset, wind) with
   s, so that the same seed gives the same episode; `reset()` continues the task's stream.
 - `render_mode="rgb_array"`: `render()` returns a (height, width, 3) uint8 frame of the camera (default
-  "chase") from MuJoCo's off-screen renderer (EGL: heli_mj sets MUJOCO_GL=egl unless it is set).
+  "chase") from MuJoCo's renderer (without a display, set MUJOCO_GL=egl before starting Python).
 - `info`: `discount` (the dm_env discount of the step).
 """
 
@@ -26,15 +27,16 @@ import numpy as np
 from gymnasium import spaces
 
 import heli_mj
+from heli_mj.tasks import TASKS
 
 ENV_IDS = {task: f"heli_mj/{task.title().replace('_', '')}-v0" for task in heli_mj.TASKS}
 """Gymnasium id of each task: {"hover": "heli_mj/Hover-v0", "hover_wind": "heli_mj/HoverWind-v0", ...}."""
 
 
 def _box(spec) -> spaces.Box:
-    low = np.broadcast_to(getattr(spec, "minimum", -np.inf), spec.shape).astype(spec.dtype)
-    high = np.broadcast_to(getattr(spec, "maximum", np.inf), spec.shape).astype(spec.dtype)
-    return spaces.Box(low=low, high=high, shape=spec.shape, dtype=spec.dtype)
+    low = np.broadcast_to(getattr(spec, "minimum", -np.inf), spec.shape).astype(np.float32)
+    high = np.broadcast_to(getattr(spec, "maximum", np.inf), spec.shape).astype(np.float32)
+    return spaces.Box(low=low, high=high, shape=spec.shape, dtype=np.float32)
 
 
 class HelicopterEnv(gymnasium.Env):
@@ -80,12 +82,12 @@ class HelicopterEnv(gymnasium.Env):
         self.observation_keys: tuple[str, ...] = tuple(obs_spec)
         """The dm_control observation entries, in the order they are concatenated."""
         self._sizes = [int(np.prod(obs_spec[k].shape)) for k in self.observation_keys]
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(sum(self._sizes),), dtype=np.float64)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(sum(self._sizes),), dtype=np.float32)
         self.action_space = _box(self.dm_env.action_spec())
 
     def _flat(self, observation: dict) -> np.ndarray:
         return np.concatenate(
-            [np.asarray(observation[k], dtype=np.float64).ravel() for k in self.observation_keys]
+            [np.asarray(observation[k], dtype=np.float32).ravel() for k in self.observation_keys]
         )
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -98,7 +100,7 @@ class HelicopterEnv(gymnasium.Env):
 
     def step(self, action):
         """One 0.03 s control step. Returns (observation, reward, terminated, truncated, info)."""
-        time_step = self.dm_env.step(action)
+        time_step = self.dm_env.step(np.asarray(action, dtype=np.float64))
         terminated = time_step.last() and time_step.discount == 0.0
         truncated = time_step.last() and not terminated
         info = {"discount": float(time_step.discount)}
@@ -119,7 +121,10 @@ def register() -> None:
     """Register ENV_IDS with Gymnasium (done on import; calling it again changes nothing)."""
     for task, env_id in ENV_IDS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point=HelicopterEnv, kwargs={"task": task})
+            steps = TASKS[task][1]
+            gymnasium.register(
+                id=env_id, entry_point=HelicopterEnv, kwargs={"task": task}, max_episode_steps=steps
+            )
 
 
 register()

@@ -13,6 +13,7 @@ from gymnasium.utils.env_checker import check_env
 
 import heli_mj
 import heli_mj.gym as heli_gym
+import heli_mj.tasks
 from heli_mj import rules
 
 # Gymnasium's checker warns about any unbounded Box; the dm_control observations are unbounded by design.
@@ -36,12 +37,22 @@ def test_ids_cover_every_task_and_the_observation_is_the_dict_in_order():
     env = gymnasium.make("heli_mj/Track-v0", task_kwargs={"random": 3}).unwrapped
     obs, _ = env.reset(seed=5)
     dm = heli_mj.load("track", task_kwargs={"random": 5}).reset().observation
-    np.testing.assert_array_equal(obs, np.concatenate(list(dm.values())))
+    np.testing.assert_array_equal(obs, np.concatenate(list(dm.values())).astype(np.float32))
     assert env.observation_keys == tuple(dm) and env.observation_space.shape == obs.shape
     assert env.action_space.shape == (4,)
     assert gymnasium.make("heli_mj/Hover-v0", task_kwargs={"action_mode": "gains"}).action_space.shape == (
         12,
     )
+
+
+@pytest.mark.parametrize("task", heli_mj.TASKS)
+def test_spaces_are_float32_and_the_time_limit_is_the_tasks(task):
+    env = gymnasium.make(heli_gym.ENV_IDS[task])
+    assert env.observation_space.dtype == env.action_space.dtype == np.float32
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    steps = heli_mj.load(task)._step_limit  # dm_control's own count of the task's control steps
+    assert env.spec.max_episode_steps == steps == heli_mj.tasks.TASKS[task][1]
 
 
 def test_seed_reaches_the_task_and_a_crash_terminates():
