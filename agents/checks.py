@@ -39,11 +39,13 @@ def parse_seeds(text: str, name: str = "--seeds") -> list[int]:
             seeds = [int(v) for v in text.split(",")]
         elif "-" in text.lstrip("-"):
             low, high = (int(v) for v in text.split("-", 1))
-            seeds = list(range(low, high + 1))
+            seeds = range(low, high + 1)
         else:
-            seeds = list(range(int(text)))
+            seeds = range(int(text))
     except ValueError:
         seeds = None
+    if isinstance(seeds, range):  # sized before it is listed: "0-99999999" is refused, not built
+        seeds = list(seeds) if 0 < len(seeds) <= MAX_SEEDS else None
     if not seeds or len(set(seeds)) != len(seeds) or len(seeds) > MAX_SEEDS:
         raise ValueError(
             f"{name} must be a range A-B, a count N or a list A,B,C of at most {MAX_SEEDS} distinct seeds, "

@@ -6,6 +6,8 @@ import json
 import re
 import shutil
 
+import pytest
+
 from agents import report
 from agents.evaluate import evaluate
 
@@ -40,10 +42,21 @@ def test_a_changed_json_is_caught(tmp_path):
 
 
 def test_the_lqr_hover_row_is_what_lqr_flies():
-    """LQR on `hover` is deterministic and the same on every float path: re-flown, it gives its JSON."""
+    """LQR on `hover` is deterministic: re-flown, it gives its JSON, its outcomes exactly and its figures to
+    1e-9 (numpy's SIMD paths differ in the last bits: AVX-512 against AVX2, 1e-12 relative)."""
     shipped = json.loads((report.RESULTS / "eval" / "lqr_hover.json").read_text())
     flown, _ = evaluate("lqr", "hover", seed=shipped["seed"], progress=False)
-    assert flown["episodes"] == shipped["episodes"] and flown["summary"] == shipped["summary"]
+    pairs = [
+        *zip(flown["episodes"], shipped["episodes"], strict=True),
+        (flown["summary"], shipped["summary"]),
+    ]
+    for got, want in pairs:
+        assert got.keys() == want.keys()
+        for key, value in want.items():
+            if isinstance(value, float):
+                assert got[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+            else:
+                assert got[key] == value, key
 
 
 def test_the_readme_is_a_guide_whose_figures_come_from_the_renderer():

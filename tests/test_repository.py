@@ -91,3 +91,13 @@ def test_mujoco_log_is_untracked_and_ignored():
         pytest.skip("not a git checkout")
     assert _git("ls-files", "MUJOCO_LOG.TXT").stdout == ""
     assert _git("check-ignore", "-q", "MUJOCO_LOG.TXT").returncode == 0
+
+
+def test_citation_file_names_the_project_and_the_thesis_as_pyproject_and_the_docs_do():
+    yaml = pytest.importorskip("yaml")  # PyYAML: a dependency of dm_control's and of MkDocs
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    assert cff["cff-version"] == "1.2.0" and cff["type"] == "software" and cff["authors"]
+    version = re.search(r'^version = "([^"]+)"$', (ROOT / "pyproject.toml").read_text(), flags=re.M)[1]
+    assert cff["version"] == version and cff["license"] == "Apache-2.0"
+    (thesis,) = [r for r in cff["references"] if r["type"] == "thesis"]
+    assert f"*{thesis['title']}*" in (ROOT / "docs/MODEL.md").read_text()
