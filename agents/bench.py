@@ -42,3 +42,25 @@ def spread_report(samples: dict[str, list[float]]) -> dict:
             + " (rerun with nothing else running)"
         )
     return doc
+
+
+def figure_text(value) -> str:
+    """A measured figure as a table shows it: rounded to what a noisy machine resolves (three significant
+    digits, thousands separated), a {N: figure} mapping as "N: figure" pairs, a (low, high) range as
+    "low-high". The JSON keeps the exact values."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, dict, list, tuple)):
+        return str(value)
+    if isinstance(value, dict):
+        return ", ".join(f"{k}: {figure_text(v)}" for k, v in value.items())
+    if isinstance(value, (list, tuple)):
+        return "-".join(figure_text(v) for v in value)
+    if isinstance(value, int) or abs(value) >= 1000:
+        return f"{value:,.0f}"
+    return f"{value:.3g}"
+
+
+def format_figures(doc: dict) -> str:
+    """A benchmark's figures as an aligned two-column table (the per-round samples and warning left out)."""
+    keys = [k for k in doc if k not in ("samples", "warning")]
+    width = max(map(len, keys), default=0)
+    return "\n".join(f"{key:<{width}}  {figure_text(doc[key])}" for key in keys)

@@ -170,9 +170,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             threads=args.threads, progress=_progress(args), preset=args.preset,
         )  # fmt: skip
         doc.update(bench_collection(repeats=min(args.repeats, 3), progress=_progress(args)))
-    for key, value in doc.items():
-        if key not in ("samples", "warning"):
-            print(f"{key:>38}: {value:,.2f}" if isinstance(value, float) else f"{key:>38}: {value}")
+    from agents.bench import format_figures
+
+    print(format_figures(doc))
     if "warning" in doc:
         print(f"WARNING: {doc['warning']}", file=sys.stderr)
     if args.json:
@@ -363,12 +363,16 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     from agents.checks import check_output_dir
-    from agents.config import check_task, preset_config
+    from agents.config import check_task, preset_config, settings
     from agents.errors import StorageError
-    from agents.tune import make_storage, parse_fixed, shown_url, tune
+    from agents.tune import make_storage, shown_url, tune
 
+    fixed = {
+        f.name: getattr(args, f.name)
+        for f in settings()
+        if f.name not in TUNE_OWN_FLAGS and getattr(args, f.name) is not None
+    }
     try:
-        fixed = parse_fixed(args.fixed or [])
         base = preset_config(args.preset, task=args.task, frames=args.frames, eval_every=args.eval_every)
         if base.eval_every <= 0:
             raise ValueError(f"--eval-every must be positive, got {base.eval_every}")
@@ -378,7 +382,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     except (ValueError, StorageError) as e:
         raise UserError(str(e)) from None
     try:
-        study = tune(args.study, storage, args.trials, out, base, fixed, seed=args.seed,
+        study = tune(args.study, storage, args.trials, out, base, fixed, seed=args.sampler_seed,
                      progress=_progress(args))  # fmt: skip
     except KeyboardInterrupt:
         print("heli tune: interrupted; the trials that finished are in the study", file=sys.stderr)
@@ -566,9 +570,14 @@ def _argparse_type(parse):
     return convert
 
 
-def _add_config_flags(p: argparse.ArgumentParser) -> None:
+TUNE_OWN_FLAGS = ("preset", "frames", "eval_every", "task")
+"""The TrainConfig fields `heli tune` declares itself (same flags as `heli train`'s, the study's defaults)."""
+
+
+def _add_config_flags(p: argparse.ArgumentParser, own: tuple[str, ...] = ()) -> None:
     """One flag per TrainConfig field (agents/config.py declares each with its help and group), in an
-    argument group per config group. Every flag defaults to None: a flag left out takes the preset's value."""
+    argument group per config group, but for the fields in `own` (the parser declares those itself). Every
+    flag defaults to None: a flag left out takes the preset's value."""
     from agents.config import GROUPS, choices, flag, setting_type, settings, value_parser
 
     groups = {
@@ -578,6 +587,8 @@ def _add_config_flags(p: argparse.ArgumentParser) -> None:
         for i, (name, about) in enumerate(GROUPS.items())
     }
     for f in settings():
+        if f.name in own:
+            continue
         kwargs = {"dest": f.name, "default": None, "help": f.metadata["help"]}
         if setting_type(f.name) is bool:
             kwargs.update(action=argparse.BooleanOptionalAction)  # --no-X turns off a preset's X
@@ -608,44 +619,65 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = add(
         "bench",
-        help="measure simulator and training speed",
-        description="sim: control steps per second of the RK45 reference (the thesis's way), physics steps "
-        "per second of the MuJoCo host with aero and of a bare MuJoCo loop, the dm_control environment's control "
-        "steps per second, and their ratios, and the batched simulator's helicopter control steps per second at "
-        "N = 1, 64, 512; medians of interleaved repeats on one core. train: SAC updates per "
-        "second of the TorchRL update `heli train` uses beside a plain-PyTorch update with identical networks, "
-        "batch and optimiser, and their ratio; and frames per second of collection with one and two environment "
-        "processes. solve: one whole heli train --preset P run per seed of --seeds, one after another, each "
-        "until its first good hover (27/27 with max settle <= 1.5x LQR's); frames and whole-process seconds to "
-        "the first 27/27 and to the good hover, with median, interquartile range and max (run it alone).",
+        help="measure simulator and training speed, and the time to solve a preset",
+        description="Benchmarks, each a subcommand with its own flags: sim (the simulator), train (the SAC "
+        "update and collection), solve (whole training runs over seeds). Run them with nothing else running.",
     )
-    bench.add_argument("what", choices=["sim", "train", "solve"], help="what to benchmark")
-    bench.add_argument("--compile", action="store_true", help="train: torch.compile the TorchRL update")
-    bench.add_argument(
-        "--preset",
-        choices=config_choices("preset"),
-        default="fast",
-        help="train: the heli train preset whose networks, batch and learning rate are measured; solve: the "
-        "preset to train (default fast)",
+    bench_sub = bench.add_subparsers(dest="what", metavar="{sim,train,solve}", required=True)
+
+    def bench_add(name: str, **kwargs) -> argparse.ArgumentParser:
+        p = bench_sub.add_parser(name, parents=[common], **kwargs)
+        p.add_argument("--json", metavar="FILE", type=_out_file(), help="also write the figures as JSON")
+        p.set_defaults(func=_cmd_bench, command=f"bench {name}")  # its errors read "heli bench NAME: ..."
+        return p
+
+    def repeats_flags(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--repeats", type=_positive_int, default=5, help="interleaved rounds (default 5)")
+        p.add_argument(
+            "--min-time", type=_positive_float, default=0.5, help="seconds per measurement (default 0.5)"
+        )
+
+    bsim = bench_add(
+        "sim",
+        help="simulator speed",
+        description="Control steps per second of the RK45 reference (the thesis's way), physics steps per "
+        "second of the MuJoCo host with aero and of a bare MuJoCo loop, the dm_control environment's control "
+        "steps per second, and their ratios; the batched simulator's helicopter control steps per second at "
+        "N = 1, 64, 512; the batched and sequential 27-start evaluation times. Medians of interleaved repeats "
+        "on one core.",
     )
-    bench.add_argument(
+    repeats_flags(bsim)
+    btrain = bench_add(
+        "train",
+        help="SAC update and collection speed",
+        description="SAC updates per second of the TorchRL update heli train uses beside a plain-PyTorch update "
+        "with identical networks, batch and optimiser, and their ratio; frames per second of collection with "
+        "one and two environment processes.",
+    )
+    repeats_flags(btrain)
+    btrain.add_argument("--compile", action="store_true", help="torch.compile the TorchRL update")
+    btrain.add_argument("--preset", choices=config_choices("preset"), default="fast",
+                        help="the heli train preset whose networks, batch and learning rate are measured "
+                        "(default fast)")  # fmt: skip
+    btrain.add_argument(
+        "--threads", type=_nonnegative_int, default=1, help="torch threads (default 1, as heli train)"
+    )
+    bsolve = bench_add(
+        "solve",
+        help="time to solve a preset over seeds",
+        description="One whole heli train --preset P run per seed of --seeds, one after another, each until its "
+        "first good hover (27/27 with max settle <= 1.5x LQR's); frames and whole-process seconds to the first "
+        "27/27 and to the good hover, with median, interquartile range and max (run it alone).",
+    )
+    bsolve.add_argument("--preset", choices=config_choices("preset"), default="fast",
+                        help="the preset to train (default fast)")  # fmt: skip
+    bsolve.add_argument(
         "--seeds", type=_seeds, default=list(range(100, 110)), metavar="A-B|N|A,B",
-        help="solve: training seeds, a range, a count or a list (default 100-109: seeds no preset was chosen on)",
+        help="training seeds, a range, a count or a list (default 100-109: seeds no preset was chosen on)",
     )  # fmt: skip
-    bench.add_argument("--out", type=_out_dir, default="runs/solve",
-                       help="solve: folder for the runs, one per seed (default runs/solve)")  # fmt: skip
-    bench.add_argument(
-        "--frames", type=_positive_int, help="solve: most frames per run (default the preset's)"
-    )
-    bench.add_argument(
-        "--threads", type=_nonnegative_int, default=1, help="train: torch threads (default 1, as heli train)"
-    )
-    bench.add_argument("--json", metavar="FILE", type=_out_file(), help="also write the figures as JSON")
-    bench.add_argument("--repeats", type=_positive_int, default=5, help="interleaved rounds (default 5)")
-    bench.add_argument(
-        "--min-time", type=_positive_float, default=0.5, help="seconds per measurement (default 0.5)"
-    )
-    bench.set_defaults(func=_cmd_bench)
+    bsolve.add_argument("--out", type=_out_dir, default="runs/solve", metavar="DIR",
+                        help="folder for the runs, one per seed (default runs/solve)")  # fmt: skip
+    bsolve.add_argument("--frames", type=_positive_int, help="most frames per run (default the preset's)")
 
     ev = add(
         "eval",
@@ -828,7 +860,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Tune the SAC hyperparameters (lr, initial temperature, updates per frame, initial log-std, "
         "gamma, batch size, reward) with Optuna, two objectives from the 27-start evaluation: maximise "
         "successes, minimise the max settle time. Each process is one worker; start several with the same "
-        "--study and --storage (a journal file, or a database URL that several machines reach) to share a study.",
+        "--study and --storage (a journal file, or a database URL that several machines reach) to share a study. "
+        "heli train's flags fix an option instead of searching it (e.g. --batch-size 256).",
     )
     tu.add_argument("--study", default="sac_hover", help="study name (default sac_hover)")
     tu.add_argument("--storage", default="journal:runs/tune/journal.log",
@@ -842,13 +875,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--preset", default="fast", choices=config_choices("preset"), help="base configuration (default fast)"
     )
     tu.add_argument("--task", default="hover", help="task to train on (default hover)")
-    tu.add_argument("--fixed", action="append", metavar="FIELD=VALUE",
-                    help="fix a heli train option instead of searching it, e.g. --fixed batch_size=256")  # fmt: skip
-    tu.add_argument("--seed", type=_seed, help="sampler seed")
+    tu.add_argument(
+        "--sampler-seed", type=_seed, metavar="N", help="the Optuna sampler's seed (default: random)"
+    )
     tu.add_argument("--heartbeat", type=_positive_int, default=60, metavar="S",
                     help="database storages: seconds between a worker's heartbeats; a trial silent for 3 "
                     "heartbeats (its worker died) is failed and retried, at most twice (default 60)")  # fmt: skip
-    tu.add_argument("--out", help="folder for the trials' runs (default runs/tune/STUDY)")
+    tu.add_argument("--out", metavar="DIR", help="folder for the trials' runs (default runs/tune/STUDY)")
+    _add_config_flags(tu, own=TUNE_OWN_FLAGS)  # a heli train flag given here is fixed, not searched
     tu.set_defaults(func=_cmd_tune)
 
     demo = add(

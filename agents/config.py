@@ -2,8 +2,8 @@
 
 Each field carries its help text and its group (TorchRL's SAC config groups: env, collector, replay, optim,
 network, logger, and run for what concerns the whole run) in `dataclasses.field(metadata=...)`; `heli train`
-builds its flags from these fields (agents/cli.py holds no copy), and `heli tune --fixed FIELD=VALUE` reads
-its values with the same parsers. This module imports no torch, so the command line can build its parser
+and `heli tune` build their flags from these fields (agents/cli.py holds no copy; in `heli tune` a flag
+given fixes that setting instead of searching it). This module imports no torch, so the command line can build its parser
 without loading it.
 """
 

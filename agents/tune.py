@@ -19,7 +19,7 @@ import optuna
 import sqlalchemy.exc
 
 from agents.checks import check_output_file
-from agents.config import TrainConfig, settings, value_parser
+from agents.config import TrainConfig
 from agents.errors import StorageError
 from agents.train import train
 
@@ -202,20 +202,3 @@ def _optimize(study_name: str, storage: optuna.storages.BaseStorage, trials: int
     finally:
         logger.removeFilter(quiet)
     return study
-
-
-def parse_fixed(items: list[str]) -> dict:
-    """--fixed key=value pairs into TrainConfig field values (read as `heli train`'s flags read them)."""
-    names = {f.name for f in settings()}
-    out = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        if not sep or key not in names:
-            raise ValueError(f"--fixed takes FIELD=VALUE with a heli train option name, got {item!r}")
-        parse = value_parser(key)
-        try:
-            out[key] = parse(text)
-        except ValueError as e:
-            why = f"as {parse.__name__}" if parse in (int, float) else f"({e})"
-            raise ValueError(f"--fixed {key}: cannot read {text!r} {why}") from None
-    return out

@@ -20,9 +20,9 @@ HELI = str(Path(sys.executable).with_name("heli"))
 TRAIN_TINY = ["--actor-hidden", "16,16", "--critic-hidden", "16,16", "--batch-size", "32", "--frames-per-batch", "100",
         "--init-random-frames", "200", "--utd-ratio", "0.5", "--threads", "1"]  # fmt: skip
 """Tiny `heli train` overrides: a smoke run in seconds."""
-TUNE_TINY = ["--fixed", "actor_hidden=16,16", "--fixed", "critic_hidden=16,16", "--fixed", "batch_size=32",
-        "--fixed", "frames_per_batch=100", "--fixed", "init_random_frames=200", "--fixed", "threads=1"]  # fmt: skip
-"""Tiny `heli tune --fixed` overrides."""
+TUNE_TINY = ["--actor-hidden", "16,16", "--critic-hidden", "16,16", "--batch-size", "32", "--frames-per-batch", "100",
+        "--init-random-frames", "200", "--threads", "1"]  # fmt: skip
+"""Tiny `heli tune` fixed settings (heli train's flags)."""
 
 
 def run_heli(*args: str, timeout: float = 600, cwd=None, env=None) -> subprocess.CompletedProcess:

@@ -1,5 +1,5 @@
 """`TrainConfig` is the one declaration of every training setting: `heli train`'s flags are generated from its
-fields, `heli tune --fixed` reads values as the flags do, and older run folders' configs still load."""
+fields, `heli tune` reads them with the same flags, and older run folders' configs still load."""
 
 from __future__ import annotations
 
@@ -10,7 +10,6 @@ import pytest
 
 from agents.cli import build_parser
 from agents.config import DEAD_FIELDS, GROUPS, TrainConfig, flag, preset_config, settings
-from agents.tune import parse_fixed
 
 
 def _train_parser() -> argparse.ArgumentParser:
@@ -54,10 +53,8 @@ def test_flags_reach_the_config():
         -3.5, (8, 8), {"sensors": "typical"}, True)  # fmt: skip
     assert _train_parser().parse_args(["--target-entropy", "auto"]).target_entropy == "auto"
     assert _train_parser().parse_args([]).lr is None  # unset: the preset's value
-    assert parse_fixed(["target_entropy=auto", "task_options={}"]) == {
-        "target_entropy": "auto",
-        "task_options": {},
-    }
+    tune = build_parser().parse_args(["tune", "--target-entropy", "auto", "--task-options", "{}"])
+    assert (tune.target_entropy, tune.task_options) == ("auto", {})  # heli tune reads them as heli train does
 
 
 def test_a_switch_the_preset_turns_on_can_be_turned_off(tmp_path):

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 import subprocess
+import types
 from pathlib import Path
 
 import optuna
-import pytest
 from helpers import TUNE_TINY
 
-from agents.tune import make_storage, objective_values, parse_fixed
+from agents import cli
+from agents.tune import make_storage, objective_values
 
 TINY = TUNE_TINY
 
@@ -19,7 +20,7 @@ def test_two_workers_share_one_study(tmp_path, heli_exe):
     storage = f"journal:{tmp_path / 'journal.log'}"
     args = [heli_exe, "tune", "--study", "smoke", "--storage", storage, "--trials", "1", "--frames", "600",
             "--eval-every", "300", "--out", str(tmp_path / "runs"), *TINY]  # fmt: skip
-    workers = [subprocess.Popen([*args, "--seed", str(i)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    workers = [subprocess.Popen([*args, "--sampler-seed", str(i)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True) for i in range(2)]  # fmt: skip
     for w in workers:
         _, err = w.communicate(timeout=600)
@@ -52,20 +53,39 @@ def test_eval_every_defaults_to_the_presets(tmp_path, monkeypatch):
     assert cli.main(["tune", "--eval-every", "0", "--storage", storage]) == 2
 
 
-def test_objectives_and_fixed_parsing():
+def test_objectives():
     assert objective_values({"best": {"summary": {"success": 27, "max_settle_time_s": 1.5}}}) == (27.0, 1.5)
     assert objective_values({"best": {"summary": None}}) == (0.0, 10.0)
-    assert parse_fixed(["actor_hidden=8,8", "lr=0.001", "reward=shaped"]) == {
-        "actor_hidden": (8, 8), "lr": 0.001, "reward": "shaped"}  # fmt: skip
-    with pytest.raises(ValueError, match="FIELD=VALUE"):
-        parse_fixed(["nonsense"])
-    with pytest.raises(ValueError, match="cannot read"):
-        parse_fixed(["batch_size=big"])
+
+
+def test_tune_takes_heli_trains_flags_as_fixed_settings(monkeypatch, tmp_path):
+    """`heli tune --actor-hidden 8,8 --lr 0.001` fixes those settings (read as `heli train` reads them); the
+    flags tune declares itself and the sampler's seed are not settings."""
+    seen = {}
+
+    def fake_tune(name, storage, trials, out, base, fixed, seed=None, progress=False):
+        seen.update(fixed=fixed, seed=seed, base=base)
+        return types.SimpleNamespace(trials=[], best_trials=[])
+
+    monkeypatch.setattr("agents.tune.tune", fake_tune)
+    storage = f"journal:{tmp_path / 'j.log'}"
+    argv = ["tune", "--storage", storage, "--out", str(tmp_path / "t"), "--actor-hidden", "8,8", "--lr", "0.001",
+            "--reward", "shaped", "--no-stop-on-success", "--sampler-seed", "4", "--frames", "9000"]  # fmt: skip
+    assert cli.main(argv) == 0
+    assert seen["fixed"] == {
+        "actor_hidden": (8, 8),
+        "lr": 0.001,
+        "reward": "shaped",
+        "stop_on_success": False,
+    }
+    assert seen["seed"] == 4 and seen["base"].frames == 9000
 
 
 def test_tune_bad_input_is_one_line(tmp_path, run_heli, heli_exe):
-    r = run_heli("tune", "--fixed", "warp=9", "--trials", "1")
-    assert r.returncode == 2 and "Traceback" not in r.stderr and "FIELD=VALUE" in r.stderr
+    r = run_heli("tune", "--warp", "9", "--trials", "1")
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "unrecognized arguments: --warp" in r.stderr
+    r = run_heli("tune", "--batch-size", "big", "--trials", "1")
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "--batch-size" in r.stderr
     r = run_heli("tune", "--storage", "nosuchdb://x", "--trials", "1", "--out", str(tmp_path))
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert subprocess.run([heli_exe, "tune", "--help"], capture_output=True, text=True).returncode == 0

@@ -105,7 +105,7 @@ def fresh_database(server: str, name: str) -> str:
 
 def test_two_workers_started_together_on_a_fresh_database(server, tmp_path):
     url = fresh_database(server, "two_workers")
-    workers = [subprocess.Popen([*tune_args(url, tmp_path / "runs", "--trials", "1"), "--seed", str(i)],
+    workers = [subprocess.Popen([*tune_args(url, tmp_path / "runs", "--trials", "1"), "--sampler-seed", str(i)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
                for i in range(2)]  # fmt: skip
     for w in workers:

@@ -67,8 +67,8 @@ CASES = [
     (["tune", "--task", "nope", "--out", "DIR/t"], "unknown task 'nope'"),
     (["tune", "--frames", "0", "--out", "DIR/t"], "--frames must be a positive integer, got 0"),
     (["tune", "--trials", "0"], "--trials: expected a positive integer, got '0'"),
-    (["tune", "--fixed", "reward=fancy", "--out", "DIR/t"], "reward must be one of"),
-    (["tune", "--fixed", "batch_size=0", "--out", "DIR/t"], "--batch-size must be a positive integer"),
+    (["tune", "--reward", "fancy", "--out", "DIR/t"], "--reward: invalid choice: 'fancy'"),
+    (["tune", "--batch-size", "0", "--out", "DIR/t"], "--batch-size must be a positive integer"),
     (["tune", "--storage", "sqlite:///FILE/x.db", "--out", "DIR/t"], "not a folder"),
     (["tune", "--storage", "journal:DIR", "--out", "DIR/t"], "is a folder"),
     (["tune", "--storage", "nosuchdb://x", "--out", "DIR/t"], "--storage nosuchdb://x"),
@@ -83,7 +83,8 @@ def test_bad_input_is_one_line_and_writes_nothing(capsys, places, tmp_path, argv
     rc, lines, _ = heli(capsys, *argv)
     assert rc == 2
     assert len(lines) == 1 and "Traceback" not in lines[0], lines
-    assert lines[0].startswith(f"heli {argv[0]}: error: ") and message in lines[0], lines
+    command = " ".join(argv[:2]) if argv[0] == "bench" else argv[0]  # heli bench has subcommands
+    assert lines[0].startswith(f"heli {command}: error: ") and message in lines[0], lines
     assert tree(tmp_path) == before  # nothing written, nothing half-written, no run folder
 
 
