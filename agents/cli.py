@@ -327,6 +327,7 @@ def _new_run(args: argparse.Namespace):
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
+    from agents.config import whole_collections
     from agents.io import write_failure
     from agents.train import train
 
@@ -335,6 +336,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
         raise UserError(
             "--logger tensorboard needs the tensorboard package: .venv/bin/pip install tensorboard"
         )
+    collected = whole_collections(cfg.frames, cfg.frames_per_batch)
+    if collected != cfg.frames:  # said before it starts: the collector takes whole batches
+        print(f"heli train: --frames {cfg.frames:,} rounds up to {collected:,}, whole collections of "
+              f"{cfg.frames_per_batch:,} frames (--frames-per-batch)", file=sys.stderr)  # fmt: skip
     try:
         summary = train(cfg, out, resume=state, progress=_progress(args))
     except KeyboardInterrupt:
@@ -350,12 +355,15 @@ def _cmd_train(args: argparse.Namespace) -> int:
             out / "checkpoint.pt").is_file() else "no checkpoint was written"  # fmt: skip
         print(f"heli train: error: {write_failure(e, out)}; {kept}", file=sys.stderr)
         return 1
+    from agents.evaluate import cell
+
     best = summary["best"]["summary"] or {}
     first = summary["first_27_of_27"]
     print(
-        f"trained {summary['frames']} frames, {summary['updates']} updates in {summary['wall_s']:.0f} s; "
-        f"best eval {best.get('success')}/{best.get('total')} (max settle {best.get('max_settle_time_s')} s); "
-        + (f"first 27/27 at {first['frames']} frames, {first['wall_s']:.0f} s" if first else "never 27/27")
+        f"trained {summary['frames']:,} frames, {summary['updates']:,} updates in {summary['wall_s']:.0f} s; "
+        f"best eval {cell(best.get('success'), 'd')}/{cell(best.get('total'), 'd')} "
+        f"(max settle {cell(best.get('max_settle_time_s'), '.2f')} s); "
+        + (f"first 27/27 at {first['frames']:,} frames, {first['wall_s']:.0f} s" if first else "never 27/27")
     )
     print(f"run folder: {out} (policy: {out / 'policy_best.pt'})")
     return 0

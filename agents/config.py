@@ -405,6 +405,12 @@ on the servos' filter), the networks seeing the error integral and the command h
 hidden state (docs/history.md: what each of these fixed)."""
 
 
+def whole_collections(frames: int, frames_per_batch: int) -> int:
+    """frames rounded up to whole collections of frames_per_batch: what a collector collects for it (TorchRL
+    collects whole batches), for the run's frames and its random-action frames alike."""
+    return -(-int(frames) // int(frames_per_batch)) * int(frames_per_batch)
+
+
 def preset_config(preset: str, **overrides) -> TrainConfig:
     """The config of a preset with overrides applied (None values ignored)."""
     if preset not in PRESETS:

@@ -34,7 +34,7 @@ from torchrl.objectives import SoftUpdate, group_optimizers
 from torchrl.objectives.sac import SACLoss
 
 import heli_mj  # noqa: F401  (registers the domain with dm_control)
-from agents.config import TrainConfig
+from agents.config import TrainConfig, whole_collections
 from agents.policy import build_actor_net
 from heli_mj.batched_env import PRIVILEGED_ENTRIES
 
@@ -244,15 +244,17 @@ def make_collector(
 
     With cfg.workers > 1, TorchRL's MultiSyncCollector steps that many environment processes (seeded
     seed, seed + 1, ...) and gathers their frames into each batch; the policy weights are sent to the
-    workers after every update phase (`update_policy_weights_`).
+    workers after every update phase (`update_policy_weights_`). Both frame counts are rounded up to whole collections here, as TorchRL
+    would round them (`agents.config.whole_collections`; `heli train` says so before it starts).
     """
+    frames = whole_collections(frames, cfg.frames_per_batch)
+    random_frames = whole_collections(random_frames, cfg.frames_per_batch)
+    # The policy needs no transform the env lacks (its observations are flat vectors): opting out of
+    # torchrl 0.15's automatic registration keeps today's behaviour and silences its FutureWarning.
+    options = dict(init_random_frames=random_frames, device="cpu", auto_register_policy_transforms=False)
     if cfg.workers <= 1:
-        return Collector(
-            env, policy, frames_per_batch=cfg.frames_per_batch, total_frames=frames,
-            init_random_frames=random_frames, device="cpu",
-        )  # fmt: skip
+        return Collector(env, policy, frames_per_batch=cfg.frames_per_batch, total_frames=frames, **options)
     makers = [EnvCreator(functools.partial(make_environment, cfg, seed + i)) for i in range(cfg.workers)]
     return MultiSyncCollector(
-        makers, policy, frames_per_batch=cfg.frames_per_batch, total_frames=frames,
-        init_random_frames=random_frames, device="cpu",
-    )  # fmt: skip
+        makers, policy, frames_per_batch=cfg.frames_per_batch, total_frames=frames, **options
+    )

@@ -12,6 +12,7 @@ import contextlib
 import copy
 import io
 import json
+import logging
 import signal
 import time
 from dataclasses import dataclass, field
@@ -333,7 +334,18 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     Each iteration collects frames_per_batch frames, runs its update phase, logs the episodes that ended
     and, every eval_every frames, evaluates from the 27 starts and checkpoints.
     Ctrl-C (SIGINT) finishes the current iteration, saves a checkpoint and raises KeyboardInterrupt.
+    TorchRL's INFO log lines (its storage's initialisation) are held back while it runs; its warnings pass.
     """
+    torchrl_log = logging.getLogger("torchrl")
+    level = torchrl_log.level
+    torchrl_log.setLevel(max(level, logging.WARNING))
+    try:
+        return _train(cfg, out_dir, resume, progress)
+    finally:
+        torchrl_log.setLevel(level)
+
+
+def _train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None, progress: bool) -> dict:
     run = _build(cfg, Path(out_dir), resume)
     out, counters = run.out, run.counters
     _prepare_folder(run, resume is not None)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -20,8 +21,15 @@ TINY = TRAIN_TINY
 
 def test_smoke_train_then_eval(tmp_path, run_heli):
     out = tmp_path / "run"
-    r = run_heli("train", "--frames", "600", "--eval-every", "300", "--out", str(out), *TINY)
+    r = run_heli("train", "--frames", "550", "--eval-every", "300", "--out", str(out), *TINY)
     assert r.returncode == 0, r.stderr[-2000:]
+    # said before it starts, and nothing else: no TorchRL warning or log line
+    assert (
+        r.stderr
+        == "heli train: --frames 550 rounds up to 600, whole collections of 100 frames (--frames-per-batch)\n"
+    )
+    assert re.fullmatch(r"trained 600 frames, \d+ updates in \d+ s; best eval \d+/27 \(max settle (-|\d+\.\d\d) s\); "
+                        r"(never 27/27|first 27/27 at [\d,]+ frames, \d+ s)\nrun folder: .*\n", r.stdout), r.stdout  # fmt: skip
     for name in ("config.json", "returns.csv", "evals.jsonl", "curve.png", "policy_best.pt", "policy_last.pt",
                  "checkpoint.pt", "summary.json"):  # fmt: skip
         assert (out / name).is_file(), name
