@@ -84,7 +84,7 @@ CLAIMS = (
 
 def check(claim: Claim, progress: bool = False) -> tuple[bool, str]:
     """Fly a claim; (whether it holds, one line of what was flown against what is claimed)."""
-    from agents.evaluate import evaluate
+    from agents.evaluate import cell, evaluate
     from agents.robust import robust
 
     seeds = list(claim.seeds)
@@ -104,9 +104,9 @@ def check(claim: Claim, progress: bool = False) -> tuple[bool, str]:
             raise ValueError(f"{claim.name}: a benchmark claim has no settle bound")
         lqr = evaluate("lqr", claim.task, seed=seeds, task_kwargs=options, progress=progress)[0]["summary"]
         settle, bound = summary["max_settle_time_s"], claim.max_settle_vs_lqr * lqr["max_settle_time_s"]
-        measured.append(f"max settle {settle} s (bound {bound:.2f} s)")
+        measured.append(f"max settle {cell(settle, '.2f')} s (bound {bound:.2f} s)")
         if settle is None or settle > bound:
-            failures.append(f"max settle {settle} s > {bound:.2f} s")
+            failures.append(f"max settle {cell(settle, '.2f')} s > {bound:.2f} s")
     if claim.max_margin_ratio is not None:
         worst = max((margin_ratio(e) for e in episodes if e["success"]), default=math.inf)
         measured.append(f"worst margin ratio {worst:.2f} (bound {claim.max_margin_ratio:g})")

@@ -780,7 +780,7 @@ def build_parser() -> argparse.ArgumentParser:
         "policy_best.pt, policy_last.pt, checkpoint.pt, replay/ and summary.json. Ctrl-C saves and exits; "
         "--resume DIR continues.",
     )
-    tr.add_argument("--out", help="run folder (default runs/sac_TASK_PRESET_seedN)")
+    tr.add_argument("--out", metavar="DIR", help="run folder (default runs/sac_TASK_PRESET_seedN)")
     tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
     _add_config_flags(tr)
     tr.set_defaults(func=_cmd_train)
@@ -858,7 +858,11 @@ def build_parser() -> argparse.ArgumentParser:
     _flight_args(plot, "NED start offset in m (default 0,0,1)")
     plot.add_argument("--run", metavar="DIR", help="plot the training curve of this heli train run instead")
     plot.add_argument(
-        "--out", default="runs/figures", type=_out_dir, help="output folder (default runs/figures)"
+        "--out",
+        default="runs/figures",
+        type=_out_dir,
+        metavar="DIR",
+        help="output folder (default runs/figures)",
     )
     plot.set_defaults(func=_cmd_plot)
 
@@ -909,7 +913,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="write nothing; exit 1 where a table differs from its JSONs")  # fmt: skip
     rep.set_defaults(func=_cmd_report)
 
-    demo.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
+    demo.add_argument("--out", default="runs/demo", metavar="DIR", help="output folder (default runs/demo)")
     demo.set_defaults(func=_cmd_demo)
     return parser
 

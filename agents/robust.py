@@ -13,7 +13,7 @@ import numpy as np
 
 import aero
 from agents.controllers import trained_action_mode
-from agents.evaluate import fly_many, per_seed
+from agents.evaluate import cell, fly_many, per_seed
 from agents.metrics import episode_metrics, many_summary, margin_text
 from heli_mj.airframe import DEFAULT_SPREAD, describe, draw_airframe, validated_spread
 from heli_mj.starts import START_POINTS_NED
@@ -144,8 +144,7 @@ def format_robust(doc: dict) -> str:
             f"{a:>8} {mass:>8} {sum(e['success'] for e in group):>5}/27 {sum(e['crashed'] for e in group):>7} {p90:>11}"
         )
     s = doc["summary"]
-    settle = "-" if s["median_settle_time_s"] is None else f"{s['median_settle_time_s']:.2f}"
-    p90 = "-" if s["p90_final_position_error_m"] is None else f"{s['p90_final_position_error_m']:.3f}"
+    settle, p90 = cell(s["median_settle_time_s"], ".2f"), cell(s["p90_final_position_error_m"], ".3f")
     lines.append(
         f"success {s['success']}/{s['total']} ({100 * s['success_rate']:.1f} %), crashes {s['crashes']}, "
         f"median settle {settle} s, p90 final error {p90} m; {margin_text(s)}"

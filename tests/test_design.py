@@ -43,3 +43,23 @@ def test_a_list_edited_by_hand_is_caught():
     edited = DESIGN.replace("`heli train --preset {", "`heli train --preset {turbo|")
     (listed,) = re.findall(r"`heli train --preset \{([a-z|]+)\}", edited)
     assert listed.split("|") != list(PRESETS)
+
+
+def _parsers(name: str, parser):
+    yield name, parser
+    for action in parser._actions:
+        if action.__class__.__name__ == "_SubParsersAction":
+            for sub, p in action.choices.items():
+                yield from _parsers(f"{name} {sub}".strip(), p)
+
+
+def test_every_out_flag_says_whether_it_is_a_file_or_a_folder():
+    """One flag for one meaning: --out is the command's output, a FILE.ext or a DIR as its metavar says."""
+    outs = {
+        name: a.metavar
+        for name, p in _parsers("", build_parser())
+        for a in p._actions
+        if "--out" in a.option_strings
+    }
+    assert {"train", "tune", "render", "bench solve"} <= set(outs)
+    assert all(re.fullmatch(r"DIR|FILE\.[a-z]+", m or "") for m in outs.values()), outs
