@@ -62,4 +62,4 @@ def test_every_out_flag_says_whether_it_is_a_file_or_a_folder():
         if "--out" in a.option_strings
     }
     assert {"train", "tune", "render", "bench solve"} <= set(outs)
-    assert all(re.fullmatch(r"DIR|FILE\.[a-z]+", m or "") for m in outs.values()), outs
+    assert all(re.fullmatch(r"DIR|FILE\.[a-z0-9]+", m or "") for m in outs.values()), outs
