@@ -1,7 +1,8 @@
 """Stable-Baselines3's SAC on the Gymnasium id `heli_mj/Hover-v0` (needs `gymnasium` and stable-baselines3).
 
-torch uses one thread: the networks are small, and torch's default of one thread per core makes each
-update several times slower on a small machine (docs/results.md).
+torch uses one thread and the networks are 64 x 64 (as `heli train --preset minute`'s): SB3's default
+256 x 256 networks and torch's default of one thread per core make each update several times slower on a
+small, busy machine (docs/results.md).
 
     python examples/sb3_sac.py --timesteps 1000
 """
@@ -26,7 +27,9 @@ def main(argv: list[str] | None = None) -> float:
 
     torch.set_num_threads(args.threads)
     env = gym.make("heli_mj/Hover-v0")
-    model = SAC("MlpPolicy", env, learning_starts=100, seed=0, device="cpu")
+    model = SAC(
+        "MlpPolicy", env, learning_starts=100, seed=0, device="cpu", policy_kwargs={"net_arch": [64, 64]}
+    )
     start = time.perf_counter()
     model.learn(total_timesteps=args.timesteps)
     steps_per_s = args.timesteps / (time.perf_counter() - start)
