@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import random
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -91,10 +92,13 @@ def make_storage(url: str, heartbeat_s: int = 60) -> optuna.storages.BaseStorage
 
     Database storages get Optuna's heartbeat: every heartbeat_s [s] a worker marks its trial alive, and a
     trial silent for STALE_HEARTBEATS heartbeats (its worker was killed) is failed and retried up to
-    STALE_RETRIES times. A journal file has no heartbeat in Optuna: a dead worker's trial stays RUNNING.
+    STALE_RETRIES times. A journal file has no heartbeat in Optuna: a dead worker's trial stays RUNNING. A
+    journal is checked and repaired before it is opened, and every append cuts a torn tail first
+    (agents/journal.py): a killed worker or a full disk loses no finished trial.
 
     Raises:
-        StorageError: a path that cannot be made, a missing driver, an unreachable or broken database.
+        StorageError: a path that cannot be made, a missing driver, an unreachable or broken database, a
+            file that is not a journal.
     """
     for prefix in ("journal:", "sqlite:///"):
         if url.startswith(prefix):
@@ -104,10 +108,14 @@ def make_storage(url: str, heartbeat_s: int = 60) -> optuna.storages.BaseStorage
             except (ValueError, OSError) as e:
                 raise StorageError(str(e) if isinstance(e, ValueError) else f"--storage {url}: {e}") from None
     if url.startswith("journal:"):
-        from optuna.storages.journal import JournalFileBackend
+        from agents.journal import RepairingJournalFileBackend, check_journal
 
+        path = url.removeprefix("journal:")
         try:
-            return optuna.storages.JournalStorage(JournalFileBackend(url.removeprefix("journal:")))
+            note = check_journal(Path(path))
+            if note is not None:
+                print(f"heli tune: {note}", file=sys.stderr)
+            return optuna.storages.JournalStorage(RepairingJournalFileBackend(path))
         except OSError as e:
             raise StorageError(f"--storage {url}: {e.strerror or e}") from None
     return _open_rdb(url, heartbeat_s)

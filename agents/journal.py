@@ -1,0 +1,126 @@
+"""`heli tune`'s default storage, Optuna's journal file, made safe against a torn record.
+
+Optuna's journal is one JSON record per line, appended under a lock. A worker killed, or a disk that fills,
+in the middle of an append leaves a torn last line. Optuna reads past a torn *last* line, but the next
+append glues its record onto it, and from then on every reader fails on that line (`JSONDecodeError`):
+the study, with every finished trial, no longer loads. Here:
+
+- every append first cuts a torn tail back to the last whole record, under the journal's own lock
+  (`RepairingJournalFileBackend`), so that no record is glued to a torn one;
+- opening a journal checks it (`check_journal`): a file whose first line is not a journal record is
+  refused (it is not a journal: nothing is appended to it); a torn tail is cut; a line where a torn
+  record and a whole one were glued together (by an older writer) is mended to the whole one. A
+  finished trial's records are whole lines, so none is lost.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from optuna.storages.journal import JournalFileBackend, JournalFileSymlinkLock
+from optuna.storages.journal._file import get_lock_file
+
+from agents.errors import StorageError
+from agents.io import write_atomic
+
+RECORD_KEY = b'{"op_code":'
+"""How Optuna writes the start of every journal record (json.dumps with compact separators)."""
+_TAIL_CHUNK_BYTES = 1 << 16
+
+
+def _is_record(line: bytes) -> bool:
+    try:
+        doc = json.loads(line)
+    except ValueError:
+        return False
+    return isinstance(doc, dict) and "op_code" in doc
+
+
+def cut_torn_tail(path: Path) -> int:
+    """Truncate the file after its last newline; returns the number of bytes cut (0: it ended whole)."""
+    with open(path, "r+b") as f:
+        size = f.seek(0, os.SEEK_END)
+        end = size
+        while end > 0:
+            start = max(0, end - _TAIL_CHUNK_BYTES)
+            f.seek(start)
+            chunk = f.read(end - start)
+            newline = chunk.rfind(b"\n")
+            if newline >= 0:
+                keep = start + newline + 1
+                break
+            end = start
+        else:
+            keep = 0
+        if keep < size:
+            f.truncate(keep)
+            f.flush()
+            os.fsync(f.fileno())
+        return size - keep
+
+
+def mend_line(line: bytes) -> bytes | None:
+    """The whole record at the end of a damaged line (a torn record with a whole one glued after it), or
+    None where the line holds no whole record."""
+    start = line.rfind(RECORD_KEY)
+    while start >= 0:
+        if _is_record(line[start:]):
+            return line[start:]
+        start = line.rfind(RECORD_KEY, 0, start)
+    return None
+
+
+def check_journal(path: Path) -> str | None:
+    """Check and repair a journal file before it is opened, under its lock.
+
+    Returns:
+        None where it was whole (or new), else one line saying what was repaired.
+
+    Raises:
+        StorageError: the file is not an Optuna journal (it does not start with a journal record), or a
+            damaged line holds no whole record to keep.
+    """
+    if not path.is_file() or path.stat().st_size == 0:
+        return None
+    with open(path, "rb") as f:
+        head = f.read(len(RECORD_KEY))
+    if head != RECORD_KEY:  # checked before anything is changed: another file is left as it is
+        raise StorageError(
+            f"--storage journal:{path}: {path} is not an Optuna journal (it does not start with a journal "
+            "record); give a new file name or an existing journal"
+        )
+    with get_lock_file(JournalFileSymlinkLock(str(path))):
+        cut = cut_torn_tail(path)
+        lines = path.read_bytes().splitlines(keepends=True)
+        mended = 0
+        for i, line in enumerate(lines):
+            if not _is_record(line):  # splitlines kept each newline: a mended line keeps its own
+                whole = mend_line(line)
+                if whole is None:
+                    raise StorageError(
+                        f"--storage journal:{path}: line {i + 1} holds no whole journal record"
+                    )
+                lines[i], mended = whole, mended + 1
+        if mended:
+            write_atomic(path, b"".join(lines))
+    if not (cut or mended):
+        return None
+    what = [f"cut a torn last record ({cut} bytes)"] if cut else []
+    what += [f"mended {mended} line(s) where a torn record was glued to a whole one"] if mended else []
+    return f"repaired the journal {path}: {'; '.join(what)}; every whole record is kept"
+
+
+class RepairingJournalFileBackend(JournalFileBackend):
+    """Optuna's journal file whose appends first cut a torn tail (a record a killed worker or a full disk
+    left half-written) back to the last whole record, under the same lock as the append."""
+
+    def append_logs(self, logs: list[dict]) -> None:
+        data = ("\n".join(json.dumps(log, separators=(",", ":")) for log in logs) + "\n").encode()
+        with get_lock_file(self._lock):
+            cut_torn_tail(Path(self._file_path))
+            with open(self._file_path, "ab") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
