@@ -321,9 +321,7 @@ def _new_run(args: argparse.Namespace):
         check_output_dir(out)
     except ValueError as e:
         raise UserError(str(e)) from None
-    if (out / "checkpoint.pt").exists():
-        raise UserError(f"{out} already holds a run; continue it with --resume {out} or pick another --out")
-    return cfg, None, out
+    return cfg, None, out  # a folder that already holds a run is refused by train(), under its lock
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -340,8 +338,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if collected != cfg.frames:  # said before it starts: the collector takes whole batches
         print(f"heli train: --frames {cfg.frames:,} rounds up to {collected:,}, whole collections of "
               f"{cfg.frames_per_batch:,} frames (--frames-per-batch)", file=sys.stderr)  # fmt: skip
+    from agents.io import FolderInUse
+
     try:
         summary = train(cfg, out, resume=state, progress=_progress(args))
+    except FolderInUse as e:
+        raise UserError(f"{e}; wait for it to finish, or pick another --out") from None
     except KeyboardInterrupt:
         print(
             f"heli train: interrupted; checkpoint saved in {out} (continue with --resume {out})",

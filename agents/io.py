@@ -92,3 +92,54 @@ def disk_full_note(path: str | os.PathLike) -> str:
         return "; the disk is full" if shutil.disk_usage(Path(path).parent).free < 2**20 else ""
     except OSError:
         return ""
+
+
+LOCK_NAME = ".lock"
+"""The lock file of a run folder (it holds the pid of the process that has the folder)."""
+
+
+class FolderInUse(Exception):
+    """Another live process holds the folder's lock."""
+
+
+@contextlib.contextmanager
+def folder_lock(folder: str | os.PathLike) -> Iterator[None]:
+    """Hold an exclusive lock on folder (created if missing) while the block runs, so that two processes
+    never write one run folder. The lock is the kernel's (flock on folder/.lock): a process that dies drops
+    it, so a stale lock file of a dead process is simply taken over. Where flock does not exist (Windows)
+    the block runs unlocked. A folder this made is removed again if the block fails having written nothing
+    else into it.
+
+    Raises:
+        FolderInUse: another process holds it (the message names its pid).
+    """
+    try:
+        import fcntl
+    except ImportError:  # not POSIX
+        yield
+        return
+    folder = Path(folder)
+    made = not folder.exists()
+    folder.mkdir(parents=True, exist_ok=True)
+    fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o666)
+    failed = False
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            raise FolderInUse(f"{folder} is in use by another process (pid {holder})") from None
+        with contextlib.suppress(OSError):  # the pid is for messages only: a full disk does not stop the run
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        try:
+            yield
+        except BaseException:
+            failed = True
+            raise
+    finally:
+        os.close(fd)  # closing drops the lock
+        if failed and made and [p.name for p in folder.iterdir()] == [LOCK_NAME]:
+            with contextlib.suppress(OSError):
+                (folder / LOCK_NAME).unlink()
+                folder.rmdir()

@@ -25,7 +25,7 @@ from torchrl.record.loggers import get_logger
 
 from agents.errors import CheckpointError
 from agents.evaluate import evaluate
-from agents.io import write_atomic, write_json
+from agents.io import folder_lock, write_atomic, write_json
 from agents.logs import RETURNS_HEADER, cut_back, returns_row
 from agents.policy import SACPolicy, read_checkpoint, save_policy
 from agents.replay import check_replay, load_replay, prune_replay, replay_name, save_replay
@@ -335,12 +335,22 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     and, every eval_every frames, evaluates from the 27 starts and checkpoints.
     Ctrl-C (SIGINT) finishes the current iteration, saves a checkpoint and raises KeyboardInterrupt.
     TorchRL's INFO log lines (its storage's initialisation) are held back while it runs; its warnings pass.
+    The run folder is locked while it runs (`agents.io.folder_lock`): a second process on it is refused.
+
+    Raises:
+        FolderInUse: another process is training in out_dir.
+        ValueError: a new run (no resume) in a folder that already holds one.
     """
     torchrl_log = logging.getLogger("torchrl")
     level = torchrl_log.level
     torchrl_log.setLevel(max(level, logging.WARNING))
     try:
-        return _train(cfg, out_dir, resume, progress)
+        with folder_lock(out_dir):
+            if resume is None and (Path(out_dir) / "checkpoint.pt").exists():  # checked under the lock
+                raise ValueError(
+                    f"{out_dir} already holds a run; continue it with --resume {out_dir} or pick another --out"
+                )
+            return _train(cfg, out_dir, resume, progress)
     finally:
         torchrl_log.setLevel(level)
 
