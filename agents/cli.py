@@ -281,19 +281,38 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+RESUME_MAY_CHANGE = ("frames", "threads")
+"""The settings `heli train --resume` takes: the new total of frames, and torch's threads (how fast, not what
+it computes); every other flag would be a different run, and is refused."""
+
+
 def _resumed_run(args: argparse.Namespace):
-    """(config, checkpoint state, run folder) of --resume DIR, --frames applied as the new total."""
+    """(config, checkpoint state, run folder) of --resume DIR, --frames and --threads applied."""
     from pathlib import Path
 
+    from agents.config import flag, settings
     from agents.errors import CheckpointError
     from agents.train import load_run
 
+    given = [
+        flag(f.name)
+        for f in settings()
+        if f.name not in RESUME_MAY_CHANGE and getattr(args, f.name) is not None
+    ]
+    given += ["--out"] if args.out is not None else []  # the run continues in its own folder
+    if given:
+        raise UserError(
+            f"--resume continues the run as it was set up: {', '.join(given)} cannot change (only --frames and "
+            "--threads may); start a new run with --out, or --init-from it"
+        )
     run = Path(args.resume)
     try:
         cfg, state = load_run(run)
     except CheckpointError as e:
         raise UserError(str(e)) from None
     done = state["counters"]["frames"]
+    if args.threads is not None:
+        cfg = dataclasses.replace(cfg, threads=args.threads)
     if args.frames is None:
         if cfg.frames <= done:
             raise UserError(f"the run in {run} is complete ({done} frames); ask for more with --frames")

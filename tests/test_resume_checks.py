@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import torch
 from helpers import TRAIN_TINY as TINY
-from helpers import one_line_error, run_heli
+from helpers import heli, one_line_error, run_heli
 
 from agents.logs import RETURNS_HEADER
 
@@ -127,3 +127,16 @@ def run_600(tmp_path_factory) -> Path:
 @pytest.fixture
 def run(run_600, tmp_path) -> Path:
     return Path(shutil.copytree(run_600, tmp_path / "run"))
+
+
+@pytest.mark.parametrize(
+    "extra, named",
+    [(["--preset", "paper", "--lr", "0.5", "--task", "track"], "--preset, --task, --lr"),
+     (["--out", "elsewhere"], "--out"), (["--no-stop-on-success"], "--stop-on-success")],
+)  # fmt: skip
+def test_resume_refuses_the_flags_it_cannot_apply_in_one_line(capsys, tmp_path, extra, named):
+    """--resume DIR --preset paper --lr 0.5 --task track used to exit 0 and ignore all three."""
+    rc, lines, _ = heli(capsys, "train", "--resume", str(tmp_path), *extra)
+    assert rc == 2 and len(lines) == 1
+    assert lines[0] == (f"heli train: error: --resume continues the run as it was set up: {named} cannot change "
+                        "(only --frames and --threads may); start a new run with --out, or --init-from it")  # fmt: skip
