@@ -129,6 +129,17 @@ def _out_file(suffix: str | None = None):
     return convert
 
 
+def _study_name(text: str) -> str:
+    """A study name, which also names a folder under runs/tune/: no path separators, no '..'."""
+    import re
+
+    if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}", text) or ".." in text:
+        raise argparse.ArgumentTypeError(
+            f"expected letters, digits, _ . - (it names a folder under runs/tune/), got {text!r}"
+        )
+    return text
+
+
 def _out_dir(text: str) -> str:
     from agents.checks import check_output_dir
 
@@ -863,8 +874,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", required=True, metavar="FILE.mp4", type=_out_file(".mp4"), help="video to write"
     )
     ren.add_argument("--camera", default="chase", choices=["chase", "fixed"], help="camera (default chase)")
-    ren.add_argument("--width", type=int, help="frame width in pixels, even (default 640; tiles 320)")
-    ren.add_argument("--height", type=int, help="frame height in pixels, even (default 480; tiles 240)")
+    ren.add_argument(
+        "--width", type=_positive_int, help="frame width in pixels, even (default 640; tiles 320)"
+    )
+    ren.add_argument(
+        "--height", type=_positive_int, help="frame height in pixels, even (default 480; tiles 240)"
+    )
     ren.add_argument(
         "--fps", type=_positive_float, default=None, help="frame rate (default: one frame per 0.03 s step)"
     )
@@ -896,7 +911,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--study and --storage (a journal file, or a database URL that several machines reach) to share a study. "
         "heli train's flags fix an option instead of searching it (e.g. --batch-size 256).",
     )
-    tu.add_argument("--study", default="sac_hover", help="study name (default sac_hover)")
+    tu.add_argument("--study", type=_study_name, default="sac_hover",
+                    help="study name: letters, digits, _ . - (default sac_hover; its runs go to runs/tune/STUDY)")  # fmt: skip
     tu.add_argument("--storage", default="journal:runs/tune/journal.log",
                     help="journal:PATH, sqlite:///PATH, or a database URL (default journal:runs/tune/journal.log)")  # fmt: skip
     tu.add_argument("--trials", type=_positive_int, default=10, help="trials this worker runs (default 10)")

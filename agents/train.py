@@ -25,7 +25,7 @@ from torchrl.record.loggers import get_logger
 
 from agents.errors import CheckpointError
 from agents.evaluate import evaluate
-from agents.io import folder_lock, write_atomic, write_json
+from agents.io import folder_lock, remove_temporaries, write_atomic, write_json
 from agents.logs import RETURNS_HEADER, cut_back, returns_row
 from agents.policy import SACPolicy, read_checkpoint, save_policy
 from agents.replay import check_replay, load_replay, prune_replay, replay_name, save_replay
@@ -227,8 +227,10 @@ def _build(cfg: TrainConfig, out: Path, resume: dict | None) -> _Run:
 
 def _prepare_folder(run: _Run, resumed: bool) -> None:
     """Write config.json and the header of returns.csv, and drop what was logged after the checkpoint (a
-    killed run's rows and torn lines, or a failed fresh start's), so that the logs continue from it."""
+    killed run's rows and torn lines, or a failed fresh start's) and the temporary files of writes a kill
+    cut short, so that the logs continue from it."""
     run.out.mkdir(parents=True, exist_ok=True)
+    remove_temporaries(run.out)  # a killed run's half-written files (train() holds the folder's lock)
     write_json(run.out / "config.json", run.cfg.to_json())
     if not resumed or not run.returns_csv.exists():
         write_atomic(run.returns_csv, RETURNS_HEADER.encode())

@@ -84,6 +84,7 @@ class HelicopterEnv(gymnasium.Env):
         self._sizes = [int(np.prod(obs_spec[k].shape)) for k in self.observation_keys]
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(sum(self._sizes),), dtype=np.float32)
         self.action_space = _box(self.dm_env.action_spec())
+        self._ended = True  # until the first reset()
 
     def _flat(self, observation: dict) -> np.ndarray:
         return np.concatenate(
@@ -91,16 +92,33 @@ class HelicopterEnv(gymnasium.Env):
         )
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Start an episode; a seed re-seeds the task's RandomState first. Returns (observation, info)."""
+        """Start an episode; a seed re-seeds the task's RandomState first. Returns (observation, info).
+
+        Any seed Gymnasium takes (an int >= 0) is accepted: one below 2**32 seeds the task's RandomState
+        as itself (`heli_mj.load(task, task_kwargs={"random": seed})` draws the same episode), a larger one
+        through numpy's SeedSequence.
+        """
         super().reset(seed=seed)
         if seed is not None:
-            self.dm_env.task.random.seed(seed)
+            state = seed if seed < 2**32 else int(np.random.SeedSequence(seed).generate_state(1)[0])
+            self.dm_env.task.random.seed(state)
         time_step = self.dm_env.reset()
+        self._ended = False
         return self._flat(time_step.observation), {"discount": 1.0}
 
     def step(self, action):
-        """One 0.03 s control step. Returns (observation, reward, terminated, truncated, info)."""
+        """One 0.03 s control step. Returns (observation, reward, terminated, truncated, info).
+
+        Raises:
+            gymnasium.error.ResetNeeded: the episode has ended (terminated or truncated) and reset() was not
+                called since (dm_env would silently start a new episode instead).
+        """
+        if self._ended:
+            raise gymnasium.error.ResetNeeded(
+                "call reset() before step(): the episode has ended or not begun"
+            )
         time_step = self.dm_env.step(np.asarray(action, dtype=np.float64))
+        self._ended = time_step.last()
         terminated = time_step.last() and time_step.discount == 0.0
         truncated = time_step.last() and not terminated
         info = {"discount": float(time_step.discount)}

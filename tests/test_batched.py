@@ -290,3 +290,10 @@ def test_mixed_env_is_its_groups_side_by_side() -> None:
     assert not torch.equal(after["velocity_body"][3], before[3])
     with pytest.raises(ValueError, match="same observations"):
         MixedHelicopterEnv([BatchedHelicopterEnv("hover", n=2), BatchedHelicopterEnv("track", n=2)])
+
+
+@pytest.mark.parametrize("seeds", [[0.5, 1.7], [-1, 2], [2**32, 0], [True, 1]])
+def test_seeds_that_are_not_random_state_seeds_are_refused(seeds):
+    """0.5 and 1.7 used to become 0 and 1."""
+    with pytest.raises(ValueError, match=r"a seed must be an integer in 0\.\.2"):
+        BatchedEnvironment("hover", seeds=seeds)

@@ -111,3 +111,21 @@ def test_rgb_array_render_and_the_module_prefix_id():
     assert gymnasium.make("heli_mj/Hover-v0").unwrapped.render() is None
     with pytest.raises(ValueError, match="render_mode"):
         heli_gym.HelicopterEnv(render_mode="human")
+
+
+def test_any_gymnasium_seed_is_taken_and_a_step_after_the_end_asks_for_reset():
+    env = gymnasium.make("heli_mj/Recover-v0").unwrapped
+    big = [env.reset(seed=2**40)[0], env.reset(seed=2**40)[0], env.reset(seed=2**40 + 1)[0]]
+    np.testing.assert_array_equal(big[0], big[1])
+    assert not np.array_equal(big[0], big[2])
+    dm = heli_mj.load("recover", task_kwargs={"random": 7}).reset().observation
+    np.testing.assert_array_equal(env.reset(seed=7)[0], np.concatenate(list(dm.values())).astype(np.float32))
+    terminated = truncated = False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, _ = env.step(np.array([-1.0, 0.0, 0.0, 0.0]))
+    with pytest.raises(gymnasium.error.ResetNeeded, match="call reset"):
+        env.step(np.zeros(4))
+    env.reset(seed=1)
+    env.step(np.zeros(4))  # a reset starts the next episode
+    with pytest.raises(gymnasium.error.ResetNeeded):
+        gymnasium.make("heli_mj/Hover-v0").unwrapped.step(np.zeros(4))  # never reset

@@ -84,8 +84,14 @@ def test_resume_cuts_every_log_back_to_the_checkpoint(run):
     for csv in scalars:
         with csv.open("a") as f:
             f.write("700,123.0\n80")
+    # the temporary files of writes a SIGKILL cut short (atomic_file's, whose rename never came)
+    stale = [run / ".checkpoint.pt.k1ll3d0.tmp", run / "replay" / ".frames.bin.x7y8z9.tmp"]
+    for p in stale:
+        p.parent.mkdir(exist_ok=True)
+        p.write_bytes(b"half")
     r = run_heli("train", "--resume", str(run), "--frames", "900")
     assert r.returncode == 0, r.stderr[-2000:]
+    assert not any(p.exists() for p in stale) and not list(run.rglob("*.tmp"))
     lines = (run / "returns.csv").read_text().splitlines()
     assert lines[0] == RETURNS_HEADER.strip()
     assert "7,700,1,1.0,0.0,1.0,1.0" not in lines and all(len(row.split(",")) == 7 for row in lines)

@@ -73,6 +73,8 @@ CASES = [
     (["tune", "--storage", "journal:DIR", "--out", "DIR/t"], "is a folder"),
     (["tune", "--storage", "nosuchdb://x", "--out", "DIR/t"], "--storage nosuchdb://x"),
     (["bench", "sim", "--repeats", "0"], "--repeats: expected a positive integer"),
+    (["render", "--width", "0", "--out", "DIR/a.mp4"], "--width: expected a positive integer, got '0'"),
+    (["tune", "--study", "../../x", "--out", "DIR/t"], "--study: expected letters, digits, _ . -"),
 ]
 
 
