@@ -188,6 +188,8 @@ class _Run:
     best: dict = field(default_factory=lambda: {"score": None, "summary": None})
     first_success: dict | None = None
     replay_record: dict | None = None
+    best_actor: dict | None = None
+    """The best evaluation's actor weights: in the checkpoint, from which policy_best.pt is written."""
 
     @property
     def returns_csv(self) -> Path:
@@ -220,6 +222,7 @@ def _build(cfg: TrainConfig, out: Path, resume: dict | None) -> _Run:
         torch.set_rng_state(resume["torch_rng"])
         run.best = resume["best"]
         run.first_success = resume.get("first_success")
+        run.best_actor = resume.get("best_actor")  # None in checkpoints of before 2026-12-19
         run.replay_record = resume["replay"]
         load_replay(run.replay_buffer, out, run.replay_record)
     return run
@@ -231,6 +234,8 @@ def _prepare_folder(run: _Run, resumed: bool) -> None:
     cut short, so that the logs continue from it."""
     run.out.mkdir(parents=True, exist_ok=True)
     remove_temporaries(run.out)  # a killed run's half-written files (train() holds the folder's lock)
+    if resumed and run.best_actor is not None:  # a kill after the checkpoint, before policy_best.pt
+        _write_best(run)
     write_json(run.out / "config.json", run.cfg.to_json())
     if not resumed or not run.returns_csv.exists():
         write_atomic(run.returns_csv, RETURNS_HEADER.encode())
@@ -249,6 +254,7 @@ def _save(run: _Run) -> None:
         "torch_rng": torch.get_rng_state(),
         "best": run.best,
         "first_success": run.first_success,
+        "best_actor": run.best_actor,
     }
     run.replay_record = _save_checkpoint(run.out, state, run.replay_buffer, run.replay_record)
 
@@ -283,21 +289,33 @@ def _log_episodes(run: _Run, batch) -> dict:
 
 
 def _evaluation(run: _Run, progress: bool) -> dict:
-    """The 27-start evaluation of the current policy: appended to evals.jsonl, kept as policy_best.pt when
-    it beats the best so far, the first 27/27 noted, then a checkpoint. Returns its summary."""
+    """The 27-start evaluation of the current policy: appended to evals.jsonl, its weights kept as the best
+    when it beats the best so far, the first 27/27 noted, then a checkpoint, then policy_best.pt (so that
+    policy_best.pt, the checkpoint's best and summary.json agree after a kill at any point). Returns its
+    summary."""
     frames, wall_s = run.counters["frames"], run.counters["wall_s"]
     s = _eval_policy(run.actor_net, run.policy_cfg, run.cfg, progress)["summary"]
     with (run.out / "evals.jsonl").open("a") as f:
         f.write(
             json.dumps({"frames": frames, "wall_s": wall_s, "unix_time_s": time.time(), "summary": s}) + "\n"
         )
-    if run.best["score"] is None or _score(s) > tuple(run.best["score"]):
+    improved = run.best["score"] is None or _score(s) > tuple(run.best["score"])
+    if improved:
         run.best = {"score": list(_score(s)), "summary": s, "frames": frames}
-        save_policy(run.out / "policy_best.pt", run.actor_net, run.policy_cfg)
+        run.best_actor = {k: v.detach().clone() for k, v in run.actor_net.state_dict().items()}
     if run.first_success is None and s["success"] == s["total"]:
         run.first_success = {"frames": frames, "wall_s": wall_s, "summary": s}
     _save(run)
+    if improved:  # after the checkpoint that records it: a kill in between is mended by --resume
+        _write_best(run)
     return s
+
+
+def _write_best(run: _Run) -> None:
+    """policy_best.pt from the best evaluation's weights (run.best_actor, which the checkpoint holds)."""
+    net = copy.deepcopy(run.actor_net)
+    net.load_state_dict(run.best_actor)
+    save_policy(run.out / "policy_best.pt", net, run.policy_cfg)
 
 
 def _stops(cfg: TrainConfig, run: _Run) -> bool:

@@ -146,3 +146,19 @@ def test_resume_refuses_the_flags_it_cannot_apply_in_one_line(capsys, tmp_path, 
     assert rc == 2 and len(lines) == 1
     assert lines[0] == (f"heli train: error: --resume continues the run as it was set up: {named} cannot change "
                         "(only --frames and --threads may); start a new run with --out, or --init-from it")  # fmt: skip
+
+
+def test_policy_best_is_the_checkpoints_best_after_a_kill_between_them(run):
+    """A SIGKILL after the checkpoint that records a new best, before policy_best.pt was written, left a
+    policy_best.pt that was not the best the run (and its summary.json) reported; --resume writes it anew."""
+    state = torch.load(run / "checkpoint.pt", weights_only=True)
+    stale = torch.load(run / "policy_last.pt", weights_only=True)
+    stale["actor"] = {k: torch.zeros_like(v) for k, v in stale["actor"].items()}  # what the kill left
+    torch.save(stale, run / "policy_best.pt")
+    r = run_heli("train", "--resume", str(run), "--frames", "700")
+    assert r.returncode == 0, r.stderr[-2000:]
+    best = torch.load(run / "policy_best.pt", weights_only=True)["actor"]
+    final = torch.load(run / "checkpoint.pt", weights_only=True)
+    assert final["best"]["frames"] == state["best"]["frames"]  # no better evaluation came: the same best
+    assert all(torch.equal(best[k], final["best_actor"][k]) for k in final["best_actor"])
+    assert any(v.abs().sum() > 0 for v in best.values())
