@@ -375,10 +375,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
     except FolderInUse as e:
         raise UserError(f"{e}; wait for it to finish, or pick another --out") from None
     except KeyboardInterrupt:
-        print(
-            f"heli train: interrupted; checkpoint saved in {out} (continue with --resume {out})",
-            file=sys.stderr,
+        saved = (
+            f"checkpoint saved in {out} (continue with --resume {out})"
+            if (out / "checkpoint.pt").is_file()
+            else "before its first checkpoint: nothing to resume"
         )
+        print(f"heli train: interrupted; {saved}", file=sys.stderr)
         return 130
     except ValueError as e:
         raise UserError(str(e)) from None

@@ -26,7 +26,7 @@ from torchrl.record.loggers import get_logger
 from agents.errors import CheckpointError
 from agents.evaluate import evaluate
 from agents.io import folder_lock, remove_temporaries, write_atomic, write_json
-from agents.logs import RETURNS_HEADER, cut_back, returns_row
+from agents.logs import RETURNS_HEADER, cut_back, read_returns, returns_row
 from agents.policy import SACPolicy, read_checkpoint, save_policy
 from agents.replay import check_replay, load_replay, prune_replay, replay_name, save_replay
 from agents.sac import (
@@ -341,10 +341,10 @@ def _finish(run: _Run) -> dict:
     write_json(run.out / "summary.json", summary)
     try:
         from viz.figures import plot_training_curve
-
+    except ImportError:  # no `viz` extra: no curve
+        return summary
+    if read_returns(run.returns_csv):  # a run in which no episode ended has no curve to draw
         plot_training_curve(run.returns_csv, run.out / "curve.png")
-    except ImportError:
-        pass
     return summary
 
 

@@ -11,9 +11,10 @@ import time
 
 import pytest
 import torch
-from helpers import TRAIN_TINY
+from helpers import TRAIN_TINY, heli
 
 from agents.config import PRESETS, preset_config
+from agents.logs import RETURNS_HEADER
 from agents.sac import thesis_alpha
 
 TINY = TRAIN_TINY
@@ -247,3 +248,26 @@ def test_minute_preset_trains_as_documented(tmp_path, run_heli):
     assert evals == [2048, 4096]
     cfg = json.loads((out / "config.json").read_text())
     assert (cfg["envs"], cfg["actor_hidden"], cfg["critic_hidden"]) == (32, [64, 64], [64, 64])
+
+
+def test_a_run_in_which_no_episode_ends_finishes_without_a_curve(tmp_path, run_heli):
+    """100 envs of 2 steps each: no episode ends, so there is no return to plot (it used to exit 2)."""
+    out = tmp_path / "run"
+    r = run_heli(
+        "train", "--frames", "200", "--envs", "100", "--eval-every", "100000", "--out", str(out), *TINY
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (out / "summary.json").is_file() and (out / "checkpoint.pt").is_file()
+    assert (out / "returns.csv").read_text() == RETURNS_HEADER and not (out / "curve.png").exists()
+
+
+def test_ctrl_c_before_the_first_checkpoint_says_there_is_nothing_to_resume(capsys, monkeypatch, tmp_path):
+    import agents.train
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(agents.train, "_build", interrupted)
+    rc, lines, _ = heli(capsys, "train", "--frames", "200", "--out", str(tmp_path / "run"), *TINY)
+    assert rc == 130 and lines == ["heli train: interrupted; before its first checkpoint: nothing to resume"]
+    assert not (tmp_path / "run").exists()  # and no empty run folder is left
