@@ -260,6 +260,7 @@ def _cmd_robust(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from agents.controllers import sac_policy_file
     from agents.errors import CheckpointError
     from agents.export import bench_inference, export_onnx
 
@@ -269,12 +270,11 @@ def _cmd_export(args: argparse.Namespace) -> int:
         )
     if not args.out.endswith(".onnx"):
         raise UserError(f"--out must be an .onnx file, got {args.out!r}")
+    policy = sac_policy_file(args.controller)
     try:
-        info = export_onnx(args.controller[4:], args.out)
+        info = export_onnx(policy, args.out)  # an OSError (a full disk) is main's: one line, exit 1
     except CheckpointError as e:
         raise UserError(str(e)) from None
-    except OSError as e:
-        raise UserError(f"cannot write {args.out}: {e.strerror or e}") from None
     except RuntimeError as e:
         raise UserError(str(e).splitlines()[0]) from None
     print(
@@ -283,7 +283,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     )
     print(f"fly it with: heli eval --controller onnx:{info['path']}")
     if args.bench:
-        doc = bench_inference(args.controller[4:], args.out)
+        doc = bench_inference(policy, args.out)
         print(f"median time per step, batch 1, one core ({doc['rounds']} interleaved rounds; a shared "
               "machine is noisy):")  # fmt: skip
         for key, value in doc.items():

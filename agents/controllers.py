@@ -106,10 +106,9 @@ def trained_action_mode(spec) -> str | None:
         return None
     try:
         if spec.startswith("sac:"):
-            from agents.policies import policy_file
             from agents.policy import read_checkpoint
 
-            mode = read_checkpoint(policy_file(spec[4:])).get("config", {}).get("action_mode")
+            mode = read_checkpoint(sac_policy_file(spec)).get("config", {}).get("action_mode")
         elif spec.startswith("onnx:"):
             from agents.onnx_policy import make_session
 
@@ -119,6 +118,13 @@ def trained_action_mode(spec) -> str | None:
     except Exception:  # unreadable: make_controller raises the one-line error
         return None
     return mode if mode in rules.ACTION_MODES else None
+
+
+def sac_policy_file(spec: str):
+    """The policy file a "sac:PATH" spec names: PATH, or a shipped policy by name (agents.policies)."""
+    from agents.policies import policy_file
+
+    return policy_file(spec.removeprefix("sac:"))
 
 
 CONTROLLERS = ("trim", "lqr", "sac:PATH", "onnx:PATH")
@@ -144,10 +150,9 @@ def make_controller(spec: str, env) -> Controller:
             weights[POSITION_NED] = LQR_TRACK_POSITION_WEIGHT
         return LQRController(rules.ACTION_SPAN_RAD.copy(), state_weights=weights)
     if spec.startswith("sac:"):
-        from agents.policies import policy_file
         from agents.policy import load_policy
 
-        return load_policy(policy_file(spec[4:]), env)
+        return load_policy(sac_policy_file(spec), env)
     if spec.startswith("onnx:"):
         from agents.onnx_policy import load_onnx_policy
 

@@ -108,6 +108,11 @@ def load_onnx_policy(path: str | Path, env=None) -> OnnxPolicy:
         or len(keys) != len(sizes)
     ):
         raise CheckpointError(f"{path}: graph inputs/outputs do not match its heli-mj metadata")
+    probe = session.run(None, {INPUT_NAME: np.zeros((1, sum(sizes)), dtype=np.float32)})[0]
+    if not np.all(np.isfinite(probe)):  # the .pt's weights are checked; an edited ONNX file's are not
+        raise CheckpointError(
+            f"{path}: its actions are not finite (NaN or inf) at the set-point: non-finite weights"
+        )
     policy = OnnxPolicy(session, keys, meta, name=f"onnx:{path}")
     if env is not None:
         from agents.controllers import task_definition

@@ -108,6 +108,16 @@ def test_full_disk_output_is_one_line_and_leaves_nothing(argv):
         assert [p.name for p in disk.iterdir()] == ["filler"]  # no partial file, no empty folder
 
 
+def test_export_on_a_full_disk_is_one_line_exit_1_and_leaves_nothing():
+    """It exited 2, as if the user had made a mistake."""
+    with small_disk("64k") as disk:
+        fill(disk)
+        r = run_heli("export", "--controller", "sac:hover_sac", "--out", str(disk / "p.onnx"))
+        assert r.returncode == 1, r.stderr[-2000:]
+        assert one_line_error(r).startswith(f"heli export: error: cannot write {disk}/")
+        assert [p.name for p in disk.iterdir()] == ["filler"]
+
+
 @pytest.mark.parametrize(
     "argv",
     [

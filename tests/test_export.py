@@ -111,13 +111,14 @@ def test_bad_export_and_onnx_inputs_are_one_line_and_lose_nothing(exported, tmp_
         (["export", "--controller", f"sac:{corrupt_pt}", "--out", str(keep)], "cannot read checkpoint"),
         (["export", "--controller", "lqr", "--out", str(keep)], "sac:PATH"),
         (["export", "--controller", f"sac:{SHIPPED}", "--out", str(tmp_path / "p.pt")], ".onnx"),
-        (["export", "--controller", f"sac:{SHIPPED}", "--out", str(a_file / "p.onnx")], "cannot write"),
         (["eval", "--controller", "onnx:/no/such.onnx"], "no ONNX policy"),
         (["eval", "--controller", f"onnx:{corrupt_onnx}"], "cannot read ONNX policy"),
         (["eval", "--controller", f"onnx:{path}", "--action-mode", "gains"], "12"),
     ]
     for argv, message in cases:
         assert message in _one_error_line(capsys, *argv)
+    blocked = ["export", "--controller", f"sac:{SHIPPED}", "--out", str(a_file / "p.onnx")]
+    assert "cannot write" in _one_error_line(capsys, *blocked)  # a file where a folder should be
     assert keep.read_bytes() == b"earlier export"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.onnx", "c.pt", "file", "keep.onnx"]
     # a valid ONNX model that is not a heli-mj policy
@@ -126,6 +127,20 @@ def test_bad_export_and_onnx_inputs_are_one_line_and_lose_nothing(exported, tmp_
     foreign = tmp_path / "foreign.onnx"
     foreign.write_bytes(model.SerializeToString())
     assert "not a heli-mj ONNX policy" in _one_error_line(capsys, "eval", "--controller", f"onnx:{foreign}")
+    # non-finite weights, which the ONNX file itself does not refuse
+    model = onnx.load(str(path))
+    weight = model.graph.initializer[0]
+    values = onnx.numpy_helper.to_array(weight).copy()
+    values[...] = np.nan
+    weight.CopyFrom(onnx.numpy_helper.from_array(values, weight.name))
+    nan = tmp_path / "nan.onnx"
+    nan.write_bytes(model.SerializeToString())
+    assert "its actions are not finite" in _one_error_line(capsys, "eval", "--controller", f"onnx:{nan}")
+
+
+def test_a_shipped_policy_is_exported_by_its_name(tmp_path, capsys):
+    assert main(["export", "--controller", "sac:hover_sac", "--out", str(tmp_path / "h.onnx")]) == 0
+    assert "onnxruntime matches torch" in capsys.readouterr().out and (tmp_path / "h.onnx").is_file()
 
 
 def test_bench_inference_reports_both_runtimes(exported):
