@@ -99,12 +99,25 @@ def _writable_dir(folder: Path, name: str, target: Path) -> None:
         raise ValueError(f"{name} {target}: cannot write in {folder} (permission denied or read-only)")
 
 
+def _check_name_lengths(p: Path, name: str) -> None:
+    """Each component of p fits the file system's name limit (atomic writes add about 16 characters)."""
+    try:  # asked of the root or the current folder: a too long name cannot even be looked at (ENAMETOOLONG)
+        limit = os.pathconf(p.anchor or ".", "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):  # no pathconf (Windows): the usual limit
+        limit = 255
+    for part in p.parts:
+        if len(part) + 16 > limit:
+            raise ValueError(f"{name + ': ' if name else ''}the name {part[:40]}... is {len(part)} characters; this file system takes "
+                             f"at most {limit - 16} here")  # fmt: skip
+
+
 def check_output_file(path: str | os.PathLike, name: str = "--out") -> Path:
     """A file path that can be written: not a folder, inside a folder that exists or can be made.
 
     Nothing is created here; the file is written later, atomically.
     """
     p = Path(path)
+    _check_name_lengths(p, name)
     if str(path).endswith(os.sep) or p.is_dir():
         raise ValueError(f"{name} {path} is a folder; give a file name")
     _writable_dir(_nearest_existing(p.parent), name, p)
@@ -114,6 +127,7 @@ def check_output_file(path: str | os.PathLike, name: str = "--out") -> Path:
 def check_output_dir(path: str | os.PathLike, name: str = "--out") -> Path:
     """A folder path that can be written into: an existing folder, or one that can be made."""
     p = Path(path)
+    _check_name_lengths(p, name)
     if p.exists() and not p.is_dir():
         raise ValueError(f"{name} {path} is a file, not a folder")
     _writable_dir(_nearest_existing(p), name, p)

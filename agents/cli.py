@@ -341,12 +341,13 @@ def _new_run(args: argparse.Namespace):
     from pathlib import Path
 
     from agents.checks import check_output_dir
-    from agents.config import TrainConfig, check_task, preset_config, settings
+    from agents.config import TrainConfig, check_memory, check_task, preset_config, settings
 
     overrides = {f.name: getattr(args, f.name) for f in settings() if f.name != "preset"}
     try:
         cfg = preset_config(args.preset or TrainConfig.preset, **overrides)
         check_task(cfg)
+        check_memory(cfg)
         out = Path(args.out or f"runs/sac_{cfg.task}_{cfg.preset}_seed{cfg.seed}")
         check_output_dir(out)
     except ValueError as e:
@@ -405,7 +406,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     from agents.checks import check_output_dir
-    from agents.config import check_task, preset_config, settings
+    from agents.config import check_memory, check_task, preset_config, settings
     from agents.errors import StorageError
     from agents.tune import make_storage, shown_url, tune
 
@@ -419,6 +420,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         if base.eval_every <= 0:
             raise ValueError(f"--eval-every must be positive, got {base.eval_every}")
         check_task(dataclasses.replace(base, **fixed))  # every trial's fixed part, checked once up front
+        check_memory(dataclasses.replace(base, **fixed))
         out = check_output_dir(args.out or f"runs/tune/{args.study}")
         storage = make_storage(args.storage, heartbeat_s=args.heartbeat)
     except (ValueError, StorageError) as e:

@@ -10,6 +10,7 @@ without loading it.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import math
 import typing
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 
 from agents.checks import check_float, check_int, check_seed
 from heli_mj import TASKS
-from heli_mj.rules import ACTION_MODES, REWARDS
+from heli_mj.rules import ACTION_MODES, ACTION_SIZES, OBSERVATION_SIZES, REWARDS
 
 GROUPS = {
     "run": "the run as a whole",
@@ -190,6 +191,13 @@ class TrainConfig:
         self._validate_numbers()
         if not isinstance(self.task_options, dict):
             raise ValueError(f"{flag('task_options')} must be a JSON object, got {self.task_options!r}")
+        own = [k for k in ("action_mode", "reward", "random") if k in self.task_options]
+        if own:  # the run sets these itself (random: from --seed)
+            raise ValueError(
+                f"{flag('task_options')}: {', '.join(own)} is not a task option here; "
+                + ", ".join(flag(k) if k != "random" else "--seed" for k in own)
+                + " sets it"
+            )
         if self.nominal_envs and not 0 < self.nominal_envs < self.envs:
             raise ValueError(
                 f"{flag('nominal_envs')} must be 0 or between 1 and {flag('envs')} - 1 ({self.envs - 1})"
@@ -417,6 +425,48 @@ def preset_config(preset: str, **overrides) -> TrainConfig:
         raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     values = {**PRESETS[preset], **{k: v for k, v in overrides.items() if v is not None}}
     return TrainConfig(preset=preset, **values)
+
+
+def memory_needed_bytes(cfg: TrainConfig) -> int:
+    """An upper bound of what a run of cfg holds in memory [bytes]: the replay buffer at full capacity
+    (TorchRL's LazyTensorStorage allocates it at its first write; each frame keeps the observation and the
+    next one, every entry a task has, the privileged input, the action and a few scalars, as float32) and
+    the networks (actor, two critics and their targets, gradients and Adam's two moments: 8 copies)."""
+    from heli_mj.batched_env import PRIVILEGED_SIZE
+
+    observation = sum(OBSERVATION_SIZES.values()) + PRIVILEGED_SIZE
+    action = ACTION_SIZES[cfg.action_mode] if cfg.action_mode in ACTION_SIZES else max(ACTION_SIZES.values())
+    frame = 4 * (2 * observation + action + 8)
+
+    def mlp(sizes: list[int]) -> int:
+        return sum((a + 1) * b for a, b in itertools.pairwise(sizes))
+
+    networks = mlp([observation, *cfg.actor_hidden, 2 * action])
+    networks += 2 * mlp([observation + action, *cfg.critic_hidden, 1])
+    return cfg.buffer_size * frame + 8 * 4 * networks
+
+
+def available_memory_bytes() -> int | None:
+    """The memory this machine has available now [bytes] (Linux's MemAvailable), or None where unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def check_memory(cfg: TrainConfig) -> None:
+    """Refuse a config whose replay buffer and networks would not fit in this machine's available memory,
+    before anything is built or written (an allocation of terabytes otherwise fails deep inside torch)."""
+    needed, available = memory_needed_bytes(cfg), available_memory_bytes()
+    if available is not None and needed > available:
+        raise ValueError(
+            f"--buffer-size {cfg.buffer_size:,} with layers {cfg.actor_hidden} / {cfg.critic_hidden} needs about "
+            f"{needed / 2**30:,.1f} GiB of memory; this machine has {available / 2**30:,.1f} GiB available"
+        )
 
 
 def check_task(cfg: TrainConfig) -> None:

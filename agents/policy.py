@@ -101,6 +101,18 @@ def _policy_net(path: str | Path, doc: dict) -> tuple[torch.nn.Module, dict]:
             raise ValueError(f"obs_scale must be {obs_dim} finite non-zero numbers")
     except (KeyError, TypeError, ValueError) as e:
         raise CheckpointError(f"{path}: malformed policy config ({type(e).__name__}: {e})") from None
+    with torch.device("meta"):  # the shapes the config asks for, with no memory behind them
+        wanted = {
+            k: tuple(t.shape) for k, t in build_actor_net(obs_dim, action_dim, hidden).state_dict().items()
+        }
+    weights = doc.get("actor")
+    found = (
+        {k: tuple(getattr(t, "shape", ())) for k, t in weights.items()} if isinstance(weights, dict) else {}
+    )
+    if found != wanted:  # checked before the net is built: a config naming huge layers allocates nothing
+        raise CheckpointError(
+            f"{path}: policy does not match its config (layers {hidden}): its weights have other names or shapes"
+        )
     net = build_actor_net(obs_dim, action_dim, hidden)
     try:
         net.load_state_dict(doc["actor"])

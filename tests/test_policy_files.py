@@ -39,6 +39,10 @@ def _write_bad(kind: str, path, env) -> None:
     elif kind == "config_list":
         torch.save({"format": POLICY_FORMAT, "config": [1, 2], "actor": net.state_dict()}, path)
         return
+    elif kind == "huge_hidden":  # weights of 8 x 8 layers, a config of 10^9 x 10^9: a 4 EB allocation
+        cfg["hidden"] = [10**9, 10**9]
+    elif kind == "other_hidden":
+        cfg["hidden"] = [16, 16]
     elif kind == "nan":
         with torch.no_grad():
             next(net.parameters())[0, 0] = float("nan")
@@ -52,6 +56,8 @@ KINDS = {
     "bad_scale": "obs_scale must be",
     "config_list": "malformed policy config (TypeError",
     "nan": "non-finite weights (NaN or inf) in 0.weight",
+    "huge_hidden": "policy does not match its config (layers (1000000000, 1000000000))",
+    "other_hidden": "policy does not match its config (layers (16, 16)): its weights have other names or shapes",
 }
 
 

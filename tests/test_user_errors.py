@@ -74,6 +74,16 @@ CASES = [
     (["tune", "--storage", "nosuchdb://x", "--out", "DIR/t"], "--storage nosuchdb://x"),
     (["bench", "sim", "--repeats", "0"], "--repeats: expected a positive integer"),
     (["render", "--width", "0", "--out", "DIR/a.mp4"], "--width: expected a positive integer, got '0'"),
+    # sizes this machine cannot hold, refused before anything is built (they were torch allocation errors)
+    (["train", "--buffer-size", "10000000000000", "--out", "DIR/run"], "GiB of memory; this machine has"),
+    (["train", "--actor-hidden", "1000000000", "--out", "DIR/run"], "GiB of memory; this machine has"),
+    (["tune", "--critic-hidden", "1000000000,2", "--out", "DIR/t"], "GiB of memory; this machine has"),
+    (
+        ["train", "--task-options", '{"action_mode": "gains"}', "--out", "DIR/run"],
+        "action_mode is not a task option here; --action-mode sets it",
+    ),
+    (["eval", "--json", "DIR/" + "a" * 300 + ".json"], "characters; this file system takes at most"),
+    (["train", "--out", "DIR/" + "b" * 300], "characters; this file system takes at most"),
     (["tune", "--study", "../../x", "--out", "DIR/t"], "--study: expected letters, digits, _ . -"),
 ]
 
