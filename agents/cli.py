@@ -500,12 +500,17 @@ def _cmd_check_recording(args: argparse.Namespace) -> int:
     """Open a recording in the Rerun web viewer in headless Chromium, screenshot it, check its 3-D view."""
     from pathlib import Path
 
+    from agents.checks import check_output_file
     from viz.browser_check import BrowserCheckError, check_recording
 
     rrd = Path(args.rrd)
     if not rrd.is_file():
         raise UserError(f"no recording {args.rrd}")
     out = Path(args.out) if args.out else rrd.with_suffix(".png")
+    try:  # before the browser starts: a read-only folder beside the recording is one line
+        check_output_file(out, "--out" if args.out else "the screenshot")
+    except ValueError as e:
+        raise UserError(str(e)) from None
     try:
         result = check_recording(rrd, out, timeout_s=args.timeout, at_time_s=args.time)
     except BrowserCheckError as e:

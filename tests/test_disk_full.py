@@ -137,3 +137,19 @@ def test_read_only_output_is_refused_before_any_work(capsys, argv):
         rc, lines, _ = heli(capsys, *[a.replace("RO", str(disk)) for a in argv])
     assert rc == 2 and len(lines) == 1, lines
     assert f"cannot write in {disk} (permission denied or read-only)" in lines[0]
+
+
+def test_check_recording_beside_a_read_only_recording_is_one_line_before_the_browser(capsys):
+    """Its screenshot goes beside the recording by default: a read-only folder was a traceback."""
+    from helpers import heli
+
+    with small_disk("2m") as disk:
+        rrd = disk / "r.rrd"
+        assert heli(capsys, "record", "--start", "0,0,1", "--duration", "0.3", "--out", str(rrd))[0] == 0
+        subprocess.run(["mount", "-o", "remount,ro", str(disk)], check=True)
+        rc, lines, _ = heli(capsys, "check-recording", str(rrd))
+        assert [p.name for p in disk.iterdir()] == ["r.rrd"]
+    assert rc == 2 and lines == [
+        f"heli check-recording: error: the screenshot {disk}/r.png: cannot write in {disk} (permission denied or "
+        "read-only)"
+    ]

@@ -41,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.io import write_atomic
+
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 """Executables tried for Chromium, in order ($HELI_CHROMIUM first where set)."""
 
@@ -458,8 +460,7 @@ def open_in_viewer(
             previous = png
             if time.monotonic() > deadline:
                 break  # still changing (something plays): take it as it is
-        screenshot.parent.mkdir(parents=True, exist_ok=True)
-        screenshot.write_bytes(png)
+        write_atomic(screenshot, png)  # never a truncated PNG under the real name (a full disk)
         drawn_s = time.monotonic() - start
         return Shot(screenshot=screenshot, load_s=load_s, drawn_s=drawn_s, pixels=_png_pixels(png))
     finally:
