@@ -75,19 +75,37 @@ def _duration(text: str) -> float:
         ) from None
 
 
-def _int_at_least(minimum: int, what: str):
-    """An argparse type: an integer >= minimum, else one line naming the value."""
+def _int_at_least(minimum: int, what: str, maximum: int | None = None):
+    """An argparse type: an integer >= minimum (and <= maximum), else one line naming the value."""
 
     def convert(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             value = None
-        if value is None or value < minimum:
+        if value is None or value < minimum or (maximum is not None and value > maximum):
             raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
         return value
 
     return convert
+
+
+def _seconds_up_to(maximum: float):
+    """An argparse type: a finite number of seconds in (0, maximum]."""
+
+    def convert(text: str) -> float:
+        from agents.checks import check_float
+
+        try:
+            return check_float(text, "value", 0.0, maximum)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected seconds in (0, {maximum:g}], got {text!r}") from None
+
+    return convert
+
+
+MAX_BENCHMARK_AIRFRAMES = 1000
+"""heli robust --count's bound: 27,000 episodes a seed (the default 20 flies 540 in about a minute)."""
 
 
 _positive_int = _int_at_least(1, "a positive integer")
@@ -681,10 +699,10 @@ def build_parser() -> argparse.ArgumentParser:
         return p
 
     def repeats_flags(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--repeats", type=_positive_int, default=5, help="interleaved rounds (default 5)")
-        p.add_argument(
-            "--min-time", type=_positive_float, default=0.5, help="seconds per measurement (default 0.5)"
-        )
+        p.add_argument("--repeats", type=_int_at_least(1, "an integer in 1..100", 100), default=5,
+                       help="interleaved rounds, at most 100 (default 5)")  # fmt: skip
+        p.add_argument("--min-time", type=_seconds_up_to(60.0), default=0.5,
+                       help="seconds per measurement, at most 60 (default 0.5)")  # fmt: skip
 
     bsim = bench_add(
         "sim",
@@ -775,7 +793,9 @@ def build_parser() -> argparse.ArgumentParser:
         "alone.",
     )
     rob.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
-    rob.add_argument("--count", type=_positive_int, default=20, help="airframes (default 20)")
+    rob.add_argument("--count", default=20,
+                     type=_int_at_least(1, f"an integer in 1..{MAX_BENCHMARK_AIRFRAMES}", MAX_BENCHMARK_AIRFRAMES),
+                     help=f"airframes, at most {MAX_BENCHMARK_AIRFRAMES} (default 20)")  # fmt: skip
     _seed_flags(rob, "seed of the airframes, wind and noise")
     rob.add_argument(
         "--spread", type=float, default=0.2, help="airframe spread, fraction of nominal (default 0.2)"

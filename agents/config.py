@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 from agents.checks import check_float, check_int, check_seed
 from heli_mj import TASKS
+from heli_mj.batched import MAX_HELICOPTERS
 from heli_mj.rules import ACTION_MODES, ACTION_SIZES, OBSERVATION_SIZES, REWARDS
 
 GROUPS = {
@@ -221,6 +222,10 @@ class TrainConfig:
             check_int(getattr(self, name), flag(name), 1)
         for name in ("init_random_frames", "threads"):
             check_int(getattr(self, name), flag(name), 0)
+        if self.envs > MAX_HELICOPTERS:
+            raise ValueError(
+                f"{flag('envs')} must be at most {MAX_HELICOPTERS} (one batched MuJoCo model), got {self.envs}"
+            )
         if self.buffer_size < self.frames_per_batch:
             raise ValueError(
                 f"--buffer-size ({self.buffer_size}) must hold at least one collection "

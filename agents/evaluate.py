@@ -12,13 +12,10 @@ import heli_mj
 from agents.checks import SEEDS_PER_BASE, check_seed
 from agents.controllers import make_controller, trained_action_mode
 from agents.metrics import episode_metrics, many_summary, margin_text, summarize
+from heli_mj.batched import MAX_HELICOPTERS as MAX_BATCH  # episodes flown in one batched environment
 from heli_mj.batched_env import BatchedEnvironment
 from heli_mj.flight import FlightRecord, fly, fly_batched
 from heli_mj.starts import START_POINTS_NED
-
-MAX_BATCH = 2160
-"""Most episodes flown in one batched environment (4 seeds of the robustness benchmark, 80 of `heli eval`):
-one MuJoCo model of some 5,000 helicopters no longer allocates."""
 
 
 def evaluate(

@@ -25,6 +25,9 @@ from heli_mj.frames import mujoco_from_state, state_from_mujoco
 from heli_mj.physics import BODY, MODELS_DIR, SCENE_XML, named_id, setpoint_world, world_wrench
 
 HELI_XML = MODELS_DIR / "heli.xml"
+MAX_HELICOPTERS = 2160
+"""Most helicopters one batched model holds here (4 seeds of the robustness benchmark, 80 of `heli eval`):
+one MuJoCo model of some 5,000 no longer allocates. Evaluations fly more in chunks of this size."""
 # A helicopter whose aero wrench exceeds this (N, N m) or is not finite is cut off (wrench zeroed, flagged
 # as a warning, so it counts as crashed) before MuJoCo's own check (|qacc| > 1e10) resets the whole model.
 _WRENCH_LIMIT = 1e9
@@ -296,4 +299,4 @@ class BatchedHelicopter:
         )
 
 
-__all__ = ["HELI_XML", "BatchedHelicopter", "build_model"]
+__all__ = ["HELI_XML", "MAX_HELICOPTERS", "BatchedHelicopter", "build_model"]

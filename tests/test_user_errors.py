@@ -72,8 +72,12 @@ CASES = [
     (["tune", "--storage", "sqlite:///FILE/x.db", "--out", "DIR/t"], "not a folder"),
     (["tune", "--storage", "journal:DIR", "--out", "DIR/t"], "is a folder"),
     (["tune", "--storage", "nosuchdb://x", "--out", "DIR/t"], "--storage nosuchdb://x"),
-    (["bench", "sim", "--repeats", "0"], "--repeats: expected a positive integer"),
+    (["bench", "sim", "--repeats", "0"], "--repeats: expected an integer in 1..100"),
     (["render", "--width", "0", "--out", "DIR/a.mp4"], "--width: expected a positive integer, got '0'"),
+    # no run without an end (they ran until killed)
+    (["robust", "--count", "100000000"], "--count: expected an integer in 1..1000"),
+    (["train", "--envs", "10000000", "--out", "DIR/run"], "--envs must be at most 2160"),
+    (["bench", "sim", "--min-time", "1e308"], "--min-time: expected seconds in (0, 60]"),
     # sizes this machine cannot hold, refused before anything is built (they were torch allocation errors)
     (["train", "--buffer-size", "10000000000000", "--out", "DIR/run"], "GiB of memory; this machine has"),
     (["train", "--actor-hidden", "1000000000", "--out", "DIR/run"], "GiB of memory; this machine has"),
