@@ -373,6 +373,17 @@ def _new_run(args: argparse.Namespace):
     return cfg, None, out  # a folder that already holds a run is refused by train(), under its lock
 
 
+def _caused_by_interrupt(error: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is in the error's chain of causes (what a library made of a Ctrl-C)."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return False
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     from agents.config import whole_collections
     from agents.io import write_failure
@@ -389,18 +400,25 @@ def _cmd_train(args: argparse.Namespace) -> int:
               f"{cfg.frames_per_batch:,} frames (--frames-per-batch)", file=sys.stderr)  # fmt: skip
     from agents.io import FolderInUse
 
-    try:
-        summary = train(cfg, out, resume=state, progress=_progress(args))
-    except FolderInUse as e:
-        raise UserError(f"{e}; wait for it to finish, or pick another --out") from None
-    except KeyboardInterrupt:
+    def interrupted() -> int:
         saved = (
-            f"checkpoint saved in {out} (continue with --resume {out})"
+            f"the last checkpoint is in {out} (continue with --resume {out})"
             if (out / "checkpoint.pt").is_file()
             else "before its first checkpoint: nothing to resume"
         )
         print(f"heli train: interrupted; {saved}", file=sys.stderr)
         return 130
+
+    try:
+        summary = train(cfg, out, resume=state, progress=_progress(args))
+    except FolderInUse as e:
+        raise UserError(f"{e}; wait for it to finish, or pick another --out") from None
+    except KeyboardInterrupt:
+        return interrupted()
+    except RuntimeError as e:  # a second Ctrl-C inside TorchRL's update, which wraps it in its own error
+        if not _caused_by_interrupt(e):
+            raise
+        return interrupted()
     except ValueError as e:
         raise UserError(str(e)) from None
     except OSError as e:  # a full disk, a folder that became unwritable: every file is written atomically

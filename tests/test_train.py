@@ -271,3 +271,22 @@ def test_ctrl_c_before_the_first_checkpoint_says_there_is_nothing_to_resume(caps
     rc, lines, _ = heli(capsys, "train", "--frames", "200", "--out", str(tmp_path / "run"), *TINY)
     assert rc == 130 and lines == ["heli train: interrupted; before its first checkpoint: nothing to resume"]
     assert not (tmp_path / "run").exists()  # and no empty run folder is left
+
+
+def test_a_second_ctrl_c_that_torchrl_wraps_is_one_line(capsys, monkeypatch, tmp_path):
+    """A second Ctrl-C lands inside TorchRL's update, which raises its own RuntimeError from it (a 90-line
+    traceback, exit 1): it is an interruption like the first."""
+    import agents.train
+
+    def torchrl_update(*args, **kwargs):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as e:
+            raise RuntimeError("error in the compiled update") from e
+
+    monkeypatch.setattr(agents.train, "train", torchrl_update)
+    rc, lines, _ = heli(capsys, "train", "--frames", "200", "--out", str(tmp_path / "run"), *TINY)
+    assert rc == 130 and lines == ["heli train: interrupted; before its first checkpoint: nothing to resume"]
+    monkeypatch.setattr(agents.train, "train", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("a bug")))
+    with pytest.raises(RuntimeError, match="a bug"):  # any other RuntimeError is not taken for one
+        heli(capsys, "train", "--frames", "200", "--out", str(tmp_path / "run"), *TINY)
