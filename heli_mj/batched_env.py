@@ -219,7 +219,7 @@ class BatchedEnvironment:
 
     def seed(self, seeds: Sequence[int]) -> None:
         """Give env i a fresh RandomState(seeds[i]); it takes effect from env i's next reset."""
-        self._seeds = [_seed(s) for s in seeds]
+        self._seeds = [rules.checked_seed(s) for s in seeds]
         if len(self._seeds) != self.n:
             raise ValueError(f"{len(self._seeds)} seeds given for {self.n} envs")
         self._randoms = [np.random.RandomState(s) for s in self._seeds]
@@ -364,21 +364,13 @@ class BatchedEnvironment:
         return self.definition.crashed(self._state, self.task_time_s(), self.physics.warnings())
 
 
-def _seed(value) -> int:
-    """A seed as an int: an integer (Python's or numpy's) in 0 .. 2**32 - 1, as np.random.RandomState takes;
-    a float such as 0.5 is refused, not truncated."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value < 2**32:
-        raise ValueError(f"a seed must be an integer in 0..2**32-1, got {value!r}")
-    return int(value)
-
-
 def seed_list_of(seeds: int | Sequence[int], n: int | None) -> list[int]:
     """N seeds from a list (whose length must match n if given) or from a base seed and n."""
     if isinstance(seeds, (int, np.integer)):
         if n is None:
             raise ValueError("give n with a base seed, or a list of seeds")
-        return [_seed(int(seeds) + i) for i in range(int(n))]
-    seed_list = [_seed(s) for s in seeds]
+        return [rules.checked_seed(int(seeds) + i) for i in range(int(n))]
+    seed_list = [rules.checked_seed(s) for s in seeds]
     if n is not None and len(seed_list) != n:
         raise ValueError(f"{len(seed_list)} seeds given for n={n}")
     if not seed_list:

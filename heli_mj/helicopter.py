@@ -29,6 +29,13 @@ def get_model_and_assets() -> tuple[bytes, dict]:
 
 def _environment(name: str, time_limit, random, environment_kwargs, task_kwargs) -> control.Environment:
     """A control.Environment of task `name`: 0.03 s control steps, the task's steps unless time_limit (s)."""
+    if not (random is None or isinstance(random, np.random.RandomState)):
+        try:
+            rules.checked_seed(random)
+        except ValueError:
+            raise ValueError(
+                f"random must be a seed (an integer in 0..2**32-1), a RandomState or None, got {random!r}"
+            ) from None
     task = Helicopter(make_task(name, **task_kwargs), random=random)
     physics = Physics.from_xml_string(*get_model_and_assets())
     if task.definition.params != physics.params:

@@ -336,3 +336,15 @@ def random_ball(random: np.random.RandomState, radius: float) -> np.ndarray:
     """A vector drawn uniformly from the 3-D ball of the given radius."""
     v = random.standard_normal(3)
     return radius * random.uniform() ** (1 / 3) * v / np.linalg.norm(v)
+
+
+def checked_seed(value) -> int:
+    """A seed as an int: an integer (Python's or numpy's) in 0 .. 2**32 - 1, as np.random.RandomState takes
+    it; a float such as 0.5 is refused, not truncated.
+
+    Raises:
+        ValueError: anything else.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value < 2**32:
+        raise ValueError(f"a seed must be an integer in 0..2**32-1, got {value!r}")
+    return int(value)

@@ -109,6 +109,8 @@ class TaskDefinition:
         self.action_mode = action_mode
         self.reward_kind = reward
         self.wind: Wind = make_wind(wind)
+        if params is not None and not isinstance(params, aero.HeliParams):
+            raise ValueError(f"params must be an aero.HeliParams, got {type(params).__name__}")
         self.params = params if params is not None else aero.HeliParams()
         self.x_trim, self.u_trim = hover_trim(self.params)
         self.action_size = rules.ACTION_SIZES[action_mode]

@@ -381,3 +381,14 @@ def test_track_reference_moves_and_is_observed():
 def test_bad_task_kwargs(kwargs, match):
     with pytest.raises(ValueError, match=match):
         heli_mj.load("hover", task_kwargs=kwargs)
+
+
+@pytest.mark.parametrize(
+    "task_kwargs, message",
+    [({"random": "x"}, "random must be a seed"), ({"random": 1.5}, "random must be a seed"),
+     ({"random": True}, "random must be a seed"), ({"params": "x"}, "params must be an aero.HeliParams")],
+)  # fmt: skip
+def test_a_bad_random_or_params_option_names_itself(task_kwargs, message):
+    """They were a numpy casting TypeError and an AttributeError naming neither."""
+    with pytest.raises(ValueError, match=message):
+        heli_mj.load("hover", task_kwargs=task_kwargs)
