@@ -997,7 +997,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="write nothing; exit 1 where a table differs from its JSONs")  # fmt: skip
     rep.set_defaults(func=_cmd_report)
 
-    demo.add_argument("--out", default="runs/demo", metavar="DIR", help="output folder (default runs/demo)")
+    demo.add_argument("--out", default="runs/demo", metavar="DIR", type=_out_dir,
+                      help="output folder (default runs/demo)")  # fmt: skip
     demo.set_defaults(func=_cmd_demo)
     return parser
 

@@ -46,6 +46,7 @@ CASES = [
     (["render", "--out", "DIR/a_dir.mp4"], "is a folder"),
     (["record", "--out", "FILE/x.rrd"], "not a folder"),
     (["plot", "--out", "FILE"], "is a file, not a folder"),
+    (["demo", "--out", "FILE"], "is a file, not a folder"),  # checked before its two evaluations
     (["train", "--out", "FILE"], "is a file, not a folder"),
     (["bench", "sim", "--json", "DIR/a_dir.json"], "is a folder"),
     (["tune", "--out", "FILE", "--trials", "1"], "is a file, not a folder"),
