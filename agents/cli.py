@@ -373,15 +373,16 @@ def _new_run(args: argparse.Namespace):
     return cfg, None, out  # a folder that already holds a run is refused by train(), under its lock
 
 
-def _caused_by_interrupt(error: BaseException) -> bool:
-    """Whether a KeyboardInterrupt is in the error's chain of causes (what a library made of a Ctrl-C)."""
+def _cause(error: BaseException, kind: type[BaseException]) -> BaseException | None:
+    """The first error of `kind` in the error's chain of causes (what a library made of a Ctrl-C or of a
+    full disk), or None."""
     seen = set()
     while error is not None and id(error) not in seen:
-        if isinstance(error, KeyboardInterrupt):
-            return True
+        if isinstance(error, kind):
+            return error
         seen.add(id(error))
         error = error.__cause__ or error.__context__
-    return False
+    return None
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -416,7 +417,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         return interrupted()
     except RuntimeError as e:  # a second Ctrl-C inside TorchRL's update, which wraps it in its own error
-        if not _caused_by_interrupt(e):
+        if _cause(e, KeyboardInterrupt) is None:
             raise
         return interrupted()
     except ValueError as e:
@@ -469,6 +470,11 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         return 130
     except StorageError as e:  # also the database going away or refusing mid-study
         raise UserError(str(e)) from None
+    except Exception as e:  # a journal on a full disk: Optuna fails its own bookkeeping after the OSError
+        written = _cause(e, OSError)
+        if written is None:
+            raise
+        raise written from None  # main's one line, exit 1
     done = [t for t in study.trials if t.state.name == "COMPLETE"]
     print(f"study {args.study!r} in {shown_url(args.storage)}: {len(done)} complete trials")
     for t in study.best_trials:

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import re
+import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import optuna
+import pytest
 
 from agents.cli import main
 from agents.tune import make_storage
@@ -79,3 +83,28 @@ def open_storage_together(url: str, workers: int = 4) -> list[str]:
     with ctx.Manager() as manager, ctx.Pool(workers) as pool:
         barrier = manager.Barrier(workers)
         return pool.starmap(_open_at_once, [(url, barrier)] * workers)
+
+
+@contextlib.contextmanager
+def small_disk(size: str, options: str = ""):
+    """A tmpfs of `size` (mount's units, e.g. 600k), unmounted at the end whatever happens."""
+    folder = Path(tempfile.mkdtemp(prefix="heli_full_"))
+    try:
+        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}{options}", "tmpfs", str(folder)],
+                           capture_output=True, text=True)  # fmt: skip
+        if r.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()}")
+        try:
+            yield folder
+        finally:
+            subprocess.run(["umount", "-l", str(folder)], check=False)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def fill(disk: Path) -> None:
+    """Write a filler file until the disk is full."""
+    with contextlib.suppress(OSError), (disk / "filler").open("wb") as f:
+        while True:
+            f.write(b"\0" * 4096)
+            f.flush()

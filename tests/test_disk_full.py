@@ -4,37 +4,17 @@ mount; skipped elsewhere)."""
 
 from __future__ import annotations
 
-import contextlib
 import os
 import shutil
 import subprocess
-import tempfile
 from pathlib import Path
 
 import pytest
 import torch
 from helpers import TRAIN_TINY as TINY
-from helpers import one_line_error, run_heli
+from helpers import fill, one_line_error, run_heli, small_disk
 
 from agents.replay import check_replay
-
-
-@contextlib.contextmanager
-def small_disk(size: str, options: str = ""):
-    """A tmpfs of `size` (mount's units, e.g. 600k), unmounted at the end whatever happens."""
-    folder = Path(tempfile.mkdtemp(prefix="heli_full_"))
-    try:
-        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}{options}", "tmpfs", str(folder)],
-                           capture_output=True, text=True)  # fmt: skip
-        if r.returncode != 0:
-            pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()}")
-        try:
-            yield folder
-        finally:
-            subprocess.run(["umount", "-l", str(folder)], check=False)
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
-
 
 pytestmark = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("mount") is None, reason="needs root")
 
@@ -77,14 +57,6 @@ def test_disk_full_at_the_first_checkpoint_is_one_line():
         )
         assert leftovers(out) == [] and not (out / "replay").exists()  # nor the folder made for it
         assert not (out / "checkpoint.pt").exists()
-
-
-def fill(disk: Path) -> None:
-    """Write a filler file until the disk is full."""
-    with contextlib.suppress(OSError), (disk / "filler").open("wb") as f:
-        while True:
-            f.write(b"\0" * 4096)
-            f.flush()
 
 
 @pytest.mark.parametrize(

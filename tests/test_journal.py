@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import errno
+
 import optuna
 import pytest
 from optuna.storages import JournalStorage
 from optuna.storages.journal import JournalFileBackend
 
+from agents import cli
 from agents.errors import StorageError
 from agents.journal import check_journal
 from agents.tune import make_storage
@@ -74,3 +77,28 @@ def test_a_file_that_is_not_a_journal_is_refused_and_left_as_it_was(tmp_path, ru
         r.stderr
     )
     assert path.read_bytes() == before
+
+
+def test_a_disk_that_fills_during_a_study_loses_no_finished_trial(tmp_path):
+    """The journal on a small full file system: the failing append is one OSError (heli tune's one line,
+    exit 1); once there is room again the next worker repairs any torn tail and every finished trial is
+    there."""
+    import os
+    import shutil
+
+    from helpers import fill, small_disk
+
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        pytest.skip("needs root to mount a small file system")
+    with small_disk("256k") as disk:
+        path = disk / "journal.log"
+        _study(path, 3)
+        fill(disk)
+        with pytest.raises((OSError, AssertionError)) as failed:  # Optuna's bookkeeping fails after the write
+            _study(path, 5)
+        assert cli._cause(failed.value, OSError).errno == errno.ENOSPC  # what heli tune reports, exit 1
+        finished = _complete(path)  # the 3, and any that finished before the disk was quite full
+        assert finished >= 3
+        (disk / "filler").unlink()
+        _study(path, 1)
+        assert _complete(path) == finished + 1
