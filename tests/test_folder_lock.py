@@ -9,25 +9,22 @@ import subprocess
 import sys
 
 import pytest
-from helpers import TRAIN_TINY
+from helpers import TRAIN_TINY, heli
 
 from agents.io import LOCK_NAME, FolderInUse, folder_lock
 
 HOLD = "import sys, time; from agents.io import folder_lock\nwith folder_lock(sys.argv[1]):\n print('held', flush=True); time.sleep(300)"
 
 
-def test_a_second_train_on_a_folder_in_use_is_refused_and_a_dead_holders_lock_is_taken_over(
-    tmp_path, run_heli
-):
+def test_a_second_train_on_a_folder_in_use_is_refused_and_a_dead_holders_lock_is_taken_over(tmp_path, capsys):
     out = tmp_path / "run"
     holder = subprocess.Popen([sys.executable, "-c", HOLD, str(out)], stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "held"
         before = sorted(p.name for p in out.iterdir())
-        r = run_heli("train", "--frames", "200", "--out", str(out), *TRAIN_TINY)
-        assert r.returncode == 2, r.stderr[-2000:]
-        assert r.stderr == (f"heli train: error: {out} is in use by another process (pid {holder.pid}); wait for it "
-                            "to finish, or pick another --out\n")  # fmt: skip
+        rc, lines, _ = heli(capsys, "train", "--frames", "200", "--out", str(out), *TRAIN_TINY)
+        assert rc == 2 and lines == [f"heli train: error: {out} is in use by another process (pid {holder.pid}); "
+                                     "wait for it to finish, or pick another --out"]  # fmt: skip
         assert sorted(p.name for p in out.iterdir()) == before == [LOCK_NAME]  # nothing written
         with pytest.raises(FolderInUse, match=f"pid {holder.pid}"):
             with folder_lock(out):

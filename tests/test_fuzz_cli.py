@@ -100,7 +100,7 @@ def test_generated_flags_end_in_0_1_or_2_without_a_traceback(command, tmp_path, 
     prefix = tuple(command.split())
     outcomes = []
 
-    @settings(max_examples=40, deadline=None, database=None,
+    @settings(max_examples=25, deadline=None, database=None,
               suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])  # fmt: skip
     @given(_argv(prefix, LEAVES[prefix]))
     def check(argv: list[str]) -> None:

@@ -6,6 +6,7 @@ import errno
 
 import optuna
 import pytest
+from helpers import heli
 from optuna.storages import JournalStorage
 from optuna.storages.journal import JournalFileBackend
 
@@ -66,16 +67,16 @@ def test_a_torn_record_glued_to_a_whole_one_is_mended(tmp_path):
     assert _complete(path) == 3
 
 
-def test_a_file_that_is_not_a_journal_is_refused_and_left_as_it_was(tmp_path, run_heli):
+def test_a_file_that_is_not_a_journal_is_refused_and_left_as_it_was(tmp_path, capsys):
     path = tmp_path / "notes.txt"
     path.write_text("my notes\nno newline at the end")
     before = path.read_bytes()
     with pytest.raises(StorageError, match="is not an Optuna journal"):
         make_storage(f"journal:{path}")
-    r = run_heli("tune", "--storage", f"journal:{path}", "--trials", "1", "--out", str(tmp_path / "t"))
-    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "is not an Optuna journal" in r.stderr, (
-        r.stderr
+    rc, lines, _ = heli(
+        capsys, "tune", "--storage", f"journal:{path}", "--trials", "1", "--out", str(tmp_path / "t")
     )
+    assert rc == 2 and len(lines) == 1 and "is not an Optuna journal" in lines[0], lines
     assert path.read_bytes() == before
 
 
