@@ -22,13 +22,20 @@ import heli_mj.gym  # noqa: F401  (registers the heli_mj/... ids)
 def main(argv: list[str] | None = None) -> float:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--timesteps", type=int, default=1_000, help="learning to hover takes some 10^5")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument(
+        "--threads", type=int, default=1, help="torch threads (default 1; 0: torch's default)"
+    )
+    parser.add_argument(
+        "--net-arch", default="64,64", help="hidden layer sizes (default 64,64; SB3's: 256,256)"
+    )
     args = parser.parse_args(argv)
 
-    torch.set_num_threads(args.threads)
+    if args.threads > 0:
+        torch.set_num_threads(args.threads)
+    net_arch = [int(n) for n in args.net_arch.split(",")]
     env = gym.make("heli_mj/Hover-v0")
     model = SAC(
-        "MlpPolicy", env, learning_starts=100, seed=0, device="cpu", policy_kwargs={"net_arch": [64, 64]}
+        "MlpPolicy", env, learning_starts=100, seed=0, device="cpu", policy_kwargs={"net_arch": net_arch}
     )
     start = time.perf_counter()
     model.learn(total_timesteps=args.timesteps)
