@@ -147,6 +147,14 @@ def _out_file(suffix: str | None = None):
     return convert
 
 
+def _existing_dir(text: str):
+    from pathlib import Path
+
+    if not Path(text).is_dir():
+        raise argparse.ArgumentTypeError(f"no folder {text!r}")
+    return Path(text)
+
+
 def _study_name(text: str) -> str:
     """A study name, which also names a folder under runs/tune/: no path separators, no '..'."""
     import re
@@ -213,6 +221,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from agents import report
 
+    if args.compare:
+        print(report.format_comparison(report.compare(args.compare), args.compare))
+        return 0
     if args.check:
         stale = report.stale()
         for name in stale:
@@ -1001,6 +1012,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("--check", action="store_true",
                      help="write nothing; exit 1 where a table differs from its JSONs")  # fmt: skip
+    rep.add_argument("--compare", metavar="DIR", type=_existing_dir,
+                     help="write nothing; compare results/ episode by episode with DIR, a results/fly.sh DIR run "
+                     "(another CPU, NPY_DISABLE_CPU_FEATURES=X86_V3): successes, outcomes that differ, largest "
+                     "relative difference of a figure")  # fmt: skip
     rep.set_defaults(func=_cmd_report)
 
     demo.add_argument("--out", default="runs/demo", metavar="DIR", type=_out_dir,

@@ -131,3 +131,50 @@ def write(root: Path = ROOT, results: Path = RESULTS) -> list[str]:
     for d in changed:
         write_atomic(root / d, rendered((root / d).read_text(), results).encode())
     return changed
+
+
+def _relative_difference(a: dict, b: dict) -> float:
+    """The largest relative difference between the float figures two episodes share."""
+    worst = 0.0
+    for key, value in a.items():
+        other = b.get(key)
+        if isinstance(value, float) and isinstance(other, float) and abs(value) > 1e-9:
+            worst = max(worst, abs(value - other) / abs(value))
+    return worst
+
+
+def compare(other: Path, results: Path = RESULTS) -> list[dict]:
+    """Every JSON of `results` beside its namesake in `other` (a `results/fly.sh OTHER` run, e.g. on another
+    float path), episode by episode: successes in each, episodes whose outcome (success, crash) differs, and
+    the largest relative difference of a figure. A JSON missing from `other` has `missing`."""
+    rows = []
+    for path in sorted([*(results / "eval").glob("*.json"), *(results / "robust").glob("*.json.gz")]):
+        relative = path.relative_to(results)
+        name = str(relative).removesuffix(".gz")
+        mine, theirs = _load(results / name), _load(other / name)
+        if theirs is None:
+            rows.append({"file": name, "missing": True})
+            continue
+        pairs = list(zip(mine["episodes"], theirs["episodes"], strict=True))
+        rows.append({
+            "file": name,
+            "success": (sum(a["success"] for a, _ in pairs), sum(b["success"] for _, b in pairs), len(pairs)),
+            "outcomes_differ": sum(a["success"] != b["success"] or a["crashed"] != b["crashed"] for a, b in pairs),
+            "max_relative_difference": max((_relative_difference(a, b) for a, b in pairs), default=0.0),
+        })  # fmt: skip
+    return rows
+
+
+def format_comparison(rows: list[dict], other: Path) -> str:
+    """The comparison as a table, one row per JSON."""
+    lines = [f"{'file':<42} {'results/':>11} {str(other)[-11:]:>11} {'differ':>6} {'max rel':>8}"]
+    for r in rows:
+        if r.get("missing"):
+            lines.append(f"{r['file']:<42} missing in {other}")
+            continue
+        a, b, n = r["success"]
+        lines.append(
+            f"{r['file']:<42} {f'{a}/{n}':>11} {f'{b}/{n}':>11} {r['outcomes_differ']:>6} "
+            f"{r['max_relative_difference']:>8.1e}"
+        )
+    return "\n".join(lines)

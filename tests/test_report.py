@@ -65,3 +65,24 @@ def test_the_readme_is_a_guide_whose_figures_come_from_the_renderer():
     outside = re.sub(r"<!-- report:\w+ -->.*?<!-- /report -->", "", text, flags=re.S)
     assert not re.search(r"\b20\d\d-\d\d-\d\d\b|this round|first round", outside)  # no run history
     assert not re.findall(r"\d+(?:\.\d+)? ?%|\b\d+/\d+\b", outside)  # results only through the renderer
+
+
+def test_compare_finds_the_episodes_another_float_path_flies_otherwise(tmp_path):
+    """`heli report --compare DIR`: results/ beside a re-flown copy, episode by episode."""
+    other = tmp_path / "other"
+    shutil.copytree(report.RESULTS, other)
+    rows = {r["file"]: r for r in report.compare(other)}
+    assert len(rows) == 25 and all(
+        r["outcomes_differ"] == 0 and r["max_relative_difference"] == 0 for r in rows.values()
+    )
+    path = other / "eval" / "lqr_hover.json"
+    doc = json.loads(path.read_text())
+    doc["episodes"][3]["success"] = not doc["episodes"][3]["success"]
+    doc["episodes"][5]["final_position_error_m"] *= 1.5
+    path.write_text(json.dumps(doc))
+    (other / "eval" / "lqr_track.json").unlink()
+    rows = {r["file"]: r for r in report.compare(other)}
+    assert rows["eval/lqr_hover.json"]["outcomes_differ"] == 1
+    assert rows["eval/lqr_hover.json"]["max_relative_difference"] == pytest.approx(0.5)
+    assert rows["eval/lqr_track.json"] == {"file": "eval/lqr_track.json", "missing": True}
+    assert "missing in" in report.format_comparison(list(rows.values()), other)
