@@ -150,7 +150,11 @@ def _out_file(suffix: str | None = None):
 def _existing_dir(text: str):
     from pathlib import Path
 
-    if not Path(text).is_dir():
+    try:
+        found = Path(text).is_dir()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL byte
+        found = False
+    if not found:
         raise argparse.ArgumentTypeError(f"no folder {text!r}")
     return Path(text)
 

@@ -9,6 +9,7 @@ import argparse
 import contextlib
 import io
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -100,7 +101,8 @@ def test_generated_flags_end_in_0_1_or_2_without_a_traceback(command, tmp_path, 
     prefix = tuple(command.split())
     outcomes = []
 
-    @settings(max_examples=25, deadline=None, database=None,
+    # derandomize: the same examples on every run and machine, so that CI does not draw a new case each time
+    @settings(max_examples=25, deadline=None, database=None, derandomize=True,
               suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])  # fmt: skip
     @given(_argv(prefix, LEAVES[prefix]))
     def check(argv: list[str]) -> None:
@@ -118,7 +120,8 @@ def test_generated_flags_end_in_0_1_or_2_without_a_traceback(command, tmp_path, 
         assert "Traceback" not in text, (argv, text)
         if rc == 2:
             lines = [ln for ln in text.splitlines() if ln.strip()]
-            assert len(lines) == 1 and lines[0].startswith("heli "), (argv, text)
+            # "heli CMD: error: ..." or argparse's top-level "heli: error: unrecognized arguments ..."
+            assert len(lines) == 1 and re.match(r"heli( [\w-]+)*: error: ", lines[0]), (argv, text)
             assert _tree(tmp_path) == before, argv  # a refused command writes nothing
 
     check()
