@@ -562,7 +562,7 @@ def _cmd_check_recording(args: argparse.Namespace) -> int:
 
     rrd = Path(args.rrd)
     if not rrd.is_file():
-        raise UserError(f"no recording {args.rrd}")
+        raise UserError(f"no recording {args.rrd!r}")
     out = Path(args.out) if args.out else rrd.with_suffix(".png")
     try:  # before the browser starts: a read-only folder beside the recording is one line
         check_output_file(out, "--out" if args.out else "the screenshot")

@@ -119,7 +119,7 @@ def test_generated_flags_end_in_0_1_or_2_without_a_traceback(command, tmp_path, 
         assert rc in (0, 1, 2), (argv, rc, text)
         assert "Traceback" not in text, (argv, text)
         if rc == 2:
-            lines = [ln for ln in text.splitlines() if ln.strip()]
+            lines = [ln for ln in text.split("\n") if ln.strip()]  # terminal lines (a name may hold \x1e)
             # "heli CMD: error: ..." or argparse's top-level "heli: error: unrecognized arguments ..."
             assert len(lines) == 1 and re.match(r"heli( [\w-]+)*: error: ", lines[0]), (argv, text)
             assert _tree(tmp_path) == before, argv  # a refused command writes nothing
