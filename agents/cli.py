@@ -532,16 +532,10 @@ def _cmd_record(args: argparse.Namespace) -> int:
     os.environ.setdefault(
         "RUST_LOG", "off"
     )  # the Rerun SDK's own log lines; its errors reach us as exceptions
-    from agents.io import disk_full_note
     from viz.rerun_log import open_command, open_viewer, record_flights, viewer_problem
 
     flights = _flights(args)
-    try:
-        path = record_flights(flights, args.out, progress=_progress(args))
-    except RuntimeError as e:  # the Rerun SDK's failed write (a full disk)
-        why = f"{str(e).splitlines()[0]}{disk_full_note(args.out)}"
-        print(f"heli record: error: cannot write {args.out}: {why}", file=sys.stderr)
-        return 1
+    path = record_flights(flights, args.out, progress=_progress(args))  # a failed write: main's OSError line
     print(f"recorded {len(flights)} flight(s) to {path}; open it with: {open_command(path)}")
     if args.spawn:
         problem = viewer_problem()

@@ -102,9 +102,13 @@ def small_disk(size: str, options: str = ""):
         shutil.rmtree(folder, ignore_errors=True)
 
 
-def fill(disk: Path) -> None:
-    """Write a filler file until the disk is full."""
-    with contextlib.suppress(OSError), (disk / "filler").open("wb") as f:
+def fill(disk: Path, room_bytes: int = 0) -> None:
+    """Write a filler file until the disk is full, then give back room_bytes of it (tmpfs counts whole 4 KiB
+    pages): a write of more than room_bytes then fails part-way, not at its first byte."""
+    filler = disk / "filler"
+    with contextlib.suppress(OSError), filler.open("wb") as f:
         while True:
             f.write(b"\0" * 4096)
             f.flush()
+    if room_bytes:
+        os.truncate(filler, max(0, filler.stat().st_size - room_bytes))

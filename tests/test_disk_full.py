@@ -59,35 +59,69 @@ def test_disk_full_at_the_first_checkpoint_is_one_line():
         assert not (out / "checkpoint.pt").exists()
 
 
-@pytest.mark.parametrize(
-    "argv",
-    [
-        ["eval", "--controller", "trim", "--json", "DISK/out/e.json"],
-        ["render", "--start", "0,0,1", "--width", "320", "--height", "240", "--out", "DISK/v.mp4"],
-        ["record", "--start", "0,0,1", "--out", "DISK/r.rrd"],
-        ["plot", "--out", "DISK/figures"],
-    ],
-    ids=lambda argv: argv[0],
-)
-def test_full_disk_output_is_one_line_and_leaves_nothing(argv):
-    with small_disk("64k") as disk:
-        fill(disk)
-        r = run_heli(*[a.replace("DISK", str(disk)) for a in argv], "--duration", "0.3")
-        assert r.returncode == 1, r.stderr[-2000:]
-        line = one_line_error(r)
-        assert line.startswith(f"heli {argv[0]}: error: cannot write {disk}/")
-        assert "No space left on device" in line or "the disk is full" in line
-        assert [p.name for p in disk.iterdir()] == ["filler"]  # no partial file, no empty folder
+WRITERS = {
+    "eval": ["eval", "--controller", "trim", "--duration", "0.3", "--json", "DISK/out/e.json"],
+    "render": ["render", "--start", "0,0,1", "--duration", "0.3", "--width", "320", "--height", "240",
+               "--out", "DISK/v.mp4"],
+    "record": ["record", "--start", "0,0,1", "--duration", "1", "--out", "DISK/r.rrd"],
+    "plot": ["plot", "--duration", "0.3", "--out", "DISK/figures"],
+    "export": ["export", "--controller", "sac:hover_sac", "--out", "DISK/p.onnx"],
+}  # fmt: skip
+"""A command line for each writer the user runs directly, its output on DISK (the checkpoint, replay and
+policy files: the tests above; the tuning journal: test_journal.py; the screenshot: write_atomic, below)."""
 
 
-def test_export_on_a_full_disk_is_one_line_exit_1_and_leaves_nothing():
-    """It exited 2, as if the user had made a mistake."""
+def files_under(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("part_way", [False, True], ids=["full", "fills-part-way"])
+@pytest.mark.parametrize("writer", list(WRITERS))
+def test_a_failed_write_is_one_line_exit_1_and_keeps_the_previous_file(capsys, writer, part_way):
+    """A full disk, before the write or part-way through it: one line, exit 1, no partial or temporary file,
+    the previous good output byte for byte. `heli export` exited 2, as if the user had made a mistake;
+    `heli record` hung forever when the disk filled part-way (the Rerun SDK's file sink, at the process's
+    exit: so it runs as a process of its own, with a time limit; the others in this one, 4x cheaper)."""
+    from helpers import heli
+
+    def run(argv: list[str]) -> tuple[int, str]:
+        if writer == "record":
+            r = run_heli(*argv, timeout=60)
+            return r.returncode, (one_line_error(r) if r.returncode else "")
+        rc, lines, _ = heli(capsys, *argv)
+        assert rc == 0 or len(lines) == 1, lines
+        return rc, "".join(lines)
+
+    with small_disk("4m") as disk:
+        argv = [a.replace("DISK", str(disk)) for a in WRITERS[writer]]
+        assert run(argv)[0] == 0
+        good = files_under(disk)
+        size = max(len(b) for b in good.values())
+        room = 4096 * (size // 2 // 4096) if part_way else 0
+        if part_way and room == 0:
+            pytest.skip(f"the {writer} output ({size} bytes) is under two pages: it cannot fail part-way")
+        fill(disk, room)
+        rc, line = run(argv)
+        after = files_under(disk)
+        after.pop("filler")
+    assert rc == 1, line
+    assert line.startswith(f"heli {writer}: error: cannot write {disk}/"), line
+    assert "No space left on device" in line or "the disk is full" in line, line
+    assert after == good  # nothing else written, nothing torn
+
+
+def test_write_atomic_on_a_full_disk_keeps_the_previous_file():
+    """The one helper behind the policy, checkpoint, figure, ONNX, journal-repair and screenshot writes."""
+    from agents.io import write_atomic
+
     with small_disk("64k") as disk:
-        fill(disk)
-        r = run_heli("export", "--controller", "sac:hover_sac", "--out", str(disk / "p.onnx"))
-        assert r.returncode == 1, r.stderr[-2000:]
-        assert one_line_error(r).startswith(f"heli export: error: cannot write {disk}/")
-        assert [p.name for p in disk.iterdir()] == ["filler"]
+        write_atomic(disk / "f.png", b"good")
+        fill(disk, 8192)
+        with pytest.raises(OSError, match="No space left on device") as e:
+            write_atomic(disk / "f.png", b"x" * 40_000)
+        assert e.value.filename == str(disk / "f.png")
+        assert sorted(p.name for p in disk.iterdir()) == ["f.png", "filler"]
+        assert (disk / "f.png").read_bytes() == b"good"
 
 
 @pytest.mark.parametrize(

@@ -37,7 +37,6 @@ import shlex
 import shutil
 import subprocess
 import sys
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -48,6 +47,7 @@ from tqdm import tqdm
 
 from aero import INPUT_NAMES, STATE_NAMES, HeliParams
 from aero.state import EULER, POSITION_NED
+from agents.io import atomic_file, write_atomic
 from heli_mj.flight import FlightRecord
 from heli_mj.frames import FLIP, mujoco_quat_from_euler
 from viz.mjcf_geometry import heli_geometry
@@ -135,8 +135,10 @@ def record_flights(
 
     Args:
         flights: the flights, each logged under flight_prefix(i); several are laid out apart (cell_offset).
-        path: the .rrd to write. The data goes to a temporary file in the same folder first and replaces
-            path only once it is complete, so a failure leaves no half-written .rrd.
+        path: the .rrd to write. Rerun encodes into memory (8 MB for the 27 flights) and
+            agents.io.atomic_file writes the bytes: path is replaced only once complete, so a failure (a full
+            disk) leaves no half-written .rrd and the previous one intact. One stream drained once: `rerun rrd
+            verify` refuses streams written one after another.
         application_id: the Rerun application id.
         progress: show a progress bar (tqdm, stderr) over the flights.
 
@@ -154,30 +156,25 @@ def record_flights(
     labels = [_start_text(f.start_ned) for f in flights]
     blueprint = make_blueprint(prefixes, labels)
     rec = rr.RecordingStream(application_id)
-    out = Path(path)
-    tmp = _temp_path(out)
+    memory = rec.memory_recording()  # Rerun encodes into memory; agents.io.atomic_file writes the bytes
     several = len(flights) > 1
     try:
-        rec.set_sinks(rr.FileSink(str(tmp)))
-        rec.send_blueprint(blueprint)
-        _log_world(rec, several)
-        bar = tqdm(zip(prefixes, flights, strict=True), total=len(flights), desc="record", unit="flight",
-                   disable=not progress, leave=False)  # fmt: skip
-        for i, (prefix, flight) in enumerate(bar):
+        with atomic_file(path) as f:
+            rec.send_blueprint(blueprint)
+            _log_world(rec, several)
+            bar = tqdm(zip(prefixes, flights, strict=True), total=len(flights), desc="record", unit="flight",
+                       disable=not progress, leave=False)  # fmt: skip
+            for i, (prefix, flight) in enumerate(bar):
+                if several:
+                    rec.log(prefix, rr.Transform3D(translation=cell_offset(i, len(flights))), static=True)
+                log_flight(rec, flight, prefix, label=several)
             if several:
-                rec.log(prefix, rr.Transform3D(translation=cell_offset(i, len(flights))), static=True)
-            log_flight(rec, flight, prefix, label=several)
-        if several:
-            log_summary(rec, flights)
-        rec.flush(timeout_sec=30.0)
-        rec.disconnect()
-        os.chmod(tmp, 0o644)  # mkstemp made it private
-        os.replace(tmp, out)
+                log_summary(rec, flights)
+            rec.flush()
+            f.write(memory.drain_as_bytes())
     finally:
-        if tmp.exists():
-            rec.disconnect()
-            tmp.unlink()
-    return out
+        rec.disconnect()
+    return Path(path)
 
 
 def write_blueprint_only(n_flights: int, path: str | Path, application_id: str = "heli-mj") -> Path:
@@ -189,21 +186,12 @@ def write_blueprint_only(n_flights: int, path: str | Path, application_id: str =
         raise ValueError("write_blueprint_only needs at least one flight")
     prefixes = [flight_prefix(i) for i in range(n_flights)]
     rec = rr.RecordingStream(application_id)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    rec.set_sinks(rr.FileSink(str(out)))
+    memory = rec.memory_recording()
     rec.send_blueprint(make_blueprint(prefixes, [""] * n_flights))
-    rec.flush(timeout_sec=30.0)
+    rec.flush()
+    write_atomic(path, memory.drain_as_bytes())
     rec.disconnect()
-    return out
-
-
-def _temp_path(path: Path) -> Path:
-    """A fresh temporary file beside path (same file system, so os.replace is atomic)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    return Path(name)
+    return Path(path)
 
 
 # -- viewer -------------------------------------------------------------------------------------------------
