@@ -9,6 +9,8 @@ import importlib.util
 import os
 import sys
 
+from agents.errors import cause_of
+
 
 class UserError(Exception):
     """A mistake in the command line or its inputs: reported in one line, exit status 2."""
@@ -388,18 +390,6 @@ def _new_run(args: argparse.Namespace):
     return cfg, None, out  # a folder that already holds a run is refused by train(), under its lock
 
 
-def _cause(error: BaseException, kind: type[BaseException]) -> BaseException | None:
-    """The first error of `kind` in the error's chain of causes (what a library made of a Ctrl-C or of a
-    full disk), or None."""
-    seen = set()
-    while error is not None and id(error) not in seen:
-        if isinstance(error, kind):
-            return error
-        seen.add(id(error))
-        error = error.__cause__ or error.__context__
-    return None
-
-
 def _cmd_train(args: argparse.Namespace) -> int:
     from agents.config import whole_collections
     from agents.io import write_failure
@@ -432,7 +422,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         return interrupted()
     except RuntimeError as e:  # a second Ctrl-C inside TorchRL's update, which wraps it in its own error
-        if _cause(e, KeyboardInterrupt) is None:
+        if cause_of(e, KeyboardInterrupt) is None:
             raise
         return interrupted()
     except ValueError as e:
@@ -483,10 +473,12 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("heli tune: interrupted; the trials that finished are in the study", file=sys.stderr)
         return 130
-    except StorageError as e:  # also the database going away or refusing mid-study
-        raise UserError(str(e)) from None
+    except StorageError as e:  # the database went away or refused mid-study: not the user's mistake
+        print(f"heli tune: error: the storage {shown_url(args.storage)} failed mid-study ({e}); the trials it "
+              "recorded are kept: run the same command again once it is back", file=sys.stderr)  # fmt: skip
+        return 1
     except Exception as e:  # a journal on a full disk: Optuna fails its own bookkeeping after the OSError
-        written = _cause(e, OSError)
+        written = cause_of(e, OSError)
         if written is None:
             raise
         raise written from None  # main's one line, exit 1

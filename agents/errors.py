@@ -7,6 +7,18 @@ them in one line without loading torch just to name one.
 from __future__ import annotations
 
 
+def cause_of(error: BaseException | None, kind: type[BaseException]) -> BaseException | None:
+    """The first error of `kind` in the error's chain of causes and contexts (what a library made of a Ctrl-C,
+    a full disk or a lost database connection), or None."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, kind):
+            return error
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return None
+
+
 class ControllerError(ValueError):
     """A controller spec that names no controller, or a controller that does not fit the environment (the
     LQR in the gains action mode)."""

@@ -21,7 +21,7 @@ import sqlalchemy.exc
 
 from agents.checks import check_output_file
 from agents.config import TrainConfig
-from agents.errors import StorageError
+from agents.errors import StorageError, cause_of
 from agents.train import train
 
 NO_SETTLE_PENALTY_S = 10.0
@@ -175,8 +175,15 @@ def tune(study_name: str, storage: optuna.storages.BaseStorage, trials: int, out
     """
     try:
         return _optimize(study_name, storage, trials, Path(out_dir), base, fixed, seed, progress)
-    except (optuna.exceptions.OptunaError, sqlalchemy.exc.SQLAlchemyError) as e:
-        raise StorageError(f"{type(e).__name__}: {(str(e).splitlines() or [''])[0]}") from None
+    except (
+        Exception
+    ) as e:  # the database gone mid-trial ends in Optuna's own UnboundLocalError: find the cause
+        if cause_of(e, OSError) is not None:  # a full disk (the CLI's one line, exit 1)
+            raise
+        failed = cause_of(e, sqlalchemy.exc.SQLAlchemyError) or cause_of(e, optuna.exceptions.OptunaError)
+        if failed is None:
+            raise
+        raise StorageError(f"{type(failed).__name__}: {(str(failed).splitlines() or [''])[0]}") from None
 
 
 def _optimize(study_name: str, storage: optuna.storages.BaseStorage, trials: int, out: Path, base: TrainConfig,

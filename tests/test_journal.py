@@ -10,8 +10,7 @@ from helpers import heli
 from optuna.storages import JournalStorage
 from optuna.storages.journal import JournalFileBackend
 
-from agents import cli
-from agents.errors import StorageError
+from agents.errors import StorageError, cause_of
 from agents.journal import check_journal
 from agents.tune import make_storage
 
@@ -97,7 +96,7 @@ def test_a_disk_that_fills_during_a_study_loses_no_finished_trial(tmp_path):
         fill(disk)
         with pytest.raises((OSError, AssertionError)) as failed:  # Optuna's bookkeeping fails after the write
             _study(path, 5)
-        assert cli._cause(failed.value, OSError).errno == errno.ENOSPC  # what heli tune reports, exit 1
+        assert cause_of(failed.value, OSError).errno == errno.ENOSPC  # what heli tune reports, exit 1
         finished = _complete(path)  # the 3, and any that finished before the disk was quite full
         assert finished >= 3
         (disk / "filler").unlink()

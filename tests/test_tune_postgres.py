@@ -16,6 +16,7 @@ import shutil
 import socket
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import optuna
@@ -43,7 +44,8 @@ def free_port() -> int:
 
 @contextlib.contextmanager
 def postgres_server():
-    """A PostgreSQL server listening on 127.0.0.1 only; yields its URL; stopped and removed at the end."""
+    """A PostgreSQL server listening on 127.0.0.1 only; yields its URL and a function that stops it at once
+    (as a crash would); stopped and removed at the end."""
     bindir = server_binaries()
     if bindir is None:
         pytest.skip("no PostgreSQL server binaries (Debian's postgresql package; `make test` installs it)")
@@ -80,17 +82,21 @@ def postgres_server():
         started = True
         run(str(bindir / "pg_ctl"), "-D", str(data), "-o", options, "-l", str(folder / "log"), "-w", "-t", "30",
             "start")  # fmt: skip
-        yield f"postgresql://postgres@127.0.0.1:{port}"
-    finally:
-        if started:
+
+        def stop() -> None:
             subprocess.run([*as_owner, str(bindir / "pg_ctl"), "-D", str(data), "-m", "immediate", "-w", "stop"],
                            capture_output=True, timeout=60)  # fmt: skip
+
+        yield f"postgresql://postgres@127.0.0.1:{port}", stop
+    finally:
+        if started:
+            stop()
         shutil.rmtree(folder, ignore_errors=True)
 
 
 @pytest.fixture(scope="module")
 def server():
-    with postgres_server() as url:
+    with postgres_server() as (url, _):
         yield url
 
 
@@ -122,3 +128,24 @@ def test_four_workers_create_the_schema_at_once(server):
     url = fresh_database(server, "four_at_once")
     assert open_storage_together(url) == ["ok"] * 4
     assert optuna.get_all_study_names(make_storage(url)) == ["s"]
+
+
+def test_the_database_going_away_mid_study_is_one_line_exit_1(tmp_path):
+    """It was 397 lines and 10 tracebacks (Optuna's own UnboundLocalError escaped), exit 1. Its own server:
+    the test stops it while the first trial trains."""
+    with postgres_server() as (server, stop):
+        url = fresh_database(server, "gone")
+        runs = tmp_path / "runs"
+        worker = subprocess.Popen([*tune_args(url, runs, "--trials", "2"), "--frames", "1500"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)  # fmt: skip
+        deadline = time.monotonic() + 120
+        while not (runs / "trial_0000" / "config.json").exists() and worker.poll() is None:
+            assert time.monotonic() < deadline, "the first trial never started"
+            time.sleep(0.2)
+        stop()
+        _, err = worker.communicate(timeout=300)
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("[I ")]  # Optuna's INFO lines
+    assert worker.returncode == 1 and len(lines) == 1 and "Traceback" not in err, err[-3000:]
+    assert lines[0].startswith(f"heli tune: error: the storage {url} failed mid-study (OperationalError: ")
+    assert lines[0].endswith("the trials it recorded are kept: run the same command again once it is back")
+    assert (runs / "trial_0000" / "checkpoint.pt").is_file()  # the trial's own run folder is kept
