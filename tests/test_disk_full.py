@@ -37,6 +37,9 @@ def test_disk_full_mid_run_keeps_the_last_checkpoint_resumable(tmp_path):
         saved = state["counters"]["frames"]
         assert 300 <= saved < 6000 and saved % 300 == 0
         check_replay(out, state["replay"])  # the replay file the checkpoint names, intact
+        best = torch.load(out / "policy_best.pt", weights_only=True)  # the policy file: whole, the checkpoint's
+        assert best["actor"].keys() == state["best_actor"].keys()
+        assert all(torch.equal(best["actor"][k], v) for k, v in state["best_actor"].items())
         assert [p.name for p in (out / "replay").iterdir()] == [Path(state["replay"]["file"]).name]
         moved = Path(shutil.copytree(out, tmp_path / "run"))
     r = run_heli("train", "--resume", str(moved), "--frames", str(saved + 300))
