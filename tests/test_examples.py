@@ -42,7 +42,7 @@ def test_sb3_sac():
     pytest.importorskip("stable_baselines3")
     assert re.search(
         r"^300 SAC steps on heli_mj/Hover-v0 at \d+ steps/s$",
-        run_example("sb3_sac.py", "--timesteps", "300"),
+        run_example("sb3_sac.py", "--timesteps", "300", "--envs", "4"),
         re.M,
     )
 
