@@ -183,7 +183,7 @@ def _out_dir(text: str) -> str:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from agents.io import write_json
+    from heli_mj.files import write_json
 
     if args.what == "solve":
         from agents.bench_solve import bench_solve, format_solve
@@ -250,7 +250,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     import heli_mj
     from agents.errors import CheckpointError, ControllerError
     from agents.evaluate import evaluate, format_table
-    from agents.io import write_json
+    from heli_mj.files import write_json
 
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
@@ -277,8 +277,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 def _cmd_robust(args: argparse.Namespace) -> int:
     from agents.errors import CheckpointError
-    from agents.io import write_json
     from agents.robust import format_robust, robust
+    from heli_mj.files import write_json
 
     try:
         doc = robust(args.controller, count=args.count, seed=args.seeds or args.seed, spread=args.spread,
@@ -615,6 +615,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from agents.logs import read_returns
     from viz.figures import plot_controls, plot_states, plot_training_curve
 
     out = Path(args.out)
@@ -623,9 +624,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         if not csv.is_file():
             raise UserError(f"{args.run} has no returns.csv: not a heli train run folder")
         try:
-            print(f"wrote {plot_training_curve(csv, out / 'training_curve.png')}")
-        except ValueError as e:
+            rows = read_returns(csv)
+        except ValueError as e:  # it names the malformed line
             raise UserError(str(e)) from None
+        if not rows:
+            raise UserError(f"{csv} has no finished episodes to plot")
+        print(f"wrote {plot_training_curve(rows, out / 'training_curve.png')}")
         return 0
     if args.start is None:
         args.start = _start("0,0,1")  # the thesis's figures 4.6 and 4.7

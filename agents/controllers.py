@@ -19,7 +19,7 @@ import aero
 from aero.state import EULER, POSITION_NED, STATE_SIZE, VELOCITY_B
 from agents.errors import ControllerError
 from heli_mj import rules
-from heli_mj.tasks import TaskDefinition, hover_trim
+from heli_mj.tasks import hover_trim, task_definition
 
 # LQR weights (docs/DESIGN.md: the tested design): state u v w, p q r, phi theta psi, x y z, a b c d.
 LQR_STATE_WEIGHTS = np.array([1, 1, 1, 1, 1, 1, 1, 1, 5, 20, 20, 20, 0.1, 0.1, 0.1, 0.1], dtype=float)
@@ -37,11 +37,6 @@ class Controller(Protocol):
     def __call__(self, time_step) -> np.ndarray: ...
 
     def act(self, observation: dict) -> np.ndarray: ...
-
-
-def task_definition(env) -> TaskDefinition:
-    """The task definition of a dm_control `helicopter` environment or a batched environment."""
-    return env.task.definition if hasattr(env, "task") and hasattr(env.task, "definition") else env.definition
 
 
 @dataclass

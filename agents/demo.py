@@ -5,8 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from agents.evaluate import evaluate, format_table
-from agents.io import write_json
 from agents.policies import SHIPPED_DIR
+from heli_mj.files import write_json
 
 SHIPPED_POLICY = SHIPPED_DIR / "hover_sac.pt"
 """The trained policy that ships with the project (see policies/README.md)."""

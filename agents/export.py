@@ -20,10 +20,10 @@ import torch
 
 from agents.bench import rate
 from agents.errors import CheckpointError
-from agents.io import write_atomic
 from agents.onnx_policy import INPUT_NAME, ONNX_FORMAT, OUTPUT_NAME, load_onnx_policy
 from agents.policy import SACPolicy, load_policy, read_checkpoint
 from heli_mj import rules
+from heli_mj.files import write_atomic
 
 VERIFY_OBSERVATIONS = 1000
 """Random observations on which an export is checked against torch before it is written."""

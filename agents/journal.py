@@ -23,7 +23,7 @@ from optuna.storages.journal import JournalFileBackend, JournalFileSymlinkLock
 from optuna.storages.journal._file import get_lock_file
 
 from agents.errors import StorageError
-from agents.io import write_atomic
+from heli_mj.files import write_atomic
 
 RECORD_KEY = b'{"op_code":'
 """How Optuna writes the start of every journal record (json.dumps with compact separators)."""

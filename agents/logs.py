@@ -11,7 +11,7 @@ import json
 import math
 from pathlib import Path
 
-from agents.io import write_atomic
+from heli_mj.files import write_atomic
 
 RETURNS_COLUMNS = ("iteration", "frames", "episodes", "mean_return", "std_return", "min_return", "max_return")
 """returns.csv's columns: collection iteration, frames so far, episodes finished in it, and their return

@@ -19,6 +19,7 @@ import numpy as np
 
 from agents.errors import CheckpointError
 from agents.policy import flatten_observation
+from heli_mj.tasks import task_definition
 
 ONNX_FORMAT = "heli-mj-onnx/1"
 INPUT_NAME = "observation"
@@ -115,21 +116,7 @@ def load_onnx_policy(path: str | Path, env=None) -> OnnxPolicy:
         )
     policy = OnnxPolicy(session, keys, meta, name=f"onnx:{path}")
     if env is not None:
-        from agents.controllers import task_definition
-
-        definition = task_definition(env)
-        if definition.action_size != action_size:
-            raise CheckpointError(
-                f"{path} was exported for {action_size} actions ({meta.get('heli_mj.action_mode')}), "
-                f"this environment has {definition.action_size}"
-            )
-        available = definition.observation_sizes
-        missing = [k for k in keys if k not in available]
-        if missing:
-            raise CheckpointError(f"{path} needs observations {missing} that task {definition.name!r} lacks")
-        wrong = [k for k, n in zip(keys, sizes, strict=True) if available[k] != n]
-        if wrong:
-            raise CheckpointError(
-                f"{path}: observation sizes of {wrong} differ from task {definition.name!r}'s"
-            )
+        misfit = task_definition(env).policy_misfit(action_size, keys, sum(sizes))
+        if misfit:
+            raise CheckpointError(f"{path} ({meta.get('heli_mj.action_mode')} actions) {misfit}")
     return policy

@@ -18,7 +18,8 @@ import torch
 from torchrl.modules import MLP
 
 from agents.errors import CheckpointError
-from agents.io import write_atomic
+from heli_mj.files import write_atomic
+from heli_mj.tasks import task_definition
 
 POLICY_FORMAT = "heli-mj-policy/1"
 
@@ -137,21 +138,7 @@ def load_policy(path: str | Path, env=None) -> SACPolicy:
     net, cfg = _policy_net(path, doc)
     policy = SACPolicy(net, cfg["obs_keys"], cfg["obs_scale"], name=f"sac:{path}")
     if env is not None:
-        from agents.controllers import task_definition
-
-        definition = task_definition(env)
-        n_act = definition.action_size
-        if n_act != int(cfg["action_dim"]):
-            raise CheckpointError(
-                f"{path} was trained for {cfg['action_dim']} actions ({cfg.get('action_mode')}), "
-                f"this environment has {n_act}"
-            )
-        missing = [k for k in policy.keys if k not in definition.observation_sizes]
-        if missing:
-            raise CheckpointError(f"{path} needs observations {missing} that task {definition.name!r} lacks")
-        size = sum(definition.observation_sizes[k] for k in policy.keys)
-        if size != int(cfg["obs_dim"]):
-            raise CheckpointError(
-                f"{path} takes a {cfg['obs_dim']}-element observation, this task's {policy.keys} make {size}"
-            )
+        misfit = task_definition(env).policy_misfit(int(cfg["action_dim"]), policy.keys, int(cfg["obs_dim"]))
+        if misfit:
+            raise CheckpointError(f"{path} ({cfg.get('action_mode')} actions) {misfit}")
     return policy

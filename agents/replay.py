@@ -3,7 +3,7 @@
 The buffer itself is TorchRL's LazyTensorStorage in memory (agents.sac.make_replay_buffer). A checkpoint
 writes only its filled rows, with TorchRL's writer state (the round-robin cursor), to
 `replay/replay_FRAMES.pt` (torch.save of plain tensors, read back with weights_only=True), written
-atomically through agents.io.atomic_file: so the file grows with what is stored (about 240 bytes per
+atomically through heli_mj.files.atomic_file: so the file grows with what is stored (about 240 bytes per
 frame for the helicopter's observation), a full disk raises ENOSPC as an ordinary OSError (no memory map
 that could SIGBUS) and never leaves a partial file. The checkpoint records the file's name, size and
 SHA-256; resuming checks both before loading and refuses a damaged or missing file.
@@ -18,8 +18,9 @@ from tensordict import TensorDict
 from torchrl.data import ReplayBuffer
 
 from agents.errors import CheckpointError
-from agents.io import atomic_file, sha256_file
+from agents.io import sha256_file
 from agents.policy import read_checkpoint
+from heli_mj.files import atomic_file
 
 REPLAY_FORMAT = "heli-mj-replay/1"
 REPLAY_DIR = "replay"

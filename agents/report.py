@@ -125,7 +125,7 @@ def stale(root: Path = ROOT, results: Path = RESULTS) -> list[str]:
 
 def write(root: Path = ROOT, results: Path = RESULTS) -> list[str]:
     """Rewrite every marked table; the documents that changed."""
-    from agents.io import write_atomic
+    from heli_mj.files import write_atomic
 
     changed = stale(root, results)
     for d in changed:

@@ -25,7 +25,7 @@ from torchrl.record.loggers import get_logger
 
 from agents.errors import CheckpointError
 from agents.evaluate import evaluate
-from agents.io import folder_lock, remove_temporaries, write_atomic, write_json
+from agents.io import folder_lock, remove_temporaries
 from agents.logs import RETURNS_HEADER, cut_back, read_returns, returns_row
 from agents.policy import SACPolicy, read_checkpoint, save_policy
 from agents.replay import check_replay, load_replay, prune_replay, replay_name, save_replay
@@ -43,6 +43,7 @@ from agents.sac import (
     set_threads,
     thesis_alpha,
 )
+from heli_mj.files import write_atomic, write_json
 
 TRAIN_FORMAT = "heli-mj-train/2"
 """Checkpoint format; 2 records the replay file (name, size, SHA-256) it goes with."""
@@ -343,8 +344,9 @@ def _finish(run: _Run) -> dict:
         from viz.figures import plot_training_curve
     except ImportError:  # no `viz` extra: no curve
         return summary
-    if read_returns(run.returns_csv):  # a run in which no episode ended has no curve to draw
-        plot_training_curve(run.returns_csv, run.out / "curve.png")
+    rows = read_returns(run.returns_csv)
+    if rows:  # a run in which no episode ended has no curve to draw
+        plot_training_curve(rows, run.out / "curve.png")
     return summary
 
 

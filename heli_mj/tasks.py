@@ -132,6 +132,19 @@ class TaskDefinition:
             sizes.update(rules.REFERENCE_OBSERVATION_SIZES)
         return sizes
 
+    def policy_misfit(self, action_size: int, keys, observation_size: int) -> str | None:
+        """Why a policy that gives action_size actions from the observation entries `keys` (observation_size
+        numbers in all) cannot fly this task, or None: the one fit check of every policy file."""
+        if action_size != self.action_size:
+            return f"gives {action_size} actions, task {self.name!r} ({self.action_mode}) takes {self.action_size}"
+        missing = [k for k in keys if k not in self.observation_sizes]
+        if missing:
+            return f"needs observations {missing} that task {self.name!r} lacks"
+        size = sum(self.observation_sizes[k] for k in keys)
+        if size != observation_size:
+            return f"takes a {observation_size}-element observation, task {self.name!r}'s {list(keys)} make {size}"
+        return None
+
     # -- a reset ----------------------------------------------------------------------------------------
 
     def draw_episode(
@@ -328,3 +341,9 @@ __all__ = [
     "hover_trim",
     "make_task",
 ]
+
+
+def task_definition(env) -> TaskDefinition:
+    """The task definition of either host: a dm_control `helicopter` environment (env.task.definition) or a
+    batched environment (env.definition)."""
+    return env.task.definition if hasattr(env, "task") and hasattr(env.task, "definition") else env.definition

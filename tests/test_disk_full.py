@@ -20,7 +20,7 @@ pytestmark = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("mount") is No
 
 
 def leftovers(run: Path) -> list[Path]:
-    """Temporary files a failed write would leave (agents.io.atomic_file names them .NAME.XXXX.tmp)."""
+    """Temporary files a failed write would leave (heli_mj.files.atomic_file names them .NAME.XXXX.tmp)."""
     return [p for p in run.rglob("*") if p.name.endswith(".tmp") or p.name.endswith(".tmp.mp4")]
 
 
@@ -37,7 +37,9 @@ def test_disk_full_mid_run_keeps_the_last_checkpoint_resumable(tmp_path):
         saved = state["counters"]["frames"]
         assert 300 <= saved < 6000 and saved % 300 == 0
         check_replay(out, state["replay"])  # the replay file the checkpoint names, intact
-        best = torch.load(out / "policy_best.pt", weights_only=True)  # the policy file: whole, the checkpoint's
+        best = torch.load(
+            out / "policy_best.pt", weights_only=True
+        )  # the policy file: whole, the checkpoint's
         assert best["actor"].keys() == state["best_actor"].keys()
         assert all(torch.equal(best["actor"][k], v) for k, v in state["best_actor"].items())
         assert [p.name for p in (out / "replay").iterdir()] == [Path(state["replay"]["file"]).name]
@@ -115,7 +117,7 @@ def test_a_failed_write_is_one_line_exit_1_and_keeps_the_previous_file(capsys, w
 
 def test_write_atomic_on_a_full_disk_keeps_the_previous_file():
     """The one helper behind the policy, checkpoint, figure, ONNX, journal-repair and screenshot writes."""
-    from agents.io import write_atomic
+    from heli_mj.files import write_atomic
 
     with small_disk("64k") as disk:
         write_atomic(disk / "f.png", b"good")

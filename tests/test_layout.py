@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import ast
+import re
 import subprocess
 import sys
+import tempfile
+from pathlib import Path
 
 
 def test_import_heli_mj_loads_no_learning_library() -> None:
@@ -33,3 +37,94 @@ def test_eval_lqr_and_record_load_no_torch(tmp_path) -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.splitlines()[-1] == "LOADED:", out.stdout[-500:]
+
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("aero", "heli_mj", "viz", "agents")
+"""The first-party packages, lowest layer first (docs/DESIGN.md's layout table)."""
+
+
+def allowed_imports() -> dict[str, tuple[set[str], dict[str, set[str]]]]:
+    """docs/DESIGN.md's "may import" cell of each package: (what every module may import, what one module
+    may import besides: `(gym.py: gymnasium)`)."""
+    table = {}
+    for line in (ROOT / "docs" / "DESIGN.md").read_text().splitlines():
+        m = re.match(r"^\| `(\w+)/` \|.*\| ([^|]*) \|$", line)
+        if m and m.group(1) in PACKAGES:
+            cell = m.group(2)
+            extra = {
+                f: {n.strip() for n in names.split(",")}
+                for f, names in re.findall(r"\((\S+\.py): ([^)]*)\)", cell)
+            }
+            common = {n.strip() for n in re.sub(r"\([^)]*\)", "", cell).split(",") if n.strip()}
+            table[m.group(1)] = (common, extra)
+    assert set(table) == set(PACKAGES), f"docs/DESIGN.md's table lacks {set(PACKAGES) - set(table)}"
+    return table
+
+
+def imported_modules(path: Path) -> set[str]:
+    """Every module a file imports, at its top or inside a function (absolute imports; `from a import b`
+    gives a.b where that is a module of ours, else a)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            for a in node.names:
+                sub = f"{node.module}.{a.name}"
+                is_module = (ROOT / Path(*sub.split("."))).with_suffix(".py").is_file()
+                found.add(sub if is_module else node.module)
+    return found
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def test_every_import_follows_the_layering_table() -> None:
+    """A module imports the standard library, its own package and what its package's row of docs/DESIGN.md
+    names, nothing else: so `viz` never imports `agents`, and no learning library sits below `agents`."""
+    table = allowed_imports()
+    wrong = []
+    for package in PACKAGES:
+        common, extra = table[package]
+        for path in sorted((ROOT / package).glob("*.py")):
+            may = common | extra.get(path.name, set()) | {package}
+            for name in imported_modules(path):
+                top = name.split(".")[0]
+                if top not in sys.stdlib_module_names and top != "__future__" and top not in may:
+                    wrong.append(f"{package}/{path.name} imports {name}")
+    assert wrong == []
+    # and the check sees such an import: viz importing agents, as it did before 2026-12-19
+    assert "agents.io" in imported_modules_of_text("from agents.io import write_atomic\n")
+
+
+def imported_modules_of_text(text: str) -> set[str]:
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "m.py"
+        path.write_text(text)
+        return imported_modules(path)
+
+
+def test_no_import_circle_among_our_modules() -> None:
+    """No first-party module reaches itself through imports (top-level or inside functions): the circle
+    controllers -> policy -> controllers was broken by moving task_definition into heli_mj.tasks."""
+    modules = {module_name(p): p for pkg in PACKAGES for p in (ROOT / pkg).glob("*.py")}
+    graph = {m: {i for i in imported_modules(p) if i in modules and i != m} for m, p in modules.items()}
+    circles = []
+    state: dict[str, int] = {}  # 1: on the path, 2: done
+
+    def visit(m: str, path: list[str]) -> None:
+        state[m] = 1
+        for n in sorted(graph[m]):
+            if state.get(n) == 1:
+                circles.append(" -> ".join([*path[path.index(n) :], n]))
+            elif n not in state:
+                visit(n, [*path, n])
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert circles == []

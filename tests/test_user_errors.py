@@ -107,12 +107,12 @@ def test_bad_input_is_one_line_and_writes_nothing(capsys, places, tmp_path, argv
 
 def test_write_failure_at_the_end_is_one_line(capsys, tmp_path, monkeypatch):
     """A --json that fails only when written (a full disk) says so in one line, exit 1, no file left."""
-    import agents.io
+    import heli_mj.files
 
     def full(path, data):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
-    monkeypatch.setattr(agents.io, "write_atomic", full)
+    monkeypatch.setattr(heli_mj.files, "write_atomic", full)
     out = tmp_path / "e.json"
     rc, lines, stdout = heli(capsys, "eval", "--controller", "trim", "--duration", "0.3", "--json", str(out))
     assert rc == 1
@@ -122,7 +122,7 @@ def test_write_failure_at_the_end_is_one_line(capsys, tmp_path, monkeypatch):
 
 
 def test_atomic_file_keeps_the_old_content_when_the_write_fails(tmp_path):
-    from agents.io import atomic_file, write_json
+    from heli_mj.files import atomic_file, write_json
 
     path = tmp_path / "doc.json"
     write_json(path, {"old": True})

@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.io import write_atomic
+from heli_mj.files import write_atomic
 
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 """Executables tried for Chromium, in order ($HELI_CHROMIUM first where set)."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -12,8 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from aero import INPUT_NAMES, STATE_NAMES
-from agents.io import write_atomic
-from agents.logs import read_returns
+from heli_mj.files import write_atomic
 
 
 def _save(fig, path: str | Path) -> Path:
@@ -25,19 +25,18 @@ def _save(fig, path: str | Path) -> Path:
     return Path(path)
 
 
-def plot_training_curve(returns_csv: str | Path, out_png: str | Path, window: int = 10) -> Path:
+def plot_training_curve(rows: Sequence[Mapping[str, float]], out_png: str | Path, window: int = 10) -> Path:
     """Episode return during training: mean and +-1 std per group of iterations (thesis figure 4.5).
 
     Args:
-        returns_csv: a run's returns.csv (iteration, frames, episodes, mean_return, std_return, ...), one row
-            per collection iteration that finished episodes.
+        rows: a run's returns.csv rows as agents.logs.read_returns parses them (frames, episodes,
+            mean_return, std_return, ...), one per collection iteration that finished episodes.
         out_png: where to write the PNG.
         window: rows pooled into each plotted point (with short collections an iteration finishes at most
             one episode, so the spread is taken over the episodes of `window` consecutive iterations).
     """
-    rows = read_returns(returns_csv)  # ValueError naming a malformed line
     if not rows:
-        raise ValueError(f"{returns_csv} has no finished episodes to plot")
+        raise ValueError("no finished episodes to plot")
     frames = np.array([r["frames"] for r in rows])
     n = np.array([float(r["episodes"]) for r in rows])
     mean = np.array([float(r["mean_return"]) for r in rows])

@@ -17,8 +17,6 @@ from __future__ import annotations
 import errno
 import importlib
 import math
-import os
-import tempfile
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -31,7 +29,7 @@ from PIL import Image, ImageDraw, ImageFont
 from tqdm import tqdm
 
 from aero.state import EULER
-from agents.io import disk_full_note
+from heli_mj.files import TEMPORARY_SUFFIX, atomic_path, disk_full_note
 from heli_mj.flight import FlightRecord
 from heli_mj.frames import FLIP
 from heli_mj.physics import SETPOINT_SITE, Physics, named_id, setpoint_world
@@ -224,17 +222,13 @@ def default_fps(flight: FlightRecord, fps: float | None) -> float:
 
 @contextmanager
 def atomic_video(out_path: str | Path, fps: float) -> Iterator:
-    """An imageio ffmpeg writer (libx264, yuv420p) to a temporary .mp4 beside out_path, moved there on success.
+    """An imageio ffmpeg writer (libx264, yuv420p) to a temporary .mp4 beside out_path (heli_mj.files.
+    atomic_path), moved there once complete and read back.
 
     On any error (KeyboardInterrupt included) the temporary file is removed and out_path is left as it was.
     """
     out = Path(out_path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp.mp4")
-    os.close(fd)
-    tmp = Path(name)
-    done = False
-    try:
+    with atomic_path(out, suffix=f"{TEMPORARY_SUFFIX}{out.suffix}") as tmp:
         writer = imageio.get_writer(
             tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", pixelformat="yuv420p",
             macro_block_size=2, ffmpeg_log_level="quiet",
@@ -247,12 +241,6 @@ def atomic_video(out_path: str | Path, fps: float) -> Iterator:
         finally:
             writer.close()
         _check_video(tmp, out)
-        os.chmod(tmp, 0o644)  # mkstemp made it private
-        os.replace(tmp, out)
-        done = True
-    finally:
-        if not done:
-            tmp.unlink(missing_ok=True)
 
 
 def _check_video(tmp: Path, out: Path) -> None:

@@ -47,7 +47,7 @@ from tqdm import tqdm
 
 from aero import INPUT_NAMES, STATE_NAMES, HeliParams
 from aero.state import EULER, POSITION_NED
-from agents.io import atomic_file, write_atomic
+from heli_mj.files import atomic_file, write_atomic
 from heli_mj.flight import FlightRecord
 from heli_mj.frames import FLIP, mujoco_quat_from_euler
 from viz.mjcf_geometry import heli_geometry
@@ -136,7 +136,7 @@ def record_flights(
     Args:
         flights: the flights, each logged under flight_prefix(i); several are laid out apart (cell_offset).
         path: the .rrd to write. Rerun encodes into memory (8 MB for the 27 flights) and
-            agents.io.atomic_file writes the bytes: path is replaced only once complete, so a failure (a full
+            heli_mj.files.atomic_file writes the bytes: path is replaced only once complete, so a failure (a full
             disk) leaves no half-written .rrd and the previous one intact. One stream drained once: `rerun rrd
             verify` refuses streams written one after another.
         application_id: the Rerun application id.
@@ -156,7 +156,7 @@ def record_flights(
     labels = [_start_text(f.start_ned) for f in flights]
     blueprint = make_blueprint(prefixes, labels)
     rec = rr.RecordingStream(application_id)
-    memory = rec.memory_recording()  # Rerun encodes into memory; agents.io.atomic_file writes the bytes
+    memory = rec.memory_recording()  # Rerun encodes into memory; heli_mj.files.atomic_file writes the bytes
     several = len(flights) > 1
     try:
         with atomic_file(path) as f:
