@@ -21,6 +21,7 @@ from agents.checks import check_float, check_int, check_seed
 from heli_mj import TASKS
 from heli_mj.batched import MAX_HELICOPTERS
 from heli_mj.rules import ACTION_MODES, ACTION_SIZES, OBSERVATION_SIZES, REWARDS
+from heli_mj.tasks import BENCHMARK_TASK_OPTIONS
 
 GROUPS = {
     "run": "the run as a whole",
@@ -63,7 +64,8 @@ def _setting(default, group: str, help: str, **metadata) -> dataclasses.Field:
 @dataclass
 class TrainConfig:
     """Every option of `heli train`; each field is also a flag (`--` and the name with dashes), documented
-    by its help text below (units in brackets). A flag left out takes the preset's value."""
+    by its help text below (units in brackets). The defaults are the `fast` preset; every other preset is
+    its differences from them (PRESETS). A flag left out takes the preset's value."""
 
     preset: str = _setting("fast", "run", "base configuration (default fast); every other flag overrides it")
     seed: int = _setting(0, "run", "seed of networks, environment and evaluation (default 0)")
@@ -84,9 +86,9 @@ class TrainConfig:
     )
     task: str = _setting("hover", "env", "helicopter task to train on (default hover)")
     action_mode: str = _setting("direct", "env", "action mode of the task")
-    reward: str = _setting("thesis", "env", "training reward (see docs/environment.md)")
+    reward: str = _setting("tolerance", "env", "training reward (see docs/environment.md)")
     reward_scale: float = _setting(
-        0.05, "env", "multiplier on the reward for learning (the thesis reward is ~19 per step at best)"
+        1.0, "env", "multiplier on the reward for learning (the thesis reward is ~19 per step at best)"
     )
     task_options: dict = dataclasses.field(
         default_factory=dict,
@@ -109,9 +111,9 @@ class TrainConfig:
         "the networks also see the observation's command_history (the two commands before the last: where "
         "lagging servos are headed, which a policy needs with servos and delayed sensors)",
     )
-    frames: int = _setting(150_000, "collector", "total environment frames (on --resume: the new total)")
+    frames: int = _setting(60_000, "collector", "total environment frames (on --resume: the new total)")
     init_random_frames: int = _setting(
-        5_000, "collector", "frames of uniform-random actions before learning starts"
+        1_000, "collector", "frames of uniform-random actions before learning starts"
     )
     frames_per_batch: int = _setting(250, "collector", "frames collected between update phases")
     workers: int = _setting(
@@ -134,10 +136,10 @@ class TrainConfig:
     batch_size: int = _setting(256, "replay", "replay batch size [frames]")
     buffer_size: int = _setting(1_000_000, "replay", "replay buffer capacity [frames]")
     utd_ratio: float = _setting(0.5, "optim", "gradient updates per collected frame")
-    lr: float = _setting(3e-4, "optim", "Adam learning rate of actor, critics and temperature")
+    lr: float = _setting(1e-3, "optim", "Adam learning rate of actor, critics and temperature")
     gamma: float = _setting(0.99, "optim", "discount factor")
     tau: float = _setting(5e-3, "optim", "target network soft-update rate")
-    alpha_init: float = _setting(1.0, "optim", "initial temperature")
+    alpha_init: float = _setting(0.05, "optim", "initial temperature")
     alpha_schedule: str = _setting(
         "auto", "optim", "learned temperature (auto) or the thesis's 3 e^(-0.009 i) per iteration (thesis)"
     )
@@ -159,10 +161,10 @@ class TrainConfig:
     log_std_min: float = _setting(-20.0, "network", "lower clamp of the policy log-std")
     log_std_max: float = _setting(1.0, "network", "upper clamp of the policy log-std")
     init_log_std: float | None = _setting(
-        None, "network", "start the policy with this log-std and its mean near trim (unset: as built)"
+        -1.5, "network", "start the policy with this log-std and its mean near trim (unset: as built)"
     )
     logger: str = _setting("csv", "logger", "TorchRL logger backend (default csv)")
-    eval_every: int = _setting(10_000, "logger", "frames between 27-start evaluations")
+    eval_every: int = _setting(5_000, "logger", "frames between 27-start evaluations")
     stop_on_success: bool = _setting(False, "logger", "stop at the first 27/27 evaluation")
     stop_settle: float | None = _setting(
         None, "logger", "with --stop-on-success, stop only at a 27/27 evaluation whose max settle time is at "
@@ -347,37 +349,28 @@ def choices(name: str) -> tuple[str, ...] | None:
 
 
 PRESETS = {
-    # The thesis's table 4.1 and section 4.1.1.
+    # The thesis's table 4.1 and section 4.1.1 (its reward, scaled for learning; random first frames; the
+    # policy as built). Its networks (128 x 128, 256 x 256), gamma 0.99, tau 5e-3 and
+    # log-std clamps -20 and 1 are fast's too.
     "paper": dict(
         action_mode="gains",
-        actor_hidden=(128, 128),
-        critic_hidden=(256, 256),
+        reward="thesis",
+        reward_scale=0.05,
+        init_random_frames=5_000,
+        init_log_std=None,
+        eval_every=10_000,
         batch_size=2048,
         lr=3e-3,
-        gamma=0.99,
-        tau=5e-3,
         alpha_schedule="thesis",
         alpha_init=3.0,
-        log_std_min=-20.0,
-        log_std_max=1.0,
         frames=1_000_000,
         utd_ratio=1.0,
         frames_per_batch=1000,
     ),
-    # Tuned for a 2-core CPU (docs/training.md): the dm_control-style tolerance reward (1 inside 2 cm and
-    # 2 deg, long tails outside), a quiet first policy (mean at trim, log-std -1.5), a small initial
-    # temperature, lr 1e-3, half an update per frame.
-    "fast": dict(
-        reward="tolerance",
-        reward_scale=1.0,
-        lr=1e-3,
-        alpha_init=0.05,
-        init_random_frames=1000,
-        init_log_std=-1.5,
-        utd_ratio=0.5,
-        frames=60_000,
-        eval_every=5_000,
-    ),
+    # Tuned for a 2-core CPU (docs/training.md): TrainConfig's defaults. The dm_control-style tolerance
+    # reward (1 inside 2 cm and 2 deg, long tails outside), a quiet first policy (mean at trim, log-std -1.5),
+    # a small initial temperature, lr 1e-3, half an update per frame.
+    "fast": dict(),
 }
 PRESETS["quick"] = dict(PRESETS["fast"], envs=4, frames_per_batch=256, eval_every=4_096, stop_on_success=True)
 """`fast` collecting from 4 batched helicopters, a cheap batched evaluation every 4,096 frames, stopping at the
@@ -399,14 +392,12 @@ PRESETS["minute"] = dict(
 """A hover in a minute (docs/training.md): 32 batched helicopters with one update per 16 frames (the
 frames are cheap, the updates are not), 64x64 networks, a shorter horizon (gamma 0.97) and faster targets
 (tau 0.02), the 27-start evaluation every 2,048 frames, stopping at the first 27/27."""
-ROBUST_TASK_OPTIONS = {"actuators": "servo", "sensors": "typical", "airframe": 0.2, "wind": "gusty"}
-"""The robustness benchmark's models (`heli robust`), randomised in training by the `robust` preset."""
 PRESETS["robust"] = dict(
     PRESETS["fast"],
     envs=16,
     nominal_envs=8,
     frames_per_batch=256,
-    task_options=ROBUST_TASK_OPTIONS,
+    task_options=BENCHMARK_TASK_OPTIONS,  # the benchmark's models (heli robust), drawn per episode
     observe_integral=True,
     observe_history=True,
     privileged_critic=True,

@@ -17,19 +17,15 @@ from agents.evaluate import cell, fly_many, per_seed
 from agents.metrics import episode_metrics, many_summary, margin_text
 from heli_mj.airframe import DEFAULT_SPREAD, describe, draw_airframe, validated_spread
 from heli_mj.starts import START_POINTS_NED
+from heli_mj.tasks import BENCHMARK_FACTORS
 
 DEFAULT_COUNT = 20
 """Airframes in the published benchmark (x 27 starts = 540 episodes)."""
 DEFAULT_SEED = 0
 SEED_STRIDE = 100_000
 """Env (a, s), airframe a and start s, of base seed b is seeded b * SEED_STRIDE + 27 a + s."""
-FACTORS = {
-    "actuators": {"actuators": "servo"},
-    "sensors": {"sensors": "typical"},
-    "airframes": {},
-    "weather": {"wind": "gusty"},
-}
-"""Each factor's task options (the airframes are drawn here, one per group of 27 starts)."""
+FACTORS = BENCHMARK_FACTORS
+"""The factors (heli_mj.tasks declares their models)."""
 ALL = "all"
 
 
@@ -68,8 +64,8 @@ def robust(
     seeds = _checked_seeds(list(seed) if many else [seed], count)
     on = list(FACTORS) if factors == ALL else [factors]
     options: dict = {}
-    for factor in on:
-        options.update(FACTORS[factor])
+    for factor in on:  # the airframes are drawn below, one per group of 27 starts, with `spread`
+        options.update({k: v for k, v in FACTORS[factor].items() if k != "airframe"})
     mode = trained_action_mode(controller)
     if mode is not None:  # a policy flies in the mode it learnt
         options["action_mode"] = mode

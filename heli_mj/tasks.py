@@ -19,7 +19,7 @@ import aero
 from aero.state import POSITION_NED, RATES_B, TILT, VELOCITY_B
 from heli_mj import rules
 from heli_mj.actuators import ServoActuators, make_actuators
-from heli_mj.airframe import draw_airframe, validated_spread
+from heli_mj.airframe import DEFAULT_SPREAD, draw_airframe, validated_spread
 from heli_mj.sensors import MEASURED, SensorModel, make_sensors
 from heli_mj.starts import START_POINTS_NED
 from heli_mj.wind import Wind, make_wind
@@ -298,6 +298,17 @@ TASK_OPTIONS = (
     "start", "action_mode", "wind", "reward", "params", "actuators", "sensors", "airframe", "start_jitter",
 )  # fmt: skip
 """The options every task takes (`make_task`, the dm_control task_kwargs, the batched environment)."""
+BENCHMARK_FACTORS = {
+    "actuators": {"actuators": "servo"},
+    "sensors": {"sensors": "typical"},
+    "airframes": {"airframe": DEFAULT_SPREAD},
+    "weather": {"wind": "gusty"},
+}
+"""The robustness benchmark's models, one factor each, as the task options that turn it on: `heli robust`
+flies them (drawing its airframes itself, one per 27 starts, at this spread by default) and the `robust`
+training preset trains on all of them (BENCHMARK_TASK_OPTIONS)."""
+BENCHMARK_TASK_OPTIONS = {k: v for options in BENCHMARK_FACTORS.values() for k, v in options.items()}
+"""Every factor of the benchmark on: the task options of its models."""
 
 
 def _validated_jitter(start_jitter) -> float:

@@ -81,3 +81,22 @@ def test_old_configs_with_dead_fields_load():
 def test_bad_target_entropy_names_the_flag():
     with pytest.raises(ValueError, match="--target-entropy"):
         dataclasses.replace(preset_config("fast"), target_entropy=float("nan"))
+
+
+def test_the_defaults_are_fast_and_every_preset_is_its_differences():
+    """TrainConfig's field defaults are the `fast` preset (they held the thesis reward and lr 3e-4, a
+    configuration no preset yields), and no preset repeats a default."""
+    from agents.config import PRESETS, TrainConfig, preset_config
+
+    assert dataclasses.asdict(TrainConfig()) == dataclasses.asdict(preset_config("fast"))
+    assert PRESETS["fast"] == {}
+    defaults = {
+        f.name: f.default for f in dataclasses.fields(TrainConfig) if f.default is not dataclasses.MISSING
+    }
+    repeated = {
+        (p, k)
+        for p, values in PRESETS.items()
+        for k, v in values.items()
+        if k in defaults and v == defaults[k]
+    }
+    assert repeated == set()
