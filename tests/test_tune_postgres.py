@@ -136,7 +136,7 @@ def test_the_database_going_away_mid_study_is_one_line_exit_1(tmp_path):
     with postgres_server() as (server, stop):
         url = fresh_database(server, "gone")
         runs = tmp_path / "runs"
-        worker = subprocess.Popen([*tune_args(url, runs, "--trials", "2"), "--frames", "1500"],
+        worker = subprocess.Popen([*tune_args(url, runs, "--trials", "2"), "--frames", "900"],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)  # fmt: skip
         deadline = time.monotonic() + 120
         while not (runs / "trial_0000" / "config.json").exists() and worker.poll() is None:
