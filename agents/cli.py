@@ -568,7 +568,7 @@ def _cmd_check_recording(args: argparse.Namespace) -> int:
 
 def _cmd_view(args: argparse.Namespace) -> int:
     import heli_mj
-    from agents.controllers import make_controller
+    from agents.controllers import open_controller
     from agents.errors import CheckpointError, ControllerError
     from viz.viewer import view, viewer_problem
 
@@ -577,13 +577,14 @@ def _cmd_view(args: argparse.Namespace) -> int:
         raise UserError(problem)
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
-    task_kwargs = {"random": args.seed}
-    if args.start is not None:
-        task_kwargs["start"] = args.start
-    env_kwargs = None if args.duration is None else {"time_limit": args.duration}
-    env = heli_mj.load(args.task, task_kwargs=task_kwargs, environment_kwargs=env_kwargs)
     try:
-        policy = make_controller(args.controller, env)
+        opened = open_controller(args.controller)  # a policy flies in the action mode it learnt
+        task_kwargs = {**opened.task_options, "random": args.seed}
+        if args.start is not None:
+            task_kwargs["start"] = args.start
+        env_kwargs = None if args.duration is None else {"time_limit": args.duration}
+        env = heli_mj.load(args.task, task_kwargs=task_kwargs, environment_kwargs=env_kwargs)
+        policy = opened.build(env)
     except (CheckpointError, ControllerError) as e:
         raise UserError(str(e).splitlines()[0]) from None
     view(env, policy, title=f"heli-mj: {args.controller} on {args.task}")

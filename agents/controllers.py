@@ -1,13 +1,15 @@
 """Controllers for the `helicopter` domain: one call, a dm_env TimeStep in, an action out.
 
-`make_controller("trim" | "lqr" | "sac:PATH", env)` builds one for a given environment (its task's action
-mode and spans decide how physical controls become actions). Every controller also has
+`open_controller("trim" | "lqr" | "sac:PATH" | "onnx:PATH")` reads a policy file once and builds the
+controller for each environment (its task's action mode and spans decide how physical controls become
+actions); `make_controller(spec, env)` is both in one call. Every controller also has
 `act(observation)`, which takes one observation dict or a batch of them along leading axes (the batched
 environment's), so the 27 starts of an evaluation can fly as one batch.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -17,9 +19,9 @@ import scipy.signal
 
 import aero
 from aero.state import EULER, POSITION_NED, STATE_SIZE, VELOCITY_B
-from agents.errors import ControllerError
+from agents.errors import CheckpointError, ControllerError
 from heli_mj import rules
-from heli_mj.tasks import hover_trim, task_definition
+from heli_mj.tasks import TaskDefinition, hover_trim, task_definition
 
 # LQR weights (docs/DESIGN.md: the tested design): state u v w, p q r, phi theta psi, x y z, a b c d.
 LQR_STATE_WEIGHTS = np.array([1, 1, 1, 1, 1, 1, 1, 1, 5, 20, 20, 20, 0.1, 0.1, 0.1, 0.1], dtype=float)
@@ -94,27 +96,6 @@ class LQRController:
         return np.clip(du / self.action_span_rad, -1.0, 1.0)
 
 
-def trained_action_mode(spec) -> str | None:
-    """The action mode ("direct" or "gains") a `sac:PATH` or `onnx:PATH` policy was trained for, as its file
-    says; None for other controllers, or a file that does not say (loading it then reports what is wrong)."""
-    if not isinstance(spec, str):
-        return None
-    try:
-        if spec.startswith("sac:"):
-            from agents.policy import read_checkpoint
-
-            mode = read_checkpoint(sac_policy_file(spec)).get("config", {}).get("action_mode")
-        elif spec.startswith("onnx:"):
-            from agents.onnx_policy import make_session
-
-            mode = dict(make_session(spec[5:]).get_modelmeta().custom_metadata_map).get("heli_mj.action_mode")
-        else:
-            return None
-    except Exception:  # unreadable: make_controller raises the one-line error
-        return None
-    return mode if mode in rules.ACTION_MODES else None
-
-
 def sac_policy_file(spec: str):
     """The policy file a "sac:PATH" spec names: PATH, or a shipped policy by name (agents.policies)."""
     from agents.policies import policy_file
@@ -127,31 +108,66 @@ CONTROLLERS = ("trim", "lqr", "sac:PATH", "onnx:PATH")
 policy's name, `sac:hover_sac`: agents/policies), an ONNX export."""
 
 
-def make_controller(spec: str, env) -> Controller:
-    """A controller from its command-line name: "trim", "lqr", "sac:PATH" or "onnx:PATH" (`heli export`).
+@dataclass(frozen=True)
+class OpenedController:
+    """A controller named on the command line, its policy file read once: `build(env)` gives it for an
+    environment (checking that it fits the task), `task_options` are what it needs of the task (a policy
+    flies in the action mode it learnt)."""
+
+    name: str
+    build: Callable[[object], Controller]
+    task_options: dict
+
+
+def open_controller(spec: str) -> OpenedController:
+    """The controller "trim", "lqr", "sac:PATH" (or a shipped policy's name) or "onnx:PATH" (`heli export`).
 
     Raises:
-        ControllerError: for an unknown name, or a controller that does not fit the environment's action mode.
+        ControllerError: for an unknown name.
         CheckpointError: for a missing or unreadable SAC checkpoint or ONNX policy.
     """
-    definition = task_definition(env)
     if spec == "trim":
-        return TrimController(definition.action_size)
+        return OpenedController(spec, lambda env: TrimController(task_definition(env).action_size), {})
     if spec == "lqr":
-        if definition.action_mode != "direct":
-            raise ControllerError("the lqr controller needs action_mode 'direct'")
-        weights = LQR_STATE_WEIGHTS.copy()
-        if definition.moving_setpoint:
-            weights[POSITION_NED] = LQR_TRACK_POSITION_WEIGHT
-        return LQRController(rules.ACTION_SPAN_RAD.copy(), state_weights=weights)
+        return OpenedController(spec, lambda env: _lqr(task_definition(env)), {})
     if spec.startswith("sac:"):
         from agents.policy import load_policy
 
-        return load_policy(sac_policy_file(spec), env)
-    if spec.startswith("onnx:"):
+        policy = load_policy(sac_policy_file(spec))
+    elif spec.startswith("onnx:"):
         from agents.onnx_policy import load_onnx_policy
 
-        return load_onnx_policy(spec[5:], env)
-    raise ControllerError(
-        f"unknown controller {spec!r}; choose {', '.join(CONTROLLERS[:-1])} or {CONTROLLERS[-1]}"
-    )
+        policy = load_onnx_policy(spec[5:])
+    else:
+        raise ControllerError(
+            f"unknown controller {spec!r}; choose {', '.join(CONTROLLERS[:-1])} or {CONTROLLERS[-1]}"
+        )
+    mode = policy.action_mode if policy.action_mode in rules.ACTION_MODES else None
+    return OpenedController(spec, lambda env: _fitted(policy, env), {"action_mode": mode} if mode else {})
+
+
+def _lqr(definition: TaskDefinition) -> LQRController:
+    if definition.action_mode != "direct":
+        raise ControllerError("the lqr controller needs action_mode 'direct'")
+    weights = LQR_STATE_WEIGHTS.copy()
+    if definition.moving_setpoint:
+        weights[POSITION_NED] = LQR_TRACK_POSITION_WEIGHT
+    return LQRController(rules.ACTION_SPAN_RAD.copy(), state_weights=weights)
+
+
+def _fitted(policy, env):
+    """The policy, if it fits env's task (the one fit check: TaskDefinition.policy_misfit)."""
+    misfit = task_definition(env).policy_misfit(policy.action_size, policy.keys, policy.observation_size)
+    if misfit:
+        raise CheckpointError(f"{policy.name.split(':', 1)[1]} ({policy.action_mode} actions) {misfit}")
+    return policy
+
+
+def make_controller(spec: str, env) -> Controller:
+    """open_controller(spec).build(env): the controller for one environment.
+
+    Raises:
+        ControllerError: for an unknown name, or a controller that does not fit the environment's action mode.
+        CheckpointError: for a missing or unreadable policy file, or one that does not fit the task.
+    """
+    return open_controller(spec).build(env)

@@ -10,7 +10,7 @@ from tqdm import tqdm
 
 import heli_mj
 from agents.checks import SEEDS_PER_BASE, check_seed
-from agents.controllers import make_controller, trained_action_mode
+from agents.controllers import OpenedController, open_controller
 from agents.metrics import episode_metrics, many_summary, margin_text, summarize
 from heli_mj.batched import MAX_HELICOPTERS as MAX_BATCH  # episodes flown in one batched environment
 from heli_mj.batched_env import BatchedEnvironment
@@ -62,14 +62,14 @@ def evaluate(
     base_seeds = [check_seed(s, "seed") for s in (seed if many else [seed])]
     if not base_seeds:
         raise ValueError("give at least one seed")
-    mode = trained_action_mode(controller)
-    if mode is not None and "action_mode" not in (task_kwargs or {}):  # a policy flies in the mode it learnt
-        task_kwargs = {**(task_kwargs or {}), "action_mode": mode}
+    if isinstance(controller, str):  # a policy file read once; it flies in the mode it learnt
+        controller = open_controller(controller)
+        task_kwargs = {**controller.task_options, **(task_kwargs or {})}
     starts = START_POINTS_NED if starts is None else np.asarray(starts, dtype=float).reshape(-1, 3)
     seeds = [s * SEEDS_PER_BASE + i for s in base_seeds for i in range(len(starts))]
     all_starts = np.tile(starts, (len(base_seeds), 1))
-    name = controller if isinstance(controller, str) else getattr(controller, "name", "custom")
-    if batched and (isinstance(controller, str) or hasattr(controller, "act")):
+    name = getattr(controller, "name", "custom")
+    if batched and (isinstance(controller, OpenedController) or hasattr(controller, "act")):
         flights = fly_many(controller, task, seeds, all_starts, duration_s, task_kwargs, progress=progress)
     else:
         flights = _fly_sequential(
@@ -144,8 +144,9 @@ def fly_many(
     n = len(seeds)
     chunks = [range(i, min(i + MAX_BATCH, n)) for i in range(0, n, MAX_BATCH)]
     flights: list[FlightRecord] = []
-    name = getattr(spec, "name", spec)
-    desc = f"{label} {name} on {task} ({n} episodes)"
+    if isinstance(spec, str):
+        spec = open_controller(spec)
+    desc = f"{label} {getattr(spec, 'name', 'custom')} on {task} ({n} episodes)"
     with tqdm(desc=desc, unit="step", disable=not progress, leave=False) as bar:
         for chunk in chunks:
             benv = BatchedEnvironment(
@@ -153,7 +154,7 @@ def fly_many(
                 time_limit=duration_s, airframes=None if airframes is None else [airframes[i] for i in chunk],
                 **dict(task_kwargs or {}),
             )  # fmt: skip
-            policy = make_controller(spec, benv) if isinstance(spec, str) else spec
+            policy = spec.build(benv) if isinstance(spec, OpenedController) else spec
             if math.isfinite(benv.step_limit):
                 bar.total = (bar.total or 0) + math.ceil(benv.step_limit)
                 bar.refresh()
@@ -170,8 +171,10 @@ def _fly_sequential(
     controller, task, seeds, starts, duration_s, task_kwargs, progress, name
 ) -> list[FlightRecord]:
     """One dm_control environment per start, flown in turn."""
-    if isinstance(controller, str):  # fail on a bad controller before any flying
-        make_controller(controller, heli_mj.load(task, task_kwargs=task_kwargs))
+    if isinstance(controller, str):
+        controller = open_controller(controller)
+    if isinstance(controller, OpenedController):  # one that does not fit the task fails before any flying
+        controller.build(heli_mj.load(task, task_kwargs=task_kwargs))
     env_kwargs = {"time_limit": duration_s} if duration_s is not None else None
     flights = []
     bar = tqdm(list(zip(seeds, starts, strict=True)), desc=f"eval {name} on {task}", unit="start",
@@ -179,8 +182,8 @@ def _fly_sequential(
     for seed_i, start in bar:
         kwargs = {**(task_kwargs or {}), "random": seed_i, "start": start}
         env = heli_mj.load(task, task_kwargs=kwargs, environment_kwargs=env_kwargs)
-        if isinstance(controller, str):
-            policy = make_controller(controller, env)
+        if isinstance(controller, OpenedController):
+            policy = controller.build(env)
         else:
             policy = controller if hasattr(controller, "act") else controller(env)
         flights.append(fly(env, policy))

@@ -19,7 +19,6 @@ import numpy as np
 
 from agents.errors import CheckpointError
 from agents.policy import flatten_observation
-from heli_mj.tasks import task_definition
 
 ONNX_FORMAT = "heli-mj-onnx/1"
 INPUT_NAME = "observation"
@@ -47,6 +46,9 @@ class OnnxPolicy:
     keys: list[str]
     metadata: dict[str, str]
     name: str = "onnx"
+    action_mode: str | None = None
+    action_size: int = 0
+    observation_size: int = 0
 
     def __call__(self, time_step) -> np.ndarray:
         return self.act(time_step.observation)
@@ -84,11 +86,11 @@ def make_session(path: str | Path):
         ) from None
 
 
-def load_onnx_policy(path: str | Path, env=None) -> OnnxPolicy:
-    """Load an exported policy; check it fits env's actions and observations if env is given.
+def load_onnx_policy(path: str | Path) -> OnnxPolicy:
+    """Open an exported policy once (agents.controllers.open_controller fits it to a task).
 
     Raises:
-        CheckpointError: missing, corrupt, or not a heli-mj ONNX policy, or one for another environment.
+        CheckpointError: missing, corrupt, or not a heli-mj ONNX policy.
     """
     session = make_session(path)
     meta = dict(session.get_modelmeta().custom_metadata_map)
@@ -114,9 +116,5 @@ def load_onnx_policy(path: str | Path, env=None) -> OnnxPolicy:
         raise CheckpointError(
             f"{path}: its actions are not finite (NaN or inf) at the set-point: non-finite weights"
         )
-    policy = OnnxPolicy(session, keys, meta, name=f"onnx:{path}")
-    if env is not None:
-        misfit = task_definition(env).policy_misfit(action_size, keys, sum(sizes))
-        if misfit:
-            raise CheckpointError(f"{path} ({meta.get('heli_mj.action_mode')} actions) {misfit}")
-    return policy
+    return OnnxPolicy(session, keys, meta, name=f"onnx:{path}", action_mode=meta.get("heli_mj.action_mode"),
+                      action_size=action_size, observation_size=sum(sizes))  # fmt: skip

@@ -19,7 +19,6 @@ from torchrl.modules import MLP
 
 from agents.errors import CheckpointError
 from heli_mj.files import write_atomic
-from heli_mj.tasks import task_definition
 
 POLICY_FORMAT = "heli-mj-policy/1"
 
@@ -63,12 +62,17 @@ def read_checkpoint(path: str | Path) -> dict:
 
 @dataclass
 class SACPolicy:
-    """A deterministic SAC actor for a `helicopter` environment: TimeStep in, action out."""
+    """A deterministic SAC actor for a `helicopter` environment: TimeStep in, action out. action_mode,
+    action_size and observation_size are what it was trained for (agents.controllers checks them against a
+    task)."""
 
     net: torch.nn.Module
     keys: list[str]
     scale: np.ndarray
     name: str = "sac"
+    action_mode: str | None = None
+    action_size: int = 0
+    observation_size: int = 0
 
     def __call__(self, time_step) -> np.ndarray:
         return self.act(time_step.observation)
@@ -125,20 +129,16 @@ def _policy_net(path: str | Path, doc: dict) -> tuple[torch.nn.Module, dict]:
     return net.eval(), {**cfg, "obs_keys": keys, "obs_scale": scale}
 
 
-def load_policy(path: str | Path, env=None) -> SACPolicy:
-    """Load a policy file; check it fits env's actions and observations if env is given.
+def load_policy(path: str | Path) -> SACPolicy:
+    """Read a policy file once and build its actor (agents.controllers.open_controller fits it to a task).
 
     Raises:
         CheckpointError: missing, corrupt, or not a policy file; a malformed config, weights that do not
-            fit it or are not finite; a policy for another action space or observation size.
+            fit it or are not finite.
     """
     doc = read_checkpoint(path)
     if not isinstance(doc, dict) or doc.get("format") != POLICY_FORMAT:
         raise CheckpointError(f"{path} is not a heli-mj policy file (expected format {POLICY_FORMAT})")
     net, cfg = _policy_net(path, doc)
-    policy = SACPolicy(net, cfg["obs_keys"], cfg["obs_scale"], name=f"sac:{path}")
-    if env is not None:
-        misfit = task_definition(env).policy_misfit(int(cfg["action_dim"]), policy.keys, int(cfg["obs_dim"]))
-        if misfit:
-            raise CheckpointError(f"{path} ({cfg.get('action_mode')} actions) {misfit}")
-    return policy
+    return SACPolicy(net, cfg["obs_keys"], cfg["obs_scale"], name=f"sac:{path}", action_mode=cfg.get("action_mode"),
+                     action_size=int(cfg["action_dim"]), observation_size=int(cfg["obs_dim"]))  # fmt: skip

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 import aero
-from agents.controllers import trained_action_mode
+from agents.controllers import open_controller
 from agents.evaluate import cell, fly_many, per_seed
 from agents.metrics import episode_metrics, many_summary, margin_text
 from heli_mj.airframe import DEFAULT_SPREAD, describe, draw_airframe, validated_spread
@@ -66,9 +66,8 @@ def robust(
     options: dict = {}
     for factor in on:  # the airframes are drawn below, one per group of 27 starts, with `spread`
         options.update({k: v for k, v in FACTORS[factor].items() if k != "airframe"})
-    mode = trained_action_mode(controller)
-    if mode is not None:  # a policy flies in the mode it learnt
-        options["action_mode"] = mode
+    opened = open_controller(controller)  # a policy file read once; it flies in the mode it learnt
+    options.update(opened.task_options)
     nominal = aero.HeliParams()
     airframes = []  # per seed, `count` airframes (None: nominal)
     for b in seeds:
@@ -77,7 +76,7 @@ def robust(
             draw_airframe(random, spread, nominal) if "airframes" in on else None for _ in range(count)
         ]
     flights = fly_many(
-        controller, "hover", [b * SEED_STRIDE + n_starts * a + s for b in seeds for a in range(count) for s in range(n_starts)],
+        opened, "hover", [b * SEED_STRIDE + n_starts * a + s for b in seeds for a in range(count) for s in range(n_starts)],
         np.tile(START_POINTS_NED, (len(seeds) * count, 1)),
         airframes=[p for p in airframes for _ in range(n_starts)] if "airframes" in on else None,
         task_kwargs=options, progress=progress, label="robust",

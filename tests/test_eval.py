@@ -14,7 +14,7 @@ from aero.state import POSITION_NED
 from agents.controllers import LQRController, make_controller
 from agents.errors import CheckpointError
 from agents.evaluate import evaluate, format_table
-from agents.policy import build_actor_net, load_policy, save_policy
+from agents.policy import build_actor_net, save_policy
 from heli_mj.flight import AERO_FIELDS, fly
 
 
@@ -96,7 +96,7 @@ def test_sac_policy_file_round_trip(tmp_path):
     np.testing.assert_allclose(action, torch.tanh(out[:4]).detach().numpy(), rtol=1e-6)
     gains_env = heli_mj.load("hover", task_kwargs={"action_mode": "gains"})
     with pytest.raises(CheckpointError, match="12"):
-        load_policy(path, gains_env)
+        make_controller(f"sac:{path}", gains_env)
 
 
 def test_eval_cli_writes_the_contract_json(tmp_path, run_heli):
@@ -152,10 +152,10 @@ def test_the_demo_flies_the_shipped_policy():
 
 
 def test_a_gains_policy_file_names_its_mode():
-    from agents.controllers import trained_action_mode
+    from agents.controllers import open_controller
 
     path = Path(__file__).resolve().parents[1] / "policies" / "hover_sac_gains.pt"
-    assert trained_action_mode(f"sac:{path}") == "gains"
+    assert open_controller(f"sac:{path}").task_options == {"action_mode": "gains"}
 
 
 @pytest.mark.parametrize("task", heli_mj.TASKS)
@@ -206,7 +206,7 @@ def test_eval_sequential_flag_gives_the_same_json(tmp_path, run_heli):
 
 def test_a_gains_policy_flies_in_the_mode_its_file_names(tmp_path):
     """`heli eval` / `heli robust` take the action mode from the policy file (.pt and its ONNX export)."""
-    from agents.controllers import trained_action_mode
+    from agents.controllers import open_controller
     from agents.export import export_onnx
     from agents.robust import robust
 
@@ -217,8 +217,10 @@ def test_a_gains_policy_flies_in_the_mode_its_file_names(tmp_path):
     )
     onnx_path = tmp_path / "g.onnx"
     export_onnx(path, onnx_path)
-    assert trained_action_mode(f"sac:{path}") == trained_action_mode(f"onnx:{onnx_path}") == "gains"
-    assert trained_action_mode("lqr") is None and trained_action_mode(f"sac:{tmp_path / 'none.pt'}") is None
+    needs = [open_controller(f"sac:{path}").task_options, open_controller(f"onnx:{onnx_path}").task_options]
+    assert needs == [{"action_mode": "gains"}] * 2 and open_controller("lqr").task_options == {}
+    with pytest.raises(CheckpointError, match="no checkpoint at"):
+        open_controller(f"sac:{tmp_path / 'none.pt'}")
     doc, _ = evaluate(f"sac:{path}", "hover", duration_s=0.3, progress=False)  # no action_mode given
     assert len(doc["episodes"]) == 27
     doc_onnx, _ = evaluate(f"onnx:{onnx_path}", "hover", duration_s=0.3, progress=False)

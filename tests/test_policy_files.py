@@ -11,8 +11,9 @@ import torch
 from helpers import heli
 
 import heli_mj
+from agents.controllers import make_controller
 from agents.errors import CheckpointError
-from agents.policy import POLICY_FORMAT, build_actor_net, load_policy, save_policy
+from agents.policy import POLICY_FORMAT, build_actor_net, save_policy
 
 
 def _good(env) -> tuple[torch.nn.Module, dict]:
@@ -67,14 +68,14 @@ def test_load_policy_refuses(tmp_path, kind):
     path = tmp_path / "p.pt"
     _write_bad(kind, path, env)
     with pytest.raises(CheckpointError, match=re.escape(KINDS[kind])):
-        load_policy(path, env)
+        make_controller(f"sac:{path}", env)
 
 
 def test_good_policy_still_loads(tmp_path):
     env = heli_mj.load("hover")
     net, cfg = _good(env)
     save_policy(tmp_path / "p.pt", net, cfg)
-    assert load_policy(tmp_path / "p.pt", env)(env.reset()).shape == (4,)
+    assert make_controller(f"sac:{tmp_path / 'p.pt'}", env)(env.reset()).shape == (4,)
 
 
 COMMANDS = {
