@@ -73,7 +73,7 @@ class HeliParams:
     k_d: float = 0.3  # K_d, thesis K_s = 0.3 (code 0.3058)
     bar_lon_gain: float = 1.0  # C_lon: stabilizer bar gain on d_lon, thesis (printed as K_lon)
     bar_lat_gain: float = 0.98  # D_lat: stabilizer bar gain on d_lat, thesis (printed as K_lat)
-    # Blade pitch offsets (rigging errors) added to the commanded U before the rotor sees it; 0 nominal.
+    # Blade pitch offsets (rigging errors) that aero_wrench adds to the commanded U; 0 nominal.
     collective_offset_rad: float = 0.0  # heli_mj.airframe draws these; not in the thesis
     lateral_offset_rad: float = 0.0
     longitudinal_offset_rad: float = 0.0

@@ -51,9 +51,13 @@ def aero_wrench(
         u_r, v_r, w_r: air-relative body velocity, FRD [m/s] (body velocity minus body-frame wind).
         p, q, r: body angular rates [rad/s].
         a, b, c, d: main rotor and stabilizer bar flapping [rad].
-        d_col, d_lat, d_lon, d_ped: control inputs [rad].
+        d_col, d_lat, d_lon, d_ped: control inputs [rad], as commanded: the blade pitch offsets of params
+            (rigging errors, 0 nominal) are added here, so every output is what the rotor flies.
         params: model parameters.
     """
+    d_col = d_col + params.collective_offset_rad  # 0 nominal: bit-identical
+    d_lat = d_lat + params.lateral_offset_rad
+    d_lon = d_lon + params.longitudinal_offset_rad
     tip = params.tip_speed_mps
     mu_x = u_r / tip
     mu_y = v_r / tip

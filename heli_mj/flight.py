@@ -168,7 +168,10 @@ def fly_batched(benv, act: BatchPolicy, max_steps: int | None = None) -> list[Fl
         state = np.array([s[i] for s in states[: k + 1]])
         control_samples = np.array([c[i] for c in controls[: k + 1]])
         wind = np.array([w[i] for w in winds[: k + 1]])
-        out = aero.aero_outputs(state, control_samples, wind, benv.definition.params)
+        airframe = benv.episode_airframes[i]  # the helicopter's own (None: the task's nominal one)
+        out = aero.aero_outputs(
+            state, control_samples, wind, benv.definition.params if airframe is None else airframe
+        )
         records.append(
             FlightRecord(
                 task=benv.task,

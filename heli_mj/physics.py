@@ -71,10 +71,7 @@ def world_wrench(xmat, qvel, flapping, wind_ned, controls, params: aero.HeliPara
     vx, vy, vz, wx, wy, wz = qvel
     a, b, c, d = flapping
     wind_n, wind_e, wind_d = wind_ned
-    d_col, d_lat, d_lon, d_ped = controls
-    d_col = d_col + params.collective_offset_rad  # blade pitch offsets (0 nominal: bit-identical)
-    d_lat = d_lat + params.lateral_offset_rad
-    d_lon = d_lon + params.longitudinal_offset_rad
+    d_col, d_lat, d_lon, d_ped = controls  # as commanded: aero adds the airframe's blade pitch offsets
     # Air-relative velocity in the MuJoCo world, then in the MuJoCo body (R^T v), then FRD.
     ax, ay, az = vx - wind_n, vy + wind_e, vz + wind_d
     u_r = r00 * ax + r10 * ay + r20 * az

@@ -198,3 +198,21 @@ def test_wrong_shape_names_the_expected_shape(trim):
         aero.state_derivative(np.zeros((3, 16)), np.zeros((2, 4)))
     with pytest.raises(ValueError, match=r"\(16,\)"):
         aero.simulate_reference(np.zeros((2, 16)), u, 0.1)
+
+
+OFFSETS = {"collective_offset_rad": 0.01, "lateral_offset_rad": -0.02, "longitudinal_offset_rad": 0.015}
+
+
+def test_blade_pitch_offsets_are_applied_inside_aero(trim):
+    """An airframe's rigging offsets are what the rotor flies: every aero output (the reference ODE's too)
+    is that of the nominal helicopter commanded U + offsets. The host added them before aero saw U, so
+    aero.aero_outputs reported a thrust the host did not apply."""
+    x, u = trim
+    rigged = dataclasses.replace(aero.HeliParams(), **OFFSETS)
+    shifted = u + np.array([OFFSETS["collective_offset_rad"], OFFSETS["lateral_offset_rad"],
+                            OFFSETS["longitudinal_offset_rad"], 0.0])  # fmt: skip
+    assert aero.aero_outputs(x, u, params=rigged) == aero.aero_outputs(x, shifted)
+    np.testing.assert_array_equal(
+        aero.state_derivative(x, u, params=rigged), aero.state_derivative(x, shifted)
+    )
+    assert aero.aero_outputs(x, u, params=rigged).thrust_n != aero.aero_outputs(x, u).thrust_n

@@ -297,3 +297,20 @@ def test_seeds_that_are_not_random_state_seeds_are_refused(seeds):
     """0.5 and 1.7 used to become 0 and 1."""
     with pytest.raises(ValueError, match=r"a seed must be an integer in 0\.\.2"):
         BatchedEnvironment("hover", seeds=seeds)
+
+
+def test_a_batched_flight_records_each_helicopters_own_rotor() -> None:
+    """fly_batched recorded every helicopter's rotor quantities with the nominal parameters."""
+    import dataclasses
+
+    from heli_mj.flight import fly_batched
+
+    rigged = dataclasses.replace(aero.HeliParams(), collective_offset_rad=0.02, mass_kg=12.0)
+    env = BatchedEnvironment("hover", seeds=[0, 1], start=np.zeros((2, 3)), airframes=[None, rigged])
+    flights = fly_batched(env, lambda obs: np.zeros((2, 4)), max_steps=5)
+    for flight, params in zip(flights, (aero.HeliParams(), rigged), strict=True):
+        wind = flight.wind_ned
+        controls = np.vstack([flight.controls[:1], flight.controls])  # the controls at each sample
+        expected = aero.aero_outputs(flight.state, controls, wind, params).thrust_n
+        np.testing.assert_allclose(flight.aero["thrust_n"], expected, rtol=1e-12)
+    assert flights[1].aero["thrust_n"][0] != flights[0].aero["thrust_n"][0]
