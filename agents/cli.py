@@ -587,7 +587,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
         policy = opened.build(env)
     except (CheckpointError, ControllerError) as e:
         raise UserError(str(e).splitlines()[0]) from None
-    view(env, policy, title=f"heli-mj: {args.controller} on {args.task}")
+    view(env, policy.act, title=f"heli-mj: {args.controller} on {args.task}")
     return 0
 
 

@@ -1,10 +1,10 @@
-"""Controllers for the `helicopter` domain: one call, a dm_env TimeStep in, an action out.
+"""Controllers for the `helicopter` domain: one method, `act(observation) -> action`.
 
 `open_controller("trim" | "lqr" | "sac:PATH" | "onnx:PATH")` reads a policy file once and builds the
 controller for each environment (its task's action mode and spans decide how physical controls become
-actions); `make_controller(spec, env)` is both in one call. Every controller also has
-`act(observation)`, which takes one observation dict or a batch of them along leading axes (the batched
-environment's), so the 27 starts of an evaluation can fly as one batch.
+actions); `make_controller(spec, env)` is both in one call. `act` takes one observation dict or a batch of
+them along leading axes (the batched environment's), so the 27 starts of an evaluation can fly as one
+batch; `heli_mj.flight.fly(env, controller.act)` flies one dm_control environment.
 """
 
 from __future__ import annotations
@@ -32,11 +32,10 @@ LQR_TRACK_POSITION_WEIGHT = 100.0
 
 
 class Controller(Protocol):
-    """A controller: `controller(time_step) -> action` for the environment it was made for."""
+    """A controller, one method: `act(observation) -> action` for the environment it was made for (one
+    observation dict, or a batch along leading axes)."""
 
     name: str
-
-    def __call__(self, time_step) -> np.ndarray: ...
 
     def act(self, observation: dict) -> np.ndarray: ...
 
@@ -47,9 +46,6 @@ class TrimController:
 
     action_size: int
     name: str = "trim"
-
-    def __call__(self, time_step) -> np.ndarray:
-        return self.act(time_step.observation)
 
     def act(self, observation: dict) -> np.ndarray:
         return np.zeros((*np.shape(observation["controls"])[:-1], self.action_size))
@@ -81,9 +77,6 @@ class LQRController:
         p = scipy.linalg.solve_discrete_are(ad, bd, q, r)
         self.gain = np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)
         self.closed_loop_spectral_radius = float(max(abs(np.linalg.eigvals(ad - bd @ self.gain))))
-
-    def __call__(self, time_step) -> np.ndarray:
-        return self.act(time_step.observation)
 
     def act(self, observation: dict) -> np.ndarray:
         x = rules.observed_state(observation)

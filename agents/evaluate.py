@@ -186,7 +186,7 @@ def _fly_sequential(
             policy = controller.build(env)
         else:
             policy = controller if hasattr(controller, "act") else controller(env)
-        flights.append(fly(env, policy))
+        flights.append(fly(env, policy.act))
     return flights
 
 

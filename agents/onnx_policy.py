@@ -38,7 +38,7 @@ METADATA_KEYS = {
 
 @dataclass
 class OnnxPolicy:
-    """A deterministic SAC actor in onnxruntime for a `helicopter` environment: TimeStep in, action out.
+    """A deterministic SAC actor in onnxruntime for a `helicopter` environment: observation in, action out.
 
     The same interface as agents.policy.SACPolicy."""
 
@@ -49,9 +49,6 @@ class OnnxPolicy:
     action_mode: str | None = None
     action_size: int = 0
     observation_size: int = 0
-
-    def __call__(self, time_step) -> np.ndarray:
-        return self.act(time_step.observation)
 
     def act(self, observation: dict) -> np.ndarray:
         """The action in [-1, 1], float64, for one observation dict (-> (a,)) or a batch along leading

@@ -62,7 +62,7 @@ def read_checkpoint(path: str | Path) -> dict:
 
 @dataclass
 class SACPolicy:
-    """A deterministic SAC actor for a `helicopter` environment: TimeStep in, action out. action_mode,
+    """A deterministic SAC actor for a `helicopter` environment: observation in, action out. action_mode,
     action_size and observation_size are what it was trained for (agents.controllers checks them against a
     task)."""
 
@@ -73,9 +73,6 @@ class SACPolicy:
     action_mode: str | None = None
     action_size: int = 0
     observation_size: int = 0
-
-    def __call__(self, time_step) -> np.ndarray:
-        return self.act(time_step.observation)
 
     @torch.no_grad()
     def act(self, observation: dict) -> np.ndarray:

@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> dict:
         environment_kwargs=None if args.duration is None else {"time_limit": args.duration},
     )
     controller = make_controller("lqr", env)  # or "sac:hover_sac" with the `learning` extra
-    metrics = episode_metrics(fly(env, controller))
+    metrics = episode_metrics(fly(env, controller.act))
     settle = metrics["settle_time_s"]
     print(
         f"lqr on {args.task} from {args.start}: success {metrics['success']}, "

@@ -65,10 +65,9 @@ class FlightRecord:
 AERO_FIELDS = ("thrust_n", "torque_nm", "tail_thrust_n", "induced_velocity_mps", "tail_induced_velocity_mps")
 """The rotor quantities a FlightRecord keeps per sample."""
 
-Policy = Callable[[object], np.ndarray]
-"""A controller: takes a dm_env TimeStep, returns an action for the environment's action spec."""
-BatchPolicy = Callable[[dict], np.ndarray]
-"""A controller for a batch: takes the observation dict (name -> (N, k)), returns the actions (N, a)."""
+Policy = Callable[[dict], np.ndarray]
+"""What flies a helicopter (a controller's `act`): the observation dict (name -> (k,), or (N, k) for a
+batch) in, the action (a,) or the actions (N, a) out."""
 
 
 def fly(env, policy: Policy, max_steps: int | None = None) -> FlightRecord:
@@ -76,7 +75,7 @@ def fly(env, policy: Policy, max_steps: int | None = None) -> FlightRecord:
 
     Args:
         env: a dm_control environment of the `helicopter` domain (not yet reset, or at any point).
-        policy: called with each dm_env TimeStep; returns an action for env.action_spec().
+        policy: called with each step's observation dict; returns an action for env.action_spec().
         max_steps: stop after this many control steps even if the episode goes on.
 
     Returns:
@@ -97,7 +96,7 @@ def fly(env, policy: Policy, max_steps: int | None = None) -> FlightRecord:
 
     sample()
     while not ts.last() and (max_steps is None or len(actions) < max_steps):
-        action = np.asarray(policy(ts), dtype=float)
+        action = np.asarray(policy(ts.observation), dtype=float)
         ts = env.step(action)
         actions.append(action)
         controls.append(physics.controls())
@@ -124,7 +123,7 @@ def fly(env, policy: Policy, max_steps: int | None = None) -> FlightRecord:
     )
 
 
-def fly_batched(benv, act: BatchPolicy, max_steps: int | None = None) -> list[FlightRecord]:
+def fly_batched(benv, act: Policy, max_steps: int | None = None) -> list[FlightRecord]:
     """Run one episode in each env of a `heli_mj.batched_env.BatchedEnvironment` under act and record them.
 
     Each env's record ends where its episode ends (a crash or the time limit), exactly as `fly` records the

@@ -52,7 +52,7 @@ def test_lqr_is_stable_in_discrete_time():
 
 def test_fly_records_a_consistent_flight():
     env = heli_mj.load("hover_wind", task_kwargs={"random": 0, "start": (1.0, -1.0, 0.0), "reward": "thesis"})
-    flight = fly(env, make_controller("lqr", env))
+    flight = fly(env, make_controller("lqr", env).act)
     n = len(flight.reward)
     assert n == 266 and flight.state.shape == (n + 1, 16) and flight.controls.shape == (n, 4)
     assert flight.time_s[-1] == pytest.approx(7.98)
@@ -90,7 +90,7 @@ def test_sac_policy_file_round_trip(tmp_path):
     net = _random_policy_file(path, env, keys, "direct", (32, 32))
     policy = make_controller(f"sac:{path}", env)
     ts = env.reset()
-    action = policy(ts)
+    action = policy.act(ts.observation)
     assert action.shape == (4,) and np.all(np.abs(action) <= 1)
     out = net(torch.as_tensor(np.concatenate([ts.observation[k] for k in keys]), dtype=torch.float32))
     np.testing.assert_allclose(action, torch.tanh(out[:4]).detach().numpy(), rtol=1e-6)

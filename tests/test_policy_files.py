@@ -75,7 +75,7 @@ def test_good_policy_still_loads(tmp_path):
     env = heli_mj.load("hover")
     net, cfg = _good(env)
     save_policy(tmp_path / "p.pt", net, cfg)
-    assert make_controller(f"sac:{tmp_path / 'p.pt'}", env)(env.reset()).shape == (4,)
+    assert make_controller(f"sac:{tmp_path / 'p.pt'}", env).act(env.reset().observation).shape == (4,)
 
 
 COMMANDS = {

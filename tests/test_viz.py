@@ -29,7 +29,7 @@ RERUN_CLI = Path(sys.executable).with_name("rerun")
 def _flight(task: str, start, time_limit_s: float = 1.0, max_steps: int | None = None) -> FlightRecord:
     kwargs = {"random": 0} if start is None else {"random": 0, "start": start}
     env = heli_mj.load(task, task_kwargs=kwargs, environment_kwargs={"time_limit": time_limit_s})
-    return fly(env, make_controller("lqr", env), max_steps=max_steps)
+    return fly(env, make_controller("lqr", env).act, max_steps=max_steps)
 
 
 @pytest.fixture(scope="module")

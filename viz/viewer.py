@@ -29,8 +29,9 @@ def viewer_problem() -> str | None:
 
 
 def view(env, policy, title: str = "heli-mj") -> None:
-    """Open dm_control's viewer on env (a dm_control Environment) flown by policy (time_step -> action);
+    """Open dm_control's viewer on env (a dm_control Environment) flown by policy (observation -> action: a
+    controller's act; the viewer hands it each time step's observation);
     returns when the window is closed."""
     from dm_control import viewer
 
-    viewer.launch(env, policy=policy, title=title)
+    viewer.launch(env, policy=lambda time_step: policy(time_step.observation), title=title)
