@@ -9,7 +9,7 @@ import importlib.util
 import os
 import sys
 
-from agents.errors import cause_of
+from agents.errors import CheckpointError, ControllerError, cause_of
 
 
 class UserError(Exception):
@@ -248,7 +248,6 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _cmd_eval(args: argparse.Namespace) -> int:
     import heli_mj
-    from agents.errors import CheckpointError, ControllerError
     from agents.evaluate import evaluate, format_table
     from heli_mj.files import write_json
 
@@ -264,8 +263,6 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             args.controller, args.task, seed=args.seeds or args.seed, duration_s=args.duration,
             task_kwargs=task_kwargs or None, batched=not args.sequential, progress=_progress(args),
         )  # fmt: skip
-    except (CheckpointError, ControllerError) as e:
-        raise UserError(str(e)) from None
     except ValueError as e:  # a task option
         raise UserError(str(e).splitlines()[0]) from None
     print(format_table(doc))
@@ -276,15 +273,12 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _cmd_robust(args: argparse.Namespace) -> int:
-    from agents.errors import CheckpointError
     from agents.robust import format_robust, robust
     from heli_mj.files import write_json
 
     try:
         doc = robust(args.controller, count=args.count, seed=args.seeds or args.seed, spread=args.spread,
                      factors=args.factors, progress=_progress(args))  # fmt: skip
-    except CheckpointError as e:
-        raise UserError(str(e)) from None
     except ValueError as e:
         raise UserError(str(e).splitlines()[0]) from None
     print(format_robust(doc))
@@ -296,7 +290,6 @@ def _cmd_robust(args: argparse.Namespace) -> int:
 
 def _cmd_export(args: argparse.Namespace) -> int:
     from agents.controllers import sac_policy_file
-    from agents.errors import CheckpointError
     from agents.export import bench_inference, export_onnx
 
     if not args.controller.startswith("sac:"):
@@ -308,8 +301,6 @@ def _cmd_export(args: argparse.Namespace) -> int:
     policy = sac_policy_file(args.controller)
     try:
         info = export_onnx(policy, args.out)  # an OSError (a full disk) is main's: one line, exit 1
-    except CheckpointError as e:
-        raise UserError(str(e)) from None
     except RuntimeError as e:
         raise UserError(str(e).splitlines()[0]) from None
     print(
@@ -337,7 +328,6 @@ def _resumed_run(args: argparse.Namespace):
     from pathlib import Path
 
     from agents.config import flag, settings
-    from agents.errors import CheckpointError
     from agents.train import load_run
 
     given = [
@@ -352,10 +342,7 @@ def _resumed_run(args: argparse.Namespace):
             "--threads may); start a new run with --out, or --init-from it"
         )
     run = Path(args.resume)
-    try:
-        cfg, state = load_run(run)
-    except CheckpointError as e:
-        raise UserError(str(e)) from None
+    cfg, state = load_run(run)  # a CheckpointError is main's one line
     done = state["counters"]["frames"]
     if args.threads is not None:
         cfg = dataclasses.replace(cfg, threads=args.threads)
@@ -504,7 +491,6 @@ def _start(text: str):
 def _flights(args: argparse.Namespace) -> list:
     """Fly the controller on the task from --start (or all 27 starts); one-line errors for bad input."""
     import heli_mj
-    from agents.errors import CheckpointError
     from agents.evaluate import evaluate
 
     if args.task not in heli_mj.TASKS:
@@ -513,8 +499,6 @@ def _flights(args: argparse.Namespace) -> list:
     try:
         _, flights = evaluate(args.controller, args.task, seed=args.seed, duration_s=args.duration,
                               keep_flights=True, starts=starts, progress=_progress(args))  # fmt: skip
-    except CheckpointError as e:
-        raise UserError(str(e)) from None
     except ValueError as e:
         raise UserError(str(e)) from None
     return flights
@@ -569,7 +553,6 @@ def _cmd_check_recording(args: argparse.Namespace) -> int:
 def _cmd_view(args: argparse.Namespace) -> int:
     import heli_mj
     from agents.controllers import open_controller
-    from agents.errors import CheckpointError, ControllerError
     from viz.viewer import view, viewer_problem
 
     problem = viewer_problem()
@@ -577,16 +560,13 @@ def _cmd_view(args: argparse.Namespace) -> int:
         raise UserError(problem)
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
-    try:
-        opened = open_controller(args.controller)  # a policy flies in the action mode it learnt
-        task_kwargs = {**opened.task_options, "random": args.seed}
-        if args.start is not None:
-            task_kwargs["start"] = args.start
-        env_kwargs = None if args.duration is None else {"time_limit": args.duration}
-        env = heli_mj.load(args.task, task_kwargs=task_kwargs, environment_kwargs=env_kwargs)
-        policy = opened.build(env)
-    except (CheckpointError, ControllerError) as e:
-        raise UserError(str(e).splitlines()[0]) from None
+    opened = open_controller(args.controller)  # a policy flies in the action mode it learnt
+    task_kwargs = {**opened.task_options, "random": args.seed}
+    if args.start is not None:
+        task_kwargs["start"] = args.start
+    env_kwargs = None if args.duration is None else {"time_limit": args.duration}
+    env = heli_mj.load(args.task, task_kwargs=task_kwargs, environment_kwargs=env_kwargs)
+    policy = opened.build(env)
     view(env, policy.act, title=f"heli-mj: {args.controller} on {args.task}")
     return 0
 
@@ -1041,6 +1021,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except UserError as e:
         print(f"heli {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except (CheckpointError, ControllerError) as e:  # a policy file or controller name: the user's, one line
+        print(f"heli {args.command}: error: {str(e).splitlines()[0]}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"heli {args.command}: interrupted", file=sys.stderr)
