@@ -18,9 +18,9 @@ import numpy as np
 
 import aero
 from heli_mj import rules
-from heli_mj.actuators import DelayLine
 from heli_mj.batched import BatchedHelicopter
 from heli_mj.sensors import MEASURED
+from heli_mj.task_state import TaskState
 from heli_mj.tasks import make_task
 from heli_mj.wind import Wind
 
@@ -184,25 +184,26 @@ class BatchedEnvironment:
         self._noise = _ChunkedNoise(self.wind, n, max(chunk, 1)) if self.wind.draws_per_step else None
         d = self.definition
         self._sensor_noise = _SensorNoise(n, d.measured_size, max(chunk, 1)) if d.noisy_sensors else None
-        self._senses = d.noisy_sensors or d.sensors.delay_steps > 0
-        self._sensor_delay = DelayLine(d.sensors.delay_steps, (n, d.measured_size))
-        self._command_delay = DelayLine(d.actuators.delay_steps, (n, self.u_trim.size))
+        self._core = TaskState(d, (n,))  # the sequence the dm_control task runs too
         self.seed(seed_list)
         self.steps = np.zeros(n, dtype=int)
         self.time_s = np.zeros(n)
-        self.phase_s = np.zeros(n)  # each episode's reference phase (`track`) [s]
-        self.start_ned = np.zeros((n, 3))
         self.terminated = np.zeros(n, dtype=bool)
         self.truncated = np.zeros(n, dtype=bool)
-        self._wind_state = np.zeros((n, self.wind.state_size))
         self._state = np.tile(self.x_trim, (n, 1))
         self._controls = np.tile(self.u_trim, (n, 1))
-        self._commands = self._controls.copy()
-        self._previous_commands = self._controls.copy()
-        self._error_integral = np.zeros((n, rules.ERROR_INTEGRAL_LIMIT.size))
-        self._command_history = np.tile(self.u_trim, (n, rules.COMMAND_HISTORY_STEPS))
-        self._observation = self.definition.observation(self._state, self.task_time_s(), self._controls)
-        self._true = self._observation  # what the sensors saw (before any reset: the trim)
+        trim = self.definition.observation(self._state, self.task_time_s(), self._controls)
+        self._core.observation = self._core.true_observation = trim  # before any reset: the trim
+
+    @property
+    def start_ned(self) -> np.ndarray:
+        """(N, 3) each episode's start offset from the set-point (NED) [m]."""
+        return self._core.start_ned
+
+    @property
+    def phase_s(self) -> np.ndarray:
+        """(N,) each episode's reference phase (`track`) [s]."""
+        return self._core.phase_s
 
     @property
     def observation_sizes(self) -> dict[str, int]:
@@ -233,6 +234,8 @@ class BatchedEnvironment:
         idx = np.arange(self.n) if idx is None else np.asarray(idx, dtype=int).reshape(-1)
         if len(idx):
             states = np.empty((len(idx), self.x_trim.size))
+            starts, phases = np.empty((len(idx), 3)), np.empty(len(idx))
+            wind_states = np.empty((len(idx), self.wind.state_size))
             for row, i in enumerate(idx):
                 random = self._randoms[i]
                 if self._noise is not None:
@@ -242,10 +245,8 @@ class BatchedEnvironment:
                     None if self.start is None else self.start[i],
                     None if self.airframes is None else self.airframes[i],
                 )
-                states[row] = episode.state
-                self.start_ned[i] = episode.start_ned
-                self.phase_s[i] = episode.phase_s
-                self._wind_state[i] = episode.wind_state
+                states[row], starts[row], phases[row] = episode.state, episode.start_ned, episode.phase_s
+                wind_states[row] = episode.wind_state
                 self.episode_airframes[i] = episode.airframe
                 if self._noise is not None:
                     self._noise.start(i, random)
@@ -255,9 +256,7 @@ class BatchedEnvironment:
                 self.physics.set_airframes(idx, [self.episode_airframes[i] for i in idx])
             self.physics.set_state(idx, states)
             self.physics.set_controls(self.u_trim, idx, immediate=True)
-            self._command_delay.reset(self.u_trim, idx)
-            self.physics.set_wind_ned(self.wind.wind_ned(self._wind_state[idx]), idx)
-            self._previous_commands[idx] = self.u_trim
+            self.physics.set_wind_ned(self._core.begin(idx, starts, phases, wind_states), idx)
             self.steps[idx] = 0
             self.time_s[idx] = 0.0
             self.terminated[idx] = False
@@ -271,20 +270,19 @@ class BatchedEnvironment:
         Raises:
             ValueError: an action of the wrong shape or with a non-finite value (nothing is stepped).
         """
-        action = rules.validated_action(action, self.definition.action_mode, (self.n,))
-        self._previous_commands = self._commands
         physics = self.physics
-        command = self.definition.controls(action, self._observation)
-        physics.set_controls(self._command_delay.push(command))
-        noise = self._noise.draw(self._randoms) if self._noise is not None else np.zeros((self.n, 3))
-        self._wind_state = self.wind.advance(self._wind_state, noise, rules.CONTROL_TIMESTEP_S)
-        physics.set_wind_ned(self.wind.wind_ned(self._wind_state))
+        noise = self._noise
+        controls, wind_ned = self._core.command(
+            action, lambda: noise.draw(self._randoms) if noise is not None else np.zeros((self.n, 3))
+        )
+        physics.set_controls(controls)
+        physics.set_wind_ned(wind_ned)
         physics.step(self.n_sub_steps)
         for _ in range(self.n_sub_steps):  # as MuJoCo advances data.time, one physics step at a time
             self.time_s += physics.timestep
         self._snapshot()
         reward, terms = self.definition.reward(
-            self._state, self.task_time_s(), self._commands, self._previous_commands
+            self._state, self.task_time_s(), self._core.commands, self._core.previous_commands
         )
         self.steps += 1
         self.truncated = self.steps >= self.step_limit
@@ -297,50 +295,23 @@ class BatchedEnvironment:
         (their sensor delay filled with the first measurement; the others keep their observation)."""
         self._state = self.physics.state()
         self._controls = self.physics.controls()
-        self._commands = self.physics.commands()
+        commands = self.physics.commands()
         d = self.definition
-        true = self._true = d.observation(self._state, self.task_time_s(), self._commands)
-        if reset is None:
-            observation = self._sense(true)
-            self._error_integral = d.integrate_error(self._error_integral, observation, False)
-            self._command_history = d.shift_commands(self._command_history, self._previous_commands, False)
-        else:  # the envs reset get their first observation; the others keep theirs
-            first = self._sense({k: v[reset] for k, v in true.items()}, reset)
-            observation = {k: v.copy() for k, v in self._observation.items()}
-            for key, value in first.items():
-                observation[key][reset] = value
-            self._error_integral[reset] = d.integrate_error(self._error_integral[reset], first, True)
-            self._command_history[reset] = d.shift_commands(
-                self._command_history[reset], self._previous_commands[reset], True
-            )
-        observation["error_integral"] = self._error_integral.copy()
-        observation["command_history"] = self._command_history.copy()
-        self._observation = observation
-
-    def _sense(self, true: dict, reset: np.ndarray | None = None) -> dict:
-        """The true observation of every env (reset None: a step) or of the envs `reset` (their sensor
-        delay filled with this first measurement), through the sensors."""
-        if not self._senses:
-            return true
-        d = self.definition
+        true = d.observation(self._state, self.task_time_s(), commands)
         rows = np.arange(self.n) if reset is None else reset
         noise = self._sensor_noise.draw(rows) if self._sensor_noise is not None else None
-        measured = d.measure(true, noise)
-        if reset is None:
-            return d.with_measurement(true, self._sensor_delay.push(measured))
-        self._sensor_delay.reset(measured, reset)
-        return d.with_measurement(true, measured)
+        self._core.observe(true, commands, noise, reset)
 
     # -- what the envs see --------------------------------------------------------------------------------
 
     def observation(self) -> dict[str, np.ndarray]:
         """Every env's observation of the last snapshot (through the sensors), name -> (N, k)."""
-        return {k: v.copy() for k, v in self._observation.items()}
+        return {k: v.copy() for k, v in self._core.observation.items()}
 
     def privileged(self) -> np.ndarray:
         """(N, PRIVILEGED_SIZE) what the sensors hide, for a critic in training only (an asymmetric
         actor-critic): PRIVILEGED_ENTRIES of the last snapshot."""
-        measured = [self._true[k] for k in MEASURED]
+        measured = [self._core.true_observation[k] for k in MEASURED]
         return np.concatenate([*measured, self._controls, self.physics.wind_ned()], axis=-1)
 
     def state(self) -> np.ndarray:

@@ -15,8 +15,8 @@ from dm_control.utils import containers
 from dm_env import specs
 
 from heli_mj import rules
-from heli_mj.actuators import DelayLine
 from heli_mj.physics import MODELS_DIR, Physics
+from heli_mj.task_state import TaskState
 from heli_mj.tasks import TASKS, TaskDefinition, make_task
 
 SUITE = containers.TaggedTasks()
@@ -93,40 +93,32 @@ class Helicopter(base.Task):
         self.x_trim, self.u_trim = definition.x_trim, definition.u_trim
         self.action_span_rad = rules.ACTION_SPAN_RAD.copy()
         self.reward_terms: dict[str, float] = {}
-        self.start_ned = np.zeros(3)
         n = definition.action_size
         self._action_spec = specs.BoundedArray(
             (n,), np.float64, -np.ones(n), np.ones(n), name=f"{definition.action_mode}_action"
         )
         self._state = self.x_trim.copy()  # the snapshot a step's observation, reward and termination read
         self._task_time_s = 0.0  # the task's clock of that snapshot: time since the reset plus the phase [s]
-        self._phase_s = 0.0  # the episode's reference phase (`track`) [s]
-        self._previous_commands = self.u_trim.copy()  # the reward's U_prev: the controller's last command
-        self._wind_state = np.zeros(self.wind.state_size)
-        self._observation = None  # what the agent saw last (through the sensors)
-        self._error_integral = np.zeros(rules.ERROR_INTEGRAL_LIMIT.size)
-        self._command_history = np.tile(self.u_trim, rules.COMMAND_HISTORY_STEPS)
-        self._command_delay = DelayLine(definition.actuators.delay_steps, (self.u_trim.size,))
-        self._sensor_delay = DelayLine(definition.sensors.delay_steps, (definition.measured_size,))
+        self._core = TaskState(definition)  # the sequence the batched environment runs too
         self._sensor_random: np.random.RandomState | None = None
         self._new_episode = True
         super().__init__(random=random)
 
+    @property
+    def start_ned(self) -> np.ndarray:
+        """The episode's start offset from the set-point (NED) [m]."""
+        return self._core.start_ned
+
     def initialize_episode(self, physics: Physics) -> None:
         physics.raise_on_warning = False  # a MuJoCo warning ends the episode as a crash instead
         episode = self.definition.draw_episode(self.random)
-        self.start_ned = episode.start_ned
-        self._phase_s = episode.phase_s
         if self.definition.airframe is not None:
             physics.set_airframe(episode.airframe)
         physics.set_state(episode.state)
         physics.set_controls(self.u_trim, immediate=True)
-        self._command_delay.reset(self.u_trim)
-        self._wind_state = episode.wind_state
-        physics.set_wind_ned(self.wind.wind_ned(self._wind_state))
+        physics.set_wind_ned(self._core.begin(None, episode.start_ned, episode.phase_s, episode.wind_state))
         if episode.sensor_seed is not None:
             self._sensor_random = np.random.RandomState(episode.sensor_seed)
-        self._previous_commands = self.u_trim.copy()
         self.reward_terms = {}
         self._new_episode = True
         super().initialize_episode(physics)  # calls after_step, which takes the first snapshot
@@ -134,36 +126,19 @@ class Helicopter(base.Task):
     def after_step(self, physics: Physics) -> None:
         """Snapshot the state once, and what the sensors make of it: the step's observation, reward and
         termination all read it."""
+        d = self.definition
         self._state = physics.state()
         self._task_time_s = self.task_time_s(physics)
         reset, self._new_episode = self._new_episode, False
-        observation = self._sense(
-            self.definition.observation(self._state, self._task_time_s, physics.commands()), reset
-        )
-        self._error_integral = self.definition.integrate_error(self._error_integral, observation, reset)
-        observation["error_integral"] = self._error_integral.copy()
-        self._command_history = self.definition.shift_commands(
-            self._command_history, self._previous_commands, reset
-        )
-        observation["command_history"] = self._command_history.copy()
-        self._observation = observation
-        super().after_step(physics)
-
-    def _sense(self, observation, reset: bool):
-        """The observation through the sensor model (itself for perfect sensors); `reset`: the first of an
-        episode (it fills the sensor delay)."""
-        d = self.definition
-        if not d.noisy_sensors and d.sensors.delay_steps == 0:
-            return observation
+        commands = physics.commands()
         noise = self._sensor_random.standard_normal(d.measured_size) if d.noisy_sensors else None
-        measured = d.measure(observation, noise)
-        if reset:
-            self._sensor_delay.reset(measured)
-        return d.with_measurement(observation, self._sensor_delay.push(measured))
+        true = d.observation(self._state, self._task_time_s, commands)
+        self._core.observe(true, commands, noise, Ellipsis if reset else None)
+        super().after_step(physics)
 
     def task_time_s(self, physics: Physics) -> float:
         """The task's clock: the time since the reset plus the episode's reference phase [s]."""
-        return physics.data.time + self._phase_s
+        return physics.data.time + float(self._core.phase_s)
 
     def setpoint_ned(self, physics: Physics) -> np.ndarray:
         """The set-point at the current time (NED) [m]."""
@@ -174,26 +149,25 @@ class Helicopter(base.Task):
         return self._action_spec
 
     def before_step(self, action, physics: Physics) -> None:
-        action = rules.validated_action(action, self.action_mode)
-        self._previous_commands = physics.commands()
-        command = self.definition.controls(action, self._observation)
-        physics.set_controls(self._command_delay.push(command))
-        noise = self.wind.noise(self.random, 1)[0] if self.wind.draws_per_step else np.zeros(3)
-        self._wind_state = self.wind.advance(self._wind_state, noise, rules.CONTROL_TIMESTEP_S)
-        physics.set_wind_ned(self.wind.wind_ned(self._wind_state))  # the wind of this step
+        wind = self.wind
+        controls, wind_ned = self._core.command(
+            action, lambda: wind.noise(self.random, 1)[0] if wind.draws_per_step else np.zeros(3)
+        )
+        physics.set_controls(controls)
+        physics.set_wind_ned(wind_ned)  # the wind of this step
 
     def get_observation(self, physics: Physics):
         """Position error (NED, m), body velocity (m/s), body rates (rad/s), Euler angles (rad), flapping
         (rad), the last commanded controls (rad), the observed error's integral (m s, rad s), the two commands
         before the last (rad); for `track` also
         the reference position and velocity; all through the task's sensors."""
-        if self._observation is None:  # dm_control asks for the spec before the first reset
+        if self._core.observation is None:  # dm_control asks for the spec before the first reset
             return self.definition.observation(physics.state(), physics.data.time, physics.commands())
-        return self._observation
+        return self._core.observation
 
     def get_reward(self, physics: Physics) -> float:
         reward, terms = self.definition.reward(
-            self._state, self._task_time_s, physics.commands(), self._previous_commands
+            self._state, self._task_time_s, physics.commands(), self._core.previous_commands
         )
         self.reward_terms = {k: float(v) for k, v in terms.items()}
         return float(reward)
