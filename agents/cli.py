@@ -680,6 +680,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The `heli` parser: a subcommand per job, `heli train`'s flags generated from TrainConfig."""
     from agents.config import choices as config_choices
     from agents.config import parse_json_object
+    from agents.robust import ALL, FACTORS
+    from heli_mj.rules import ACTION_MODES
 
     parser = _Parser(
         prog="heli",
@@ -775,7 +777,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument(
         "--action-mode",
-        choices=["direct", "gains"],
+        choices=ACTION_MODES,
         help="the action mode to fly (default: the one a sac:/onnx: policy file names, else the task's)",
     )
     ev.add_argument(
@@ -812,8 +814,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rob.add_argument(
         "--factors",
-        default="all",
-        choices=["all", "actuators", "sensors", "airframes", "weather"],
+        default=ALL,
+        choices=[ALL, *FACTORS],
         help="which models are on (default all)",
     )
     rob.add_argument("--json", metavar="FILE", type=_out_file(), help="write the results as JSON")
