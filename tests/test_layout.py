@@ -48,7 +48,7 @@ def allowed_imports() -> dict[str, tuple[set[str], dict[str, set[str]]]]:
     """docs/DESIGN.md's "may import" cell of each package: (what every module may import, what one module
     may import besides: `(gym.py: gymnasium)`)."""
     table = {}
-    for line in (ROOT / "docs" / "DESIGN.md").read_text().splitlines():
+    for line in (ROOT / "docs/DESIGN.md").read_text().splitlines():
         m = re.match(r"^\| `(\w+)/` \|.*\| ([^|]*) \|$", line)
         if m and m.group(1) in PACKAGES:
             cell = m.group(2)
