@@ -32,8 +32,9 @@ def evaluate(
     """Fly one episode from each of the 27 starts (or the given ones) and score it.
 
     Args:
-        controller: "trim", "lqr", "sac:PATH", a controller object (with `act`, see agents.controllers), or
-            a callable (env -> policy) that builds one per environment.
+        controller: "trim", "lqr", "sac:PATH", "onnx:PATH" (read once: agents.controllers.open_controller),
+            an OpenedController, a controller object (with `act`, see agents.controllers), or a callable
+            (env -> controller) that builds one per environment.
         task: a `helicopter` task name.
         seed: base seed in 0..agents.checks.MAX_SEED; start i uses seed * SEEDS_PER_BASE + i (wind, upsets,
             the track's phase, start jitter). A sequence of base seeds flies every seed's starts, all as one
@@ -128,7 +129,8 @@ def fly_many(
     chunk; a controller object flies them all.
 
     Args:
-        spec: a controller name ("lqr", "sac:PATH", ...) or a controller object (with `act`).
+        spec: a controller name ("lqr", "sac:PATH", ...), an OpenedController (built per chunk) or a
+            controller object (with `act`) that flies every chunk.
         task: the task name.
         seeds: one seed per episode.
         starts: (len(seeds), 3) NED start offsets [m].
