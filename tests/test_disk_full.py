@@ -85,8 +85,8 @@ def files_under(folder: Path) -> dict[str, bytes]:
 def test_a_failed_write_is_one_line_exit_1_and_keeps_the_previous_file(capsys, writer, part_way):
     """A full disk, before the write or part-way through it: one line, exit 1, no partial or temporary file,
     the previous good output byte for byte. `heli export` exited 2, as if the user had made a mistake;
-    `heli record` hung forever when the disk filled part-way (the Rerun SDK's file sink, at the process's
-    exit: so it runs as a process of its own, with a time limit; the others in this one, 4x cheaper)."""
+    `heli record` hung forever when the disk filled part-way (blocked in the Rerun SDK's file sink, in a
+    process of its own only: so it runs as one, with a time limit; the others in this one, 4x cheaper)."""
     from helpers import heli
 
     def run(argv: list[str]) -> tuple[int, str]:
