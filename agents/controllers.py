@@ -21,7 +21,7 @@ import aero
 from aero.state import EULER, POSITION_NED, STATE_SIZE, VELOCITY_B
 from agents.errors import CheckpointError, ControllerError
 from heli_mj import rules
-from heli_mj.tasks import TaskDefinition, hover_trim, task_definition
+from heli_mj.tasks import TaskDefinition, hover_trim
 
 # LQR weights (docs/DESIGN.md: the tested design): state u v w, p q r, phi theta psi, x y z, a b c d.
 LQR_STATE_WEIGHTS = np.array([1, 1, 1, 1, 1, 1, 1, 1, 5, 20, 20, 20, 0.1, 0.1, 0.1, 0.1], dtype=float)
@@ -120,9 +120,9 @@ def open_controller(spec: str) -> OpenedController:
         CheckpointError: for a missing or unreadable SAC checkpoint or ONNX policy.
     """
     if spec == "trim":
-        return OpenedController(spec, lambda env: TrimController(task_definition(env).action_size), {})
+        return OpenedController(spec, lambda env: TrimController(env.definition.action_size), {})
     if spec == "lqr":
-        return OpenedController(spec, lambda env: _lqr(task_definition(env)), {})
+        return OpenedController(spec, lambda env: _lqr(env.definition), {})
     if spec.startswith("sac:"):
         from agents.policy import load_policy
 
@@ -150,7 +150,7 @@ def _lqr(definition: TaskDefinition) -> LQRController:
 
 def _fitted(policy, env):
     """The policy, if it fits env's task (the one fit check: TaskDefinition.policy_misfit)."""
-    misfit = task_definition(env).policy_misfit(policy.action_size, policy.keys, policy.observation_size)
+    misfit = env.definition.policy_misfit(policy.action_size, policy.keys, policy.observation_size)
     if misfit:
         raise CheckpointError(f"{policy.name.split(':', 1)[1]} ({policy.action_mode} actions) {misfit}")
     return policy

@@ -27,8 +27,17 @@ def get_model_and_assets() -> tuple[bytes, dict]:
     return (MODELS_DIR / "scene.xml").read_bytes(), {"heli.xml": (MODELS_DIR / "heli.xml").read_bytes()}
 
 
-def _environment(name: str, time_limit, random, environment_kwargs, task_kwargs) -> control.Environment:
-    """A control.Environment of task `name`: 0.03 s control steps, the task's steps unless time_limit (s)."""
+class HelicopterEnvironment(control.Environment):
+    """dm_control's Environment with the task's definition as `definition`, as the batched environment has
+    it: what a controller is built for, either host alike."""
+
+    @property
+    def definition(self) -> TaskDefinition:
+        return self.task.definition
+
+
+def _environment(name: str, time_limit, random, environment_kwargs, task_kwargs) -> HelicopterEnvironment:
+    """A HelicopterEnvironment of task `name`: 0.03 s control steps, the task's steps unless time_limit (s)."""
     if not (random is None or isinstance(random, np.random.RandomState)):
         try:
             rules.checked_seed(random)
@@ -46,29 +55,29 @@ def _environment(name: str, time_limit, random, environment_kwargs, task_kwargs)
         kwargs["time_limit"] = time_limit
     kwargs.setdefault("time_limit", task.definition.steps * rules.CONTROL_TIMESTEP_S)
     kwargs.setdefault("control_timestep", rules.CONTROL_TIMESTEP_S)
-    return control.Environment(physics, task, **kwargs)
+    return HelicopterEnvironment(physics, task, **kwargs)
 
 
 @SUITE.add("benchmarking")
-def hover(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> control.Environment:
+def hover(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> HelicopterEnvironment:
     """Return to and hold the set-point from one of the 27 starts (thesis section 3.3), still air."""
     return _environment("hover", time_limit, random, environment_kwargs, task_kwargs)
 
 
 @SUITE.add("benchmarking")
-def hover_wind(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> control.Environment:
+def hover_wind(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> HelicopterEnvironment:
     """`hover` in the thesis's random-walk wind (eq. 4.1) unless another `wind` is given."""
     return _environment("hover_wind", time_limit, random, environment_kwargs, task_kwargs)
 
 
 @SUITE.add("benchmarking")
-def recover(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> control.Environment:
+def recover(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> HelicopterEnvironment:
     """Return to hover at the set-point from an upset: tilt <= 30 deg, rates <= 1 rad/s, speed <= 2 m/s."""
     return _environment("recover", time_limit, random, environment_kwargs, task_kwargs)
 
 
 @SUITE.add("benchmarking")
-def track(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> control.Environment:
+def track(time_limit=None, random=None, environment_kwargs=None, **task_kwargs) -> HelicopterEnvironment:
     """Follow a set-point moving round a 2 m figure-eight; the reference is observed."""
     return _environment("track", time_limit, random, environment_kwargs, task_kwargs)
 

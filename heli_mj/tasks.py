@@ -352,9 +352,3 @@ __all__ = [
     "hover_trim",
     "make_task",
 ]
-
-
-def task_definition(env) -> TaskDefinition:
-    """The task definition of either host: a dm_control `helicopter` environment (env.task.definition) or a
-    batched environment (env.definition)."""
-    return env.task.definition if hasattr(env, "task") and hasattr(env.task, "definition") else env.definition

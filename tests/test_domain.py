@@ -392,3 +392,12 @@ def test_a_bad_random_or_params_option_names_itself(task_kwargs, message):
     """They were a numpy casting TypeError and an AttributeError naming neither."""
     with pytest.raises(ValueError, match=message):
         heli_mj.load("hover", task_kwargs=task_kwargs)
+
+
+def test_both_hosts_carry_their_task_definition_as_definition():
+    """A controller is built from env.definition on either host (no duck typing of the two)."""
+    from heli_mj.batched_env import BatchedEnvironment
+
+    env = suite.load("helicopter", "track")
+    assert env.definition is env.task.definition and env.definition.name == "track"
+    assert BatchedEnvironment("track", seeds=[0]).definition.name == "track"
