@@ -680,8 +680,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The `heli` parser: a subcommand per job, `heli train`'s flags generated from TrainConfig."""
     from agents.config import choices as config_choices
     from agents.config import parse_json_object
-    from agents.robust import ALL, FACTORS
     from heli_mj.rules import ACTION_MODES
+    from heli_mj.tasks import ALL_FACTORS, BENCHMARK_FACTORS
 
     parser = _Parser(
         prog="heli",
@@ -814,8 +814,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rob.add_argument(
         "--factors",
-        default=ALL,
-        choices=[ALL, *FACTORS],
+        default=ALL_FACTORS,
+        choices=[ALL_FACTORS, *BENCHMARK_FACTORS],
         help="which models are on (default all)",
     )
     rob.add_argument("--json", metavar="FILE", type=_out_file(), help="write the results as JSON")

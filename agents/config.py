@@ -161,7 +161,9 @@ class TrainConfig:
     log_std_min: float = _setting(-20.0, "network", "lower clamp of the policy log-std")
     log_std_max: float = _setting(1.0, "network", "upper clamp of the policy log-std")
     init_log_std: float | None = _setting(
-        -1.5, "network", "start the policy with this log-std and its mean near trim (unset: as built)"
+        -1.5,
+        "network",
+        "start the policy with this log-std and its mean near trim (default -1.5; the paper preset leaves it as built)",
     )
     logger: str = _setting("csv", "logger", "TorchRL logger backend (default csv)")
     eval_every: int = _setting(5_000, "logger", "frames between 27-start evaluations")

@@ -152,7 +152,8 @@ def _fitted(policy, env):
     """The policy, if it fits env's task (the one fit check: TaskDefinition.policy_misfit)."""
     misfit = env.definition.policy_misfit(policy.action_size, policy.keys, policy.observation_size)
     if misfit:
-        raise CheckpointError(f"{policy.name.split(':', 1)[1]} ({policy.action_mode} actions) {misfit}")
+        path = policy.name.split(":", 1)[1]  # the name is "sac:PATH" or "onnx:PATH"
+        raise CheckpointError(f"{path} ({policy.action_mode} actions) {misfit}")
     return policy
 
 

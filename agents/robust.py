@@ -17,16 +17,13 @@ from agents.evaluate import cell, fly_many, per_seed
 from agents.metrics import episode_metrics, many_summary, margin_text
 from heli_mj.airframe import DEFAULT_SPREAD, describe, draw_airframe, validated_spread
 from heli_mj.starts import START_POINTS_NED
-from heli_mj.tasks import BENCHMARK_FACTORS
+from heli_mj.tasks import ALL_FACTORS, BENCHMARK_FACTORS
 
 DEFAULT_COUNT = 20
 """Airframes in the published benchmark (x 27 starts = 540 episodes)."""
 DEFAULT_SEED = 0
 SEED_STRIDE = 100_000
 """Env (a, s), airframe a and start s, of base seed b is seeded b * SEED_STRIDE + 27 a + s."""
-FACTORS = BENCHMARK_FACTORS
-"""The factors (heli_mj.tasks declares their models)."""
-ALL = "all"
 
 
 def robust(
@@ -34,7 +31,7 @@ def robust(
     count: int = DEFAULT_COUNT,
     seed: int | Sequence[int] = DEFAULT_SEED,
     spread: float = DEFAULT_SPREAD,
-    factors: str = ALL,
+    factors: str = ALL_FACTORS,
     progress: bool = True,
 ) -> dict:
     """Fly `count` airframes drawn with `spread` from RandomState(seed), each from the 27 starts of `hover`.
@@ -47,25 +44,27 @@ def robust(
             benchmark, all as one batched environment, and returns the many-seed document (`seeds`, each
             episode with its `seed`, `per_seed`).
         spread: airframe spread in [0, 0.9] (each scaled parameter within +-spread of nominal).
-        factors: "all" or one of FACTORS (only that factor on; the others nominal).
+        factors: "all" or one of BENCHMARK_FACTORS (only that factor on; the others nominal).
 
     Returns:
         The JSON document: controller, seed, count, spread, factors, episodes (heli eval's, plus the
         airframe flown), summary (`agents.metrics.many_summary`: heli eval's plus crashes, the Wilson
         interval, medians, p90s and the worst episode).
     """
-    if factors != ALL and factors not in FACTORS:
-        raise ValueError(f"unknown factor {factors!r}; choose {ALL} or one of {', '.join(FACTORS)}")
+    if factors != ALL_FACTORS and factors not in BENCHMARK_FACTORS:
+        raise ValueError(
+            f"unknown factor {factors!r}; choose {ALL_FACTORS} or one of {', '.join(BENCHMARK_FACTORS)}"
+        )
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ValueError(f"count must be a whole number >= 1, got {count!r}")
     spread = validated_spread(spread)
     n_starts = len(START_POINTS_NED)
     many = not isinstance(seed, (int, np.integer))
     seeds = _checked_seeds(list(seed) if many else [seed], count)
-    on = list(FACTORS) if factors == ALL else [factors]
+    on = list(BENCHMARK_FACTORS) if factors == ALL_FACTORS else [factors]
     options: dict = {}
     for factor in on:  # the airframes are drawn below, one per group of 27 starts, with `spread`
-        options.update({k: v for k, v in FACTORS[factor].items() if k != "airframe"})
+        options.update({k: v for k, v in BENCHMARK_FACTORS[factor].items() if k != "airframe"})
     opened = open_controller(controller)  # a policy file read once; it flies in the mode it learnt
     options.update(opened.task_options)
     nominal = aero.HeliParams()

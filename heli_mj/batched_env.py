@@ -300,7 +300,10 @@ class BatchedEnvironment:
         true = d.observation(self._state, self.task_time_s(), commands)
         rows = np.arange(self.n) if reset is None else reset
         noise = self._sensor_noise.draw(rows) if self._sensor_noise is not None else None
-        self._core.observe(true, commands, noise, reset)
+        if reset is None:
+            self._core.observe(true, commands, noise)
+        else:
+            self._core.observe_reset(true, commands, noise, reset)
 
     # -- what the envs see --------------------------------------------------------------------------------
 

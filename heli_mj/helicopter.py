@@ -142,7 +142,10 @@ class Helicopter(base.Task):
         commands = physics.commands()
         noise = self._sensor_random.standard_normal(d.measured_size) if d.noisy_sensors else None
         true = d.observation(self._state, self._task_time_s, commands)
-        self._core.observe(true, commands, noise, Ellipsis if reset else None)
+        if reset:
+            self._core.observe_reset(true, commands, noise)
+        else:
+            self._core.observe(true, commands, noise)
         super().after_step(physics)
 
     def task_time_s(self, physics: Physics) -> float:

@@ -5,8 +5,8 @@ environment, `heli_mj.batched_env`).
 A host owns its physics and its random streams; it hands TaskState what they give and applies what
 TaskState returns, in this order:
 
-- a reset: `begin(rows, start, phase, wind state)` with the episode's draws, then `observe(...)` of the
-  rows just reset;
+- a reset: `begin(rows, start, phase, wind state)` with the episode's draws, then `observe_reset(...)` of
+  the rows just reset;
 - a step: `command(action, draw the wind noise)` gives the controls to apply (through the command delay) and the
   wind of the step; the host steps the physics; `observe(...)` makes the agent's observation of the
   snapshot (through the sensors, with the error integral and the command history).
@@ -51,7 +51,7 @@ class TaskState:
 
     def begin(self, rows, start_ned, phase_s, wind_state) -> np.ndarray:
         """A reset of `rows` (None: all) with their episodes' draws; returns their wind (NED) [m/s] for the
-        host to set. The host then sets the state and the trim controls (immediately) and calls observe."""
+        host to set. The host then sets the state and the trim controls (immediately) and calls observe_reset."""
         at = ... if rows is None else rows
         self.start_ned[at] = start_ned
         self.phase_s[at] = phase_s
@@ -74,45 +74,51 @@ class TaskState:
         self.wind_state = d.wind.advance(self.wind_state, wind_noise(), rules.CONTROL_TIMESTEP_S)
         return applied, d.wind.wind_ned(self.wind_state)
 
-    def observe(self, true: dict, commands: np.ndarray, sensor_noise, reset_rows=None) -> dict:
-        """The agent's observation of a snapshot: `true` (the task's observation of the physics) through the
-        sensors (sensor_noise: standard normal draws for the rows sensed, or None), the error integral and
-        the command history. reset_rows: None after a step; after a reset the rows reset (None in `begin`'s
-        sense is given as Ellipsis: all), whose sensor delay fills with this first measurement while the
-        other rows keep their observation. Returns the observation (kept as self.observation)."""
+    def observe(self, true: dict, commands: np.ndarray, sensor_noise) -> dict:
+        """The agent's observation after a step: `true` (the task's observation of the physics) through the
+        sensors (sensor_noise: standard normal draws, or None), with the error integral and the command
+        history. Returns it (kept as self.observation)."""
         d = self.definition
-        self.commands = commands
-        self.true_observation = true
-        if reset_rows is None:
-            observation = self._sense(true, sensor_noise, None)
-            self.error_integral = d.integrate_error(self.error_integral, observation, False)
-            self.command_history = d.shift_commands(self.command_history, self.previous_commands, False)
+        self.commands, self.true_observation = commands, true
+        observation = self._sense(true, sensor_noise, reset=False)
+        self.error_integral = d.integrate_error(self.error_integral, observation, False)
+        self.command_history = d.shift_commands(self.command_history, self.previous_commands, False)
+        return self._keep(observation)
+
+    def observe_reset(self, true: dict, commands: np.ndarray, sensor_noise, rows=None) -> dict:
+        """The first observation of the episodes just begun in `rows` (None: all), as observe makes it, their
+        sensor delay filled with this measurement (sensor_noise: draws for those rows); the other rows keep
+        their observation. Returns every row's (kept as self.observation)."""
+        d = self.definition
+        self.commands, self.true_observation = commands, true
+        at = ... if rows is None else rows
+        first = self._sense({k: v[at] for k, v in true.items()}, sensor_noise, reset=True, rows=rows)
+        if rows is None or self.observation is None:
+            observation = dict(first)
         else:
-            at = reset_rows
-            first = self._sense({k: v[at] for k, v in true.items()}, sensor_noise, at)
-            if at is Ellipsis or self.observation is None:
-                observation = dict(first)
-            else:  # the other rows keep theirs
-                observation = {k: v.copy() for k, v in self.observation.items()}
-                for key, value in first.items():
-                    observation[key][at] = value
-            self.error_integral[at] = d.integrate_error(self.error_integral[at], first, True)
-            self.command_history[at] = d.shift_commands(
-                self.command_history[at], self.previous_commands[at], True
-            )
+            observation = {k: v.copy() for k, v in self.observation.items()}
+            for key, value in first.items():
+                observation[key][at] = value
+        self.error_integral[at] = d.integrate_error(self.error_integral[at], first, True)
+        self.command_history[at] = d.shift_commands(
+            self.command_history[at], self.previous_commands[at], True
+        )
+        return self._keep(observation)
+
+    def _keep(self, observation: dict) -> dict:
         observation["error_integral"] = self.error_integral.copy()
         observation["command_history"] = self.command_history.copy()
         self.observation = observation
         return observation
 
-    def _sense(self, true: dict, noise, reset_rows) -> dict:
-        """The true observation through the sensors (itself for perfect sensors); reset_rows: those of a
-        reset (their delay filled with this measurement), None for a step."""
+    def _sense(self, true: dict, noise, reset: bool, rows=None) -> dict:
+        """The true observation through the sensors (itself for perfect sensors); at a reset of `rows` (None:
+        all) their delay is filled with this measurement."""
         if not self.senses:
             return true
         d = self.definition
         measured = d.measure(true, noise)
-        if reset_rows is None:
+        if not reset:
             return d.with_measurement(true, self.sensor_delay.push(measured))
-        self.sensor_delay.reset(measured, None if reset_rows is Ellipsis else reset_rows)
+        self.sensor_delay.reset(measured, rows)
         return d.with_measurement(true, measured)

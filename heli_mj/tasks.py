@@ -307,6 +307,8 @@ BENCHMARK_FACTORS = {
 """The robustness benchmark's models, one factor each, as the task options that turn it on: `heli robust`
 flies them (drawing its airframes itself, one per 27 starts, at this spread by default) and the `robust`
 training preset trains on all of them (BENCHMARK_TASK_OPTIONS)."""
+ALL_FACTORS = "all"
+"""The factor name that turns every factor of the benchmark on (`heli robust --factors`)."""
 BENCHMARK_TASK_OPTIONS = {k: v for options in BENCHMARK_FACTORS.values() for k, v in options.items()}
 """Every factor of the benchmark on: the task options of its models."""
 

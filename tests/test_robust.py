@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from agents.metrics import many_summary
-from agents.robust import FACTORS, robust
+from agents.robust import robust
+from heli_mj.tasks import BENCHMARK_FACTORS
 
 
 def test_robust_cli_writes_the_documented_json(tmp_path, run_heli):
@@ -36,7 +37,9 @@ def test_robust_cli_writes_the_documented_json(tmp_path, run_heli):
 def test_each_factor_alone_and_all_together_cost_the_lqr_successes():
     """The nominal airframe in still air with ideal parts is LQR's 27/27; each factor alone costs at most a
     little; all of them together cost more than any one of them."""
-    alone = {f: robust("lqr", count=1, seed=1, factors=f, progress=False)["summary"] for f in FACTORS}
+    alone = {
+        f: robust("lqr", count=1, seed=1, factors=f, progress=False)["summary"] for f in BENCHMARK_FACTORS
+    }
     together = robust("lqr", count=1, seed=1, progress=False)["summary"]
     assert together["success"] <= min(s["success"] for s in alone.values())
     assert together["p90_final_position_error_m"] > max(
