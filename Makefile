@@ -26,7 +26,7 @@ debian = { $(1); } >/dev/null 2>&1 || \
 postgres:
 	@$(call debian,ls /usr/lib/postgresql/*/bin/initdb || command -v initdb,postgresql,the PostgreSQL test)
 
-# Chromium for the browser check of recordings (tests/test_browser_check.py, `heli check-recording`).
+# Chromium for the browser check of recordings (tests/test_browser_check.py, `python -m tools.check_recording`).
 # Playwright (a dev dependency from PyPI) drives it; no browser is downloaded from anywhere else.
 chromium:
 	@$(call debian,command -v chromium || command -v chromium-browser,chromium fonts-liberation,the browser check test)
@@ -54,7 +54,7 @@ wheel-check: setup
 	.ci/wheel-check
 
 bench: setup
-	$(BIN)/heli bench sim --json runs/bench_sim.json
+	$(BIN)/python -m benchmarks sim --json runs/bench_sim.json
 
 # The shipped controllers over seeds 0-9 into results/eval/ (docs/results.md; the table: python -m agents.report).
 results: setup
@@ -63,7 +63,7 @@ results: setup
 # The 27 hover flights of LQR recorded and checked in headless Chromium (screenshot runs/hover_27.png).
 check-recording: setup chromium
 	$(BIN)/heli record --no-progress --out runs/hover_27.rrd
-	$(BIN)/heli check-recording runs/hover_27.rrd --time 1.5
+	$(BIN)/python -m tools.check_recording runs/hover_27.rrd --time 1.5
 
 # clean keeps runs/ (hours of training, the tuning studies); clean-runs removes it.
 clean:

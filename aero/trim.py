@@ -16,8 +16,11 @@ _TRIM_STATE_IDX = (*range(STATE_SIZE)[TILT], *range(STATE_SIZE)[FLAPPING])
 _TRIM_RESIDUAL_IDX = (*range(STATE_SIZE)[VELOCITIES_B], *range(STATE_SIZE)[FLAPPING])
 
 
-def hover_trim(params: HeliParams = HeliParams()) -> tuple[np.ndarray, np.ndarray]:
-    """Hover trim: the state and input that hold the helicopter still at the origin, heading north.
+def hover_trim(
+    params: HeliParams = HeliParams(), wind_ned: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Hover trim: the state and input that hold the helicopter still at the origin, heading north, in
+    still air or in a steady wind_ned (3,) [m/s].
 
     Solves for (d_col, d_lat, d_lon, d_ped, phi, theta, a, b, c, d) with all velocities and rates zero
     and psi = 0 so that every acceleration and flapping rate vanishes.
@@ -36,7 +39,7 @@ def hover_trim(params: HeliParams = HeliParams()) -> tuple[np.ndarray, np.ndarra
 
     def residual(z: np.ndarray) -> np.ndarray:
         x, u = unpack(z)
-        return state_derivative(x, u, params=params)[list(_TRIM_RESIDUAL_IDX)]
+        return state_derivative(x, u, wind_ned, params=params)[list(_TRIM_RESIDUAL_IDX)]
 
     z0 = np.zeros(10)
     z0[0] = params.hover_collective_rad
@@ -48,14 +51,19 @@ def hover_trim(params: HeliParams = HeliParams()) -> tuple[np.ndarray, np.ndarra
 
 
 def linearize(
-    x: np.ndarray, u: np.ndarray, params: HeliParams = HeliParams(), step: float = 1e-6
+    x: np.ndarray,
+    u: np.ndarray,
+    params: HeliParams = HeliParams(),
+    step: float = 1e-6,
+    wind_ned: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Jacobians A = d f / d x (..., 16, 16) and B = d f / d u (..., 16, 4) by central differences.
 
     Args:
-        x: state (..., 16); u: input (..., 4) [rad]; still air.
+        x: state (..., 16); u: input (..., 4) [rad].
         params: model parameters.
         step: finite-difference step in each coordinate [state/input units].
+        wind_ned: a steady wind (3,) [m/s] the helicopter flies in (None: still air).
     """
     x, u, _ = as_batch(x, u)
     lead = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
@@ -66,9 +74,10 @@ def linearize(
         delta = step * np.eye(n)
         xp, xm = (x + delta, x - delta) if perturb_x else (x, x)
         up, um = (u, u) if perturb_x else (u + delta, u - delta)
-        cols = (state_derivative(xp, up, params=params) - state_derivative(xm, um, params=params)) / (
-            2 * step
-        )
+        cols = (
+            state_derivative(xp, up, wind_ned, params=params)
+            - state_derivative(xm, um, wind_ned, params=params)
+        ) / (2 * step)
         return np.swapaxes(cols, -1, -2)
 
     return jacobian(True, 16), jacobian(False, 4)

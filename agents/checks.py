@@ -1,7 +1,7 @@
 """Checks of the values a user hands in (command-line flags, config fields, output paths).
 
 Each check raises ValueError with one line that names the bad value, so the CLI can print it as it is.
-The argparse wrappers in agents/cli.py and TrainConfig's own validation both call these, so each rule
+The argparse wrappers in heli/cli.py and TrainConfig's own validation both call these, so each rule
 lives here once.
 """
 

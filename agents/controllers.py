@@ -9,6 +9,8 @@ batch; `heli_mj.flight.fly(env, controller.act)` flies one dm_control environmen
 
 from __future__ import annotations
 
+import functools
+import importlib.metadata
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -29,6 +31,11 @@ LQR_INPUT_WEIGHT = 50.0  # R = 50 I, per rad^2
 # For tasks with a moving reference (`track`) the position weights are 100, not 20: the stiffer position
 # loop halves the lag behind the figure-eight (0.117 m -> 0.056 m median) and still hovers 27/27.
 LQR_TRACK_POSITION_WEIGHT = 100.0
+LQI_INTEGRAL_WEIGHTS = np.array([20.0, 20.0, 20.0, 5.0])
+"""LQI's weights on the integral of the position error (x, y, z, per (m s)^2) and of the heading (per
+(rad s)^2): the `error_integral` observation, which the task clips to rules.ERROR_INTEGRAL_LIMIT
+(anti-windup). Chosen on seed 0 of hover and hover_wind against 0.5, 4 and 100 and a tighter clip of the
+integral (docs/results.md): weaker integrals leave the offset for longer, stronger ones overshoot."""
 
 
 class Controller(Protocol):
@@ -72,21 +79,115 @@ class LQRController:
         ad, bd, *_ = scipy.signal.cont2discrete(
             (a, b, np.eye(STATE_SIZE), np.zeros((STATE_SIZE, 4))), self.control_step_s
         )
-        q = np.diag(self.state_weights) * self.control_step_s
-        r = self.input_weight * np.eye(4) * self.control_step_s
-        p = scipy.linalg.solve_discrete_are(ad, bd, q, r)
-        self.gain = np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)
-        self.closed_loop_spectral_radius = float(max(abs(np.linalg.eigvals(ad - bd @ self.gain))))
+        self.gain, self.closed_loop_spectral_radius = self._design(ad, bd)
 
-    def act(self, observation: dict) -> np.ndarray:
+    def _design(self, ad: np.ndarray, bd: np.ndarray) -> tuple[np.ndarray, float]:
+        """The discrete LQR gain of (ad, bd) and the closed loop's spectral radius."""
+        return discrete_lqr(ad, bd, np.diag(self.state_weights), self.input_weight, self.control_step_s)
+
+    def tracking_state(self, observation: dict) -> np.ndarray:
+        """The observed state (..., 16) relative to the set-point, the reference velocity taken out where it
+        moves (so that the feedback acts on the tracking error)."""
         x = rules.observed_state(observation)
         if "reference_velocity" in observation:
             rot = aero.rotation_body_to_ned(x[..., EULER])
             x[..., VELOCITY_B] -= (np.asarray(observation["reference_velocity"])[..., None, :] @ rot)[
                 ..., 0, :
             ]
-        du = -((x - self.x_trim) @ self.gain.T)
+        return x
+
+    def error_state(self, observation: dict) -> np.ndarray:
+        """The tracking state's deviation from the nominal hover trim (..., 16)."""
+        return self.tracking_state(observation) - self.x_trim
+
+    def act(self, observation: dict) -> np.ndarray:
+        du = -(self.error_state(observation) @ self.gain.T)
         return np.clip(du / self.action_span_rad, -1.0, 1.0)
+
+
+@dataclass
+class LQIController(LQRController):
+    """The LQR with integral action: its state augmented with the integral of the position error and of the
+    heading (the observation's `error_integral`, clipped by the task: the anti-windup), so a steady
+    disturbance (wind) leaves no steady offset.
+
+    The integral of observation k is z_k = z_(k-1) + dt e_k (rules.next_error_integral), so the design model
+    is z_(k+1) = z_k + dt C (Ad x_k + Bd u_k), C picking x, y, z and psi; u = u_trim - K [x - x_trim; z].
+    """
+
+    integral_weights: np.ndarray = field(default_factory=lambda: LQI_INTEGRAL_WEIGHTS.copy())
+    name: str = "lqi"
+
+    def _design(self, ad: np.ndarray, bd: np.ndarray) -> tuple[np.ndarray, float]:
+        pick = np.zeros((4, STATE_SIZE))
+        pick[np.arange(4), [*range(STATE_SIZE)[POSITION_NED], EULER.stop - 1]] = 1.0
+        dt = self.control_step_s
+        a = np.block([[ad, np.zeros((STATE_SIZE, 4))], [dt * pick @ ad, np.eye(4)]])
+        b = np.vstack([bd, dt * pick @ bd])
+        q = np.diag(np.concatenate([self.state_weights, self.integral_weights]))
+        return discrete_lqr(a, b, q, self.input_weight, dt)
+
+    def act(self, observation: dict) -> np.ndarray:
+        z = np.concatenate([self.error_state(observation), observation["error_integral"]], axis=-1)
+        return np.clip(-(z @ self.gain.T) / self.action_span_rad, -1.0, 1.0)
+
+
+@dataclass
+class OracleLQRController(LQRController):
+    """The LQR designed on each episode's true airframe about its hover trim in the episode's steady wind,
+    both told by the environment (`env.truth()`), not measured: the ceiling of a model-based controller
+    with perfect knowledge of the model. It still flies through the task's sensors and actuators.
+
+    u = u_trim(airframe, wind) - K(airframe, wind) (x - x_trim(airframe, wind)); the action is u's departure
+    from the task's own trim (`command_trim`), which the direct action mode adds back.
+    """
+
+    truth: Callable[[], tuple[list, np.ndarray]] | None = None
+    command_trim: np.ndarray | None = None
+    name: str = "lqr_oracle"
+
+    def act(self, observation: dict) -> np.ndarray:
+        x = self.tracking_state(observation)
+        airframes, steady_ned = self.truth()
+        one = x.ndim == 1
+        weights = tuple(self.state_weights)
+        designs = [
+            _oracle_design(params, tuple(wind.tolist()), weights, self.input_weight, self.control_step_s)
+            for params, wind in zip(airframes, np.asarray(steady_ned, dtype=float), strict=True)
+        ]
+        x_trim, u_trim, gain = (np.stack(parts) for parts in zip(*designs, strict=True))
+        u = u_trim - np.einsum("nij,nj->ni", gain, np.atleast_2d(x) - x_trim)
+        action = np.clip((u - self.command_trim) / self.action_span_rad, -1.0, 1.0)
+        return action[0] if one else action
+
+
+@functools.lru_cache(maxsize=4096)
+def _oracle_design(params, wind_ned: tuple, state_weights: tuple, input_weight: float, dt_s: float):
+    """(x_trim, u_trim, K) of one airframe in one steady wind (cached: an episode asks each step)."""
+    wind = np.array(wind_ned)
+    x_trim, u_trim = aero.hover_trim(params, wind_ned=wind)
+    a, b = aero.linearize(x_trim, u_trim, params, wind_ned=wind)
+    ad, bd, *_ = scipy.signal.cont2discrete((a, b, np.eye(STATE_SIZE), np.zeros((STATE_SIZE, 4))), dt_s)
+    gain, _ = discrete_lqr(ad, bd, np.diag(state_weights), input_weight, dt_s)
+    return x_trim, u_trim, gain
+
+
+def discrete_lqr(
+    ad: np.ndarray, bd: np.ndarray, q: np.ndarray, input_weight: float, dt_s: float
+) -> tuple[np.ndarray, float]:
+    """The gain K of u = -K x minimising the sum of (x'Q x + input_weight |u|^2) dt_s for x+ = ad x + bd u,
+    and the spectral radius of ad - bd K."""
+    q = q * dt_s
+    r = input_weight * np.eye(bd.shape[1]) * dt_s
+    p = scipy.linalg.solve_discrete_are(ad, bd, q, r)
+    gain = np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)
+    return gain, float(max(abs(np.linalg.eigvals(ad - bd @ gain))))
+
+
+def flatten_observation(observation: dict, keys: list[str], scale: np.ndarray) -> np.ndarray:
+    """Concatenate the observation's entries in `keys` order (along the last axis, so one observation or a
+    batch along leading axes) and divide by `scale`."""
+    return np.concatenate([np.asarray(observation[k], dtype=float) for k in keys], axis=-1) / scale
 
 
 def sac_policy_file(spec: str):
@@ -96,8 +197,29 @@ def sac_policy_file(spec: str):
     return policy_file(spec.removeprefix("sac:"))
 
 
-CONTROLLERS = ("trim", "lqr", "sac:PATH", "onnx:PATH")
-"""The controllers a command line names: action zero, the LQR, a `heli train` policy file (or a shipped
+POLICY_LOADERS = "heli_mj.policy_loaders"
+"""The entry-point group naming the loader of each policy file kind (pyproject.toml: `sac` ->
+learning.policy:load_policy, `onnx` -> agents.onnx_policy:load_onnx_policy). This torch-free package opens a
+torch policy file through it without importing the learning package above it (docs/DESIGN.md)."""
+
+
+def policy_loader(kind: str) -> Callable:
+    """The loader of policy files of this kind ("sac", "onnx"), from the installed package's entry points.
+
+    Raises:
+        ControllerError: no loader of this kind is installed.
+    """
+    found = importlib.metadata.entry_points(group=POLICY_LOADERS, name=kind)
+    if not found:
+        raise ControllerError(
+            f"no {kind}: policy loader is installed (pyproject.toml's {POLICY_LOADERS}; pip install -e .)"
+        )
+    return next(iter(found)).load()
+
+
+CONTROLLERS = ("trim", "lqr", "lqi", "lqr_oracle", "sac:PATH", "onnx:PATH")
+"""The controllers a command line names: action zero, the LQR, the LQR with integral action, the LQR told
+each episode's airframe and steady wind (a ceiling, not a flyable controller), a `heli train` policy file (or a shipped
 policy's name, `sac:hover_sac`: agents/policies), an ONNX export."""
 
 
@@ -121,16 +243,14 @@ def open_controller(spec: str) -> OpenedController:
     """
     if spec == "trim":
         return OpenedController(spec, lambda env: TrimController(env.definition.action_size), {})
-    if spec == "lqr":
-        return OpenedController(spec, lambda env: _lqr(env.definition), {})
+    if spec in ("lqr", "lqi"):
+        return OpenedController(spec, lambda env: _lqr(env.definition, spec), {})
+    if spec == "lqr_oracle":
+        return OpenedController(spec, _oracle, {})
     if spec.startswith("sac:"):
-        from agents.policy import load_policy
-
-        policy = load_policy(sac_policy_file(spec))
+        policy = policy_loader("sac")(sac_policy_file(spec))
     elif spec.startswith("onnx:"):
-        from agents.onnx_policy import load_onnx_policy
-
-        policy = load_onnx_policy(spec[5:])
+        policy = policy_loader("onnx")(spec.removeprefix("onnx:"))
     else:
         raise ControllerError(
             f"unknown controller {spec!r}; choose {', '.join(CONTROLLERS[:-1])} or {CONTROLLERS[-1]}"
@@ -139,13 +259,25 @@ def open_controller(spec: str) -> OpenedController:
     return OpenedController(spec, lambda env: _fitted(policy, env), {"action_mode": mode} if mode else {})
 
 
-def _lqr(definition: TaskDefinition) -> LQRController:
+def _lqr(definition: TaskDefinition, name: str = "lqr") -> LQRController:
+    """The LQR (or LQI) for a task: stiffer position weights where the set-point moves."""
     if definition.action_mode != "direct":
-        raise ControllerError("the lqr controller needs action_mode 'direct'")
+        raise ControllerError(f"the {name} controller needs action_mode 'direct'")
     weights = LQR_STATE_WEIGHTS.copy()
     if definition.moving_setpoint:
         weights[POSITION_NED] = LQR_TRACK_POSITION_WEIGHT
-    return LQRController(rules.ACTION_SPAN_RAD.copy(), state_weights=weights)
+    kind = LQIController if name == "lqi" else LQRController  # lqr_oracle: _oracle redesigns per episode
+    return kind(rules.ACTION_SPAN_RAD.copy(), state_weights=weights)
+
+
+def _oracle(env) -> OracleLQRController:
+    lqr = _lqr(env.definition, "lqr_oracle")
+    return OracleLQRController(
+        lqr.action_span_rad,
+        state_weights=lqr.state_weights,
+        truth=env.truth,
+        command_trim=env.definition.u_trim,
+    )
 
 
 def _fitted(policy, env):

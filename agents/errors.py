@@ -1,6 +1,6 @@
 """The agents' typed errors, in a module that imports nothing heavy (no torch, no optuna).
 
-Each is raised where the decision is made and caught by its type: the command line (agents/cli.py) reports
+Each is raised where the decision is made and caught by its type: the command line (heli/cli.py) reports
 them in one line without loading torch just to name one.
 """
 

@@ -8,9 +8,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from agents.config import preset_config
 from agents.evaluate import evaluate
-from agents.train import train
+from learning.config import preset_config
+from learning.train import train
 
 
 def main(argv: list[str] | None = None) -> dict:

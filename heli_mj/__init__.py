@@ -7,7 +7,7 @@ Importing it changes nothing else in the process. Rendering follows MuJoCo's own
 dm_control pick their GL backend once, at their first import, from the environment variable MUJOCO_GL. On
 a machine without a display, set `MUJOCO_GL=egl` before starting Python (EGL renders off-screen; Mesa
 provides it in software); then the import order of mujoco, dm_control and heli_mj does not matter. The
-`heli` command does this itself where there is no display (agents/cli.py).
+`heli` command does this itself where there is no display (heli/cli.py).
 """
 
 from heli_mj import helicopter

@@ -6,7 +6,7 @@ wrench of all N with one call of `aero.aero_wrench` on (N,) arrays, in the same 
 single host (`Physics._apply_aero`), so that a batched helicopter and a single one agree to rounding.
 
 The tasks on top of it are `heli_mj.batched_env.BatchedEnvironment` (numpy) and
-`agents.torchrl_env.BatchedHelicopterEnv` (TorchRL).
+`learning.torchrl_env.BatchedHelicopterEnv` (TorchRL).
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@
 `np.random.RandomState(seeds[i])` exactly what `heli_mj.load(task, task_kwargs={"random": seeds[i], ...})`
 draws, in the same order, and applies the same rules (`heli_mj.rules`) to the same states, so env i
 behaves as that single environment does (tests/test_batched.py checks this step for step).
-`agents.torchrl_env.BatchedHelicopterEnv` wraps it as a TorchRL environment.
+`learning.torchrl_env.BatchedHelicopterEnv` wraps it as a TorchRL environment.
 """
 
 from __future__ import annotations
@@ -204,6 +204,12 @@ class BatchedEnvironment:
     def phase_s(self) -> np.ndarray:
         """(N,) each episode's reference phase (`track`) [s]."""
         return self._core.phase_s
+
+    def truth(self) -> tuple[list[aero.HeliParams], np.ndarray]:
+        """What no sensor tells: each helicopter's airframe (N HeliParams) and its episode's steady wind
+        (N, 3) NED [m/s], for `lqr_oracle`, the ceiling of a model-based controller that knows them."""
+        nominal = self.definition.params
+        return [a if a is not None else nominal for a in self.episode_airframes], self._core.steady_wind_ned()
 
     @property
     def observation_sizes(self) -> dict[str, int]:

@@ -95,3 +95,10 @@ def disk_full_note(path: str | os.PathLike) -> str:
         return "; the disk is full" if shutil.disk_usage(Path(path).parent).free < 2**20 else ""
     except OSError:
         return ""
+
+
+def write_failure(e: OSError, folder: str | os.PathLike | None = None) -> str:
+    """One line for a failed write: what could not be written (the file, else the folder written into) and
+    why (disk full, permission, ...)."""
+    where = f" {e.filename}" if e.filename else (f" in {folder}" if folder else "")
+    return f"cannot write{where}: {e.strerror or e}"

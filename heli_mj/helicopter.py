@@ -35,6 +35,11 @@ class HelicopterEnvironment(control.Environment):
     def definition(self) -> TaskDefinition:
         return self.task.definition
 
+    def truth(self) -> tuple[list, np.ndarray]:
+        """What no sensor tells, as the batched environment's `truth()` for one helicopter: [the airframe
+        flown] and the episode's steady wind (1, 3) NED [m/s] (what `lqr_oracle` is told)."""
+        return [self.physics.params], self.task.steady_wind_ned()[None]
+
 
 def _environment(name: str, time_limit, random, environment_kwargs, task_kwargs) -> HelicopterEnvironment:
     """A HelicopterEnvironment of task `name`: 0.03 s control steps, the task's steps unless time_limit (s)."""
@@ -117,6 +122,10 @@ class Helicopter(base.Task):
     def start_ned(self) -> np.ndarray:
         """The episode's start offset from the set-point (NED) [m]."""
         return self._core.start_ned
+
+    def steady_wind_ned(self) -> np.ndarray:
+        """The steady part (3,) of the episode's wind, NED [m/s]."""
+        return self._core.steady_wind_ned()
 
     def initialize_episode(self, physics: Physics) -> None:
         physics.raise_on_warning = False  # a MuJoCo warning ends the episode as a crash instead

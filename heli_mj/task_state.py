@@ -49,6 +49,10 @@ class TaskState:
         self.true_observation: dict | None = None  # what the sensors saw at the last snapshot
         self.observation: dict | None = None  # what the agent saw
 
+    def steady_wind_ned(self) -> np.ndarray:
+        """(..., 3) the steady part of each episode's wind [m/s] (Wind.steady_ned: a gusty wind's mean)."""
+        return self.definition.wind.steady_ned(self.wind_state)
+
     def begin(self, rows, start_ned, phase_s, wind_state) -> np.ndarray:
         """A reset of `rows` (None: all) with their episodes' draws; returns their wind (NED) [m/s] for the
         host to set. The host then sets the state and the trim controls (immediately) and calls observe_reset."""

@@ -45,6 +45,11 @@ class Wind:
         """The NED wind (..., 3) [m/s] of a model state (..., state_size)."""
         return np.zeros((*np.shape(state)[:-1], 3))
 
+    def steady_ned(self, state: np.ndarray) -> np.ndarray:
+        """The part of the wind (..., 3) [m/s] that holds through the episode (what `lqr_oracle` is told):
+        none for still air and the random walk, which starts from zero."""
+        return np.zeros((*np.shape(state)[:-1], 3))
+
 
 class ConstantWind(Wind):
     """A steady wind vector in NED [m/s]."""
@@ -56,6 +61,8 @@ class ConstantWind(Wind):
 
     def wind_ned(self, state):
         return np.broadcast_to(self.wind_ned_mps, (*np.shape(state)[:-1], 3)).copy()
+
+    steady_ned = wind_ned
 
 
 class RandomWalkWind(Wind):
@@ -139,6 +146,9 @@ class DrydenWind(Wind):
 
     def wind_ned(self, state):
         return state[..., 3:] + state[..., :3]
+
+    def steady_ned(self, state):
+        return np.array(state[..., 3:], dtype=float)  # the mean; the gust is the turbulence on it
 
 
 def mil_dryden(

@@ -15,8 +15,8 @@ from pathlib import Path
 import optuna
 import pytest
 
-from agents.cli import main
-from agents.tune import make_storage
+from heli.cli import main, run_command
+from learning.tune import make_storage
 
 HELI = str(Path(sys.executable).with_name("heli"))
 """The `heli` console script of the interpreter running the tests."""
@@ -34,11 +34,30 @@ def run_heli(*args: str, timeout: float = 600, cwd=None, env=None) -> subprocess
     return subprocess.run([HELI, *args], capture_output=True, text=True, timeout=timeout, cwd=cwd, env=env)
 
 
+ROOT = Path(__file__).resolve().parents[1]
+"""The checkout: `python -m benchmarks` and `python -m tools...` run from it."""
+
+
 def heli(capsys, *argv: str) -> tuple[int, list[str], str]:
     """Run the CLI in this process: (exit status, the non-empty stderr lines, stdout)."""
     rc = main(list(argv))  # argparse's errors too: main returns their status
     out, err = capsys.readouterr()
     return rc, [ln for ln in err.splitlines() if ln.strip() and "%|" not in ln], out
+
+
+def tool(capsys, module: str, *argv: str) -> tuple[int, list[str], str]:
+    """Run `python -m MODULE ARGV` (benchmarks, tools.check_recording) in this process, as `heli` above."""
+    import importlib
+
+    rc = run_command(importlib.import_module(module).build_parser(), list(argv))
+    out, err = capsys.readouterr()
+    return rc, [ln for ln in err.splitlines() if ln.strip() and "%|" not in ln], out
+
+
+def run_module(module: str, *args: str, timeout: float = 600, env=None) -> subprocess.CompletedProcess:
+    """Run `python -m MODULE ARGS...` from the checkout as a developer would; capture its output as text."""
+    return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, timeout=timeout,
+                          cwd=ROOT, env=env)  # fmt: skip
 
 
 def one_line_error(r) -> str:

@@ -1,4 +1,4 @@
-"""`heli bench solve`: time to solve over seeds, and the stop at a good hover it relies on."""
+"""`python -m benchmarks solve`: time to solve over seeds, and the stop at a good hover it relies on."""
 
 from __future__ import annotations
 
@@ -6,10 +6,11 @@ import json
 from types import SimpleNamespace
 
 import pytest
+from helpers import run_module
 
-from agents.bench_solve import _milestones, format_solve
-from agents.config import preset_config
-from agents.train import _stops
+from benchmarks.solve import _milestones, format_solve
+from learning.config import preset_config
+from learning.train import _stops
 
 
 def _evals(path, rows):
@@ -45,10 +46,21 @@ def test_stop_on_success_waits_for_a_good_hover_with_stop_settle(stop_settle, be
     assert _stops(cfg, SimpleNamespace(first_success=None, best={"summary": best})) is False
 
 
-def test_bench_solve_cli_runs_each_seed_as_a_whole_process(tmp_path, run_heli):
+def test_bench_solve_cli_runs_each_seed_as_a_whole_process(tmp_path):
     out, path = tmp_path / "solve", tmp_path / "solve.json"
-    args = ("bench", "solve", "--preset", "minute", "--seeds", "5,2", "--frames", "2048", "--out", str(out))
-    r = run_heli(*args, "--json", str(path))
+    args = (
+        "benchmarks",
+        "solve",
+        "--preset",
+        "minute",
+        "--seeds",
+        "5,2",
+        "--frames",
+        "2048",
+        "--out",
+        str(out),
+    )
+    r = run_module(*args, "--json", str(path))
     assert r.returncode == 0, r.stderr[-2000:]
     doc = json.loads(path.read_text())
     assert doc["seeds"] == [5, 2] and [row["seed"] for row in doc["runs"]] == [5, 2]
@@ -58,5 +70,5 @@ def test_bench_solve_cli_runs_each_seed_as_a_whole_process(tmp_path, run_heli):
         assert (out / f"minute_seed{row['seed']}" / "evals.jsonl").is_file()
     assert set(doc["summary"]["first_27_s"]) == {"reached", "median", "q25", "q75", "max"}
     assert "to a good hover" in format_solve(doc) and "to a good hover" in r.stdout
-    r = run_heli(*args)  # the run folders exist now: refused in one line, nothing overwritten
+    r = run_module(*args)  # the run folders exist now: refused in one line, nothing overwritten
     assert r.returncode == 2 and "exists already" in r.stderr and "Traceback" not in r.stderr

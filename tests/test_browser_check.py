@@ -1,4 +1,4 @@
-"""viz.browser_check and `heli check-recording`: a recording opened in the Rerun web viewer in headless Chromium.
+"""tools.browser_check and `python -m tools.check_recording`: a recording opened in the Rerun web viewer in headless Chromium.
 
 The browser test needs Debian's Chromium (`make test` installs it where missing, as root with apt-get) and
 the dev dependency Playwright; without them it is skipped, saying which is missing.
@@ -11,9 +11,9 @@ import time
 
 import numpy as np
 import pytest
-from helpers import one_line_error
+from helpers import one_line_error, run_module
 
-from viz import browser_check
+from tools import browser_check
 
 
 def test_viewer_state_is_read_from_its_protobuf():
@@ -56,12 +56,14 @@ def test_compare_tells_a_drawn_view_from_a_blank_one():
     assert browser_check.compare(outside, empty)[0] == 0.0
 
 
-def test_check_recording_cli_errors_in_one_line(tmp_path, run_heli):
-    r = run_heli("check-recording", str(tmp_path / "missing.rrd"))
+def test_check_recording_cli_errors_in_one_line(tmp_path):
+    r = run_module("tools.check_recording", str(tmp_path / "missing.rrd"))
     assert r.returncode == 2 and "no recording" in one_line_error(r)
     rrd = tmp_path / "x.rrd"
     rrd.write_bytes(b"not checked: there is no Chromium")
-    r = run_heli("check-recording", str(rrd), env=dict(os.environ, HELI_CHROMIUM=str(tmp_path / "none")))
+    r = run_module(
+        "tools.check_recording", str(rrd), env=dict(os.environ, HELI_CHROMIUM=str(tmp_path / "none"))
+    )
     assert r.returncode == 1 and "no Chromium" in one_line_error(r)
 
 

@@ -43,7 +43,7 @@ def test_record_spawn_without_a_display_says_so_and_writes_the_rrd(tmp_path, run
 
 
 def test_record_spawn_without_a_viewer_says_so(tmp_path, monkeypatch, capsys):
-    from agents import cli
+    from heli import cli
     from viz import rerun_log
 
     monkeypatch.setattr(rerun_log.shutil, "which", lambda *a, **k: None)

@@ -8,8 +8,8 @@ import dataclasses
 
 import pytest
 
-from agents.cli import build_parser
-from agents.config import DEAD_FIELDS, GROUPS, TrainConfig, flag, preset_config, settings
+from heli.cli import build_parser
+from learning.config import DEAD_FIELDS, GROUPS, TrainConfig, flag, preset_config, settings
 
 
 def _train_parser() -> argparse.ArgumentParser:
@@ -59,7 +59,7 @@ def test_flags_reach_the_config():
 
 def test_a_switch_the_preset_turns_on_can_be_turned_off(tmp_path):
     """`minute` stops at the first 27/27 and `robust` sees the integral; --no-X turns each off."""
-    from agents.cli import _new_run
+    from heli.train import _new_run
 
     for preset, switch in [("minute", "stop_on_success"), ("robust", "observe_integral")]:
         out = str(tmp_path / preset)
@@ -86,7 +86,7 @@ def test_bad_target_entropy_names_the_flag():
 def test_the_defaults_are_fast_and_every_preset_is_its_differences():
     """TrainConfig's field defaults are the `fast` preset (they held the thesis reward and lr 3e-4, a
     configuration no preset yields), and no preset repeats a default."""
-    from agents.config import PRESETS, TrainConfig, preset_config
+    from learning.config import PRESETS, TrainConfig, preset_config
 
     assert dataclasses.asdict(TrainConfig()) == dataclasses.asdict(preset_config("fast"))
     assert PRESETS["fast"] == {}

@@ -5,16 +5,17 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from agents.cli import build_parser
-from agents.config import PRESETS
+import benchmarks.__main__ as benchmarks_main
 from agents.controllers import CONTROLLERS
+from heli.cli import build_parser
 from heli_mj.tasks import TASK_OPTIONS
+from learning.config import PRESETS
 
 DESIGN = (Path(__file__).resolve().parents[1] / "docs/DESIGN.md").read_text()
 
 
-def _subcommands() -> set[str]:
-    parser = build_parser()
+def _subcommands(parser=None) -> set[str]:
+    parser = parser or build_parser()
     action = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
     return set(action.choices)
 
@@ -22,6 +23,11 @@ def _subcommands() -> set[str]:
 def test_design_lists_every_subcommand_and_no_other():
     listed = set(re.findall(r"^- `heli ([a-z][a-z-]*)", DESIGN, flags=re.M))
     assert listed == _subcommands()
+
+
+def test_design_lists_every_benchmark_and_no_other():
+    listed = set(re.findall(r"`python -m benchmarks ([a-z]+)", DESIGN))
+    assert listed == _subcommands(benchmarks_main.build_parser())
 
 
 def test_design_lists_every_preset():
@@ -57,9 +63,10 @@ def test_every_out_flag_says_whether_it_is_a_file_or_a_folder():
     """One flag for one meaning: --out is the command's output, a FILE.ext or a DIR as its metavar says."""
     outs = {
         name: a.metavar
-        for name, p in _parsers("", build_parser())
+        for build in (build_parser, benchmarks_main.build_parser)
+        for name, p in _parsers(build().prog, build())
         for a in p._actions
         if "--out" in a.option_strings
     }
-    assert {"train", "tune", "render", "bench solve"} <= set(outs)
+    assert {"heli train", "heli tune", "heli render", "python -m benchmarks solve"} <= set(outs)
     assert all(re.fullmatch(r"DIR|FILE\.[a-z0-9]+", m or "") for m in outs.values()), outs

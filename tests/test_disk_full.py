@@ -14,7 +14,7 @@ import torch
 from helpers import TRAIN_TINY as TINY
 from helpers import fill, one_line_error, run_heli, small_disk
 
-from agents.replay import check_replay
+from learning.replay import check_replay
 
 pytestmark = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("mount") is None, reason="needs root")
 
@@ -152,15 +152,15 @@ def test_read_only_output_is_refused_before_any_work(capsys, argv):
 
 def test_check_recording_beside_a_read_only_recording_is_one_line_before_the_browser(capsys):
     """Its screenshot goes beside the recording by default: a read-only folder was a traceback."""
-    from helpers import heli
+    from helpers import heli, tool
 
     with small_disk("2m") as disk:
         rrd = disk / "r.rrd"
         assert heli(capsys, "record", "--start", "0,0,1", "--duration", "0.3", "--out", str(rrd))[0] == 0
         subprocess.run(["mount", "-o", "remount,ro", str(disk)], check=True)
-        rc, lines, _ = heli(capsys, "check-recording", str(rrd))
+        rc, lines, _ = tool(capsys, "tools.check_recording", str(rrd))
         assert [p.name for p in disk.iterdir()] == ["r.rrd"]
     assert rc == 2 and lines == [
-        f"heli check-recording: error: the screenshot {disk}/r.png: cannot write in {disk} (permission denied or "
+        f"python -m tools.check_recording: error: the screenshot {disk}/r.png: cannot write in {disk} (permission denied or "
         "read-only)"
     ]

@@ -14,8 +14,8 @@ from aero.state import POSITION_NED
 from agents.controllers import LQRController, make_controller
 from agents.errors import CheckpointError
 from agents.evaluate import evaluate, format_table
-from agents.policy import build_actor_net, save_policy
 from heli_mj.flight import AERO_FIELDS, fly
+from learning.policy import build_actor_net, save_policy
 
 
 @pytest.fixture(scope="module")
@@ -146,7 +146,7 @@ def test_lqr_tracks_the_figure_eight():
 
 def test_the_demo_flies_the_shipped_policy():
     """`heli demo` flies policies/hover_sac.pt; what it is claimed to fly is checked in tests/test_claims.py."""
-    from agents.demo import SHIPPED_POLICY, best_controller
+    from heli.demo import SHIPPED_POLICY, best_controller
 
     assert SHIPPED_POLICY.is_file() and best_controller() == f"sac:{SHIPPED_POLICY}"
 
@@ -207,8 +207,8 @@ def test_eval_sequential_flag_gives_the_same_json(tmp_path, run_heli):
 def test_a_gains_policy_flies_in_the_mode_its_file_names(tmp_path):
     """`heli eval` / `heli robust` take the action mode from the policy file (.pt and its ONNX export)."""
     from agents.controllers import open_controller
-    from agents.export import export_onnx
     from agents.robust import robust
+    from learning.export import export_onnx
 
     env = heli_mj.load("hover")
     path = tmp_path / "g.pt"

@@ -1,4 +1,4 @@
-"""A subcommand whose extra is missing names it in one line (agents.extras reads pyproject's extras from
+"""A subcommand whose extra is missing names it in one line (heli.extras reads pyproject's extras from
 the installed metadata)."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import sys
 import pytest
 from helpers import heli
 
-from agents.extras import extra_of
+from heli.extras import extra_of
 
 
 @pytest.mark.parametrize(

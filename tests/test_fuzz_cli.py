@@ -16,7 +16,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from agents.cli import build_parser, main
+import benchmarks.__main__ as benchmarks_main
+import tools.check_recording
+from heli.cli import build_parser, run_command
 
 
 class ReachedWork(Exception):
@@ -28,10 +30,10 @@ def _reached(*args, **kwargs):
 
 
 WORK = [  # the functions that do each subcommand's work, imported by the CLI when it runs
-    "agents.evaluate.evaluate", "agents.robust.robust", "agents.export.export_onnx", "agents.train.train",
-    "agents.tune.tune", "agents.tune.make_storage", "viz.browser_check.check_recording", "viz.viewer.view",
-    "viz.figures.plot_training_curve", "agents.bench_sim.bench_sim", "agents.bench_train.bench_train",
-    "agents.bench_solve.bench_solve", "agents.report.write", "agents.report.stale", "agents.demo.main",
+    "agents.evaluate.evaluate", "agents.robust.robust", "learning.export.export_onnx", "learning.train.train",
+    "learning.tune.tune", "learning.tune.make_storage", "tools.browser_check.check_recording", "viz.viewer.view",
+    "viz.figures.plot_training_curve", "benchmarks.sim.bench_sim", "benchmarks.train.bench_train",
+    "benchmarks.solve.bench_solve", "agents.report.write", "agents.report.stale", "heli.demo.demo", "benchmarks.inference.bench_inference",
 ]  # fmt: skip
 
 SPECIAL = [
@@ -53,7 +55,10 @@ def _subparsers(parser: argparse.ArgumentParser, prefix: tuple[str, ...] = ()):
         yield from _subparsers(sub, (*prefix, name))
 
 
-LEAVES = dict(_subparsers(build_parser()))
+TOOLS = {"heli": build_parser, "python -m benchmarks": benchmarks_main.build_parser,
+         "python -m tools.check_recording": tools.check_recording.build_parser}  # fmt: skip
+"""Each command line of the checkout: the installed `heli` and the clone's benchmarks and tools."""
+LEAVES = {(prog, *prefix): p for prog, build in TOOLS.items() for prefix, p in _subparsers(build())}
 
 
 def _value(action: argparse.Action) -> st.SearchStrategy[str]:
@@ -98,20 +103,22 @@ def test_generated_flags_end_in_0_1_or_2_without_a_traceback(command, tmp_path, 
         monkeypatch.setattr(target, _reached)
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("DISPLAY", raising=False)
-    prefix = tuple(command.split())
+    prog = next(p for p in TOOLS if command.startswith(p))
+    prefix = tuple(command.removeprefix(prog).split())
+    parser = LEAVES[(prog, *prefix)]
     outcomes = []
 
     # derandomize: the same examples on every run and machine, so that CI does not draw a new case each time
     @settings(max_examples=25, deadline=None, database=None, derandomize=True,
               suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])  # fmt: skip
-    @given(_argv(prefix, LEAVES[prefix]))
+    @given(_argv(prefix, parser))
     def check(argv: list[str]) -> None:
         argv = [a.replace("TMP", str(tmp_path)) for a in argv]
         before = _tree(tmp_path)
         err = io.StringIO()
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
             try:
-                rc = main(argv)
+                rc = run_command(TOOLS[prog](), argv)
             except ReachedWork:
                 rc = 0
         text = err.getvalue()
@@ -121,10 +128,11 @@ def test_generated_flags_end_in_0_1_or_2_without_a_traceback(command, tmp_path, 
         if rc == 2:
             lines = [ln for ln in text.split("\n") if ln.strip()]  # terminal lines (a name may hold \x1e)
             # "heli CMD: error: ..." or argparse's top-level "heli: error: unrecognized arguments ..."
-            assert len(lines) == 1 and re.match(r"heli( [\w-]+)*: error: ", lines[0]), (argv, text)
+            assert len(lines) == 1 and lines[0].startswith(prog) and re.match(
+                re.escape(prog) + r"( [\w-]+)*: error: ", lines[0]), (argv, text)  # fmt: skip
             assert _tree(tmp_path) == before, argv  # a refused command writes nothing
 
     check()
     assert os.getcwd() == str(tmp_path)
-    takes_values = any(a.option_strings and a.nargs != 0 for a in LEAVES[prefix]._actions if a.dest != "help")
+    takes_values = any(a.option_strings and a.nargs != 0 for a in parser._actions if a.dest != "help")
     assert not takes_values or 2 in outcomes, outcomes  # the generator does reach the refusals

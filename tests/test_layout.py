@@ -30,7 +30,7 @@ def test_eval_lqr_and_record_load_no_torch(tmp_path) -> None:
     is loaded (the CLI names its errors from the torch-free agents.errors)."""
     rrd = tmp_path / "f.rrd"
     code = (
-        "import sys; from agents.cli import main; "
+        "import sys; from heli.cli import main; "
         "assert main(['eval', '--controller', 'lqr', '--duration', '0.3', '--no-progress']) == 0; "
         f"assert main(['record', '--controller', 'lqr', '--start', '0,0,1', '--duration', '0.3', '--out', {str(rrd)!r}]) == 0; "
         "print('LOADED:' + ','.join(m for m in ('torch', 'tensordict', 'torchrl') if m in sys.modules))"
@@ -40,8 +40,10 @@ def test_eval_lqr_and_record_load_no_torch(tmp_path) -> None:
 
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("aero", "heli_mj", "viz", "agents")
+PACKAGES = ("aero", "heli_mj", "viz", "agents", "learning", "heli", "benchmarks", "tools")
 """The first-party packages, lowest layer first (docs/DESIGN.md's layout table)."""
+LEARNING_LIBRARIES = {"torch", "tensordict", "torchrl", "optuna", "onnx"}
+"""What the torch line keeps out of every package below `learning`."""
 
 
 def allowed_imports() -> dict[str, tuple[set[str], dict[str, set[str]]]]:
@@ -91,13 +93,30 @@ def test_every_import_follows_the_layering_table() -> None:
         common, extra = table[package]
         for path in sorted((ROOT / package).glob("*.py")):
             may = common | extra.get(path.name, set()) | {package}
+            assert PACKAGES.index(package) >= PACKAGES.index("learning") or not may & LEARNING_LIBRARIES, (
+                f"docs/DESIGN.md lets {package}/{path.name} import {may & LEARNING_LIBRARIES}"
+            )
             for name in imported_modules(path):
                 top = name.split(".")[0]
                 if top not in sys.stdlib_module_names and top != "__future__" and top not in may:
                     wrong.append(f"{package}/{path.name} imports {name}")
     assert wrong == []
     # and the check sees such an import: viz importing agents, as it did before 2026-12-19
-    assert "agents.io" in imported_modules_of_text("from agents.io import write_atomic\n")
+    assert "agents.evaluate" in imported_modules_of_text("from agents.evaluate import evaluate\n")
+
+
+def test_no_package_imports_one_above_it() -> None:
+    """The packages are layers: each imports only those before it in PACKAGES (docs/DESIGN.md's table, lowest
+    first), so no circle can run between packages; agents, below learning, opens a torch policy through an
+    entry point (agents.controllers.policy_loader), not an import."""
+    wrong = []
+    for package in PACKAGES:
+        below = set(PACKAGES[: PACKAGES.index(package) + 1])
+        for path in sorted((ROOT / package).glob("*.py")):
+            for name in imported_modules(path):
+                if name.split(".")[0] in set(PACKAGES) - below:
+                    wrong.append(f"{package}/{path.name} imports {name}")
+    assert wrong == []
 
 
 def imported_modules_of_text(text: str) -> set[str]:

@@ -7,7 +7,9 @@ import sys
 
 import pytest
 
-from agents import cli
+import benchmarks.__main__ as benchmarks_main
+from heli import cli
+from heli.args import show_progress
 
 RENDER = ["render", "--controller", "trim", "--start", "0,0,1", "--duration", "0.1", "--width", "64",
           "--height", "48"]  # fmt: skip
@@ -18,11 +20,17 @@ def test_version(run_heli):
     assert r.returncode == 0 and r.stdout.strip() == f"heli-mj {importlib.metadata.version('heli-mj')}"
 
 
-@pytest.mark.parametrize("command", ["bench sim", "eval", "train", "record --out x.rrd", "render --out x.mp4",
+@pytest.mark.parametrize("command", ["eval", "train", "record --out x.rrd", "render --out x.mp4",
                                      "plot", "tune", "demo", "robust", "export --controller sac:x.pt --out x.onnx"])  # fmt: skip
 def test_every_command_takes_no_progress(command):
     args = cli.build_parser().parse_args([*command.split(), "--no-progress"])
-    assert args.no_progress and not cli._progress(args)
+    assert args.no_progress and not show_progress(args)
+
+
+@pytest.mark.parametrize("command", ["sim", "train", "solve", "inference --controller sac:x --onnx x.onnx"])
+def test_every_benchmark_takes_no_progress(command):
+    args = benchmarks_main.build_parser().parse_args([*command.split(), "--no-progress"])
+    assert args.no_progress and not show_progress(args)
 
 
 def _terminal(monkeypatch) -> None:
@@ -51,7 +59,7 @@ def test_no_bars_with_no_progress_or_off_a_terminal(tmp_path, capsys, monkeypatc
 
 
 def test_bench_shows_its_rounds(capsys):
-    from agents.bench_sim import bench_batched, bench_sim
+    from benchmarks.sim import bench_batched, bench_sim
 
     doc = bench_sim(repeats=2, min_time_s=0.01, pin_core=False, progress=True)
     assert len(doc["samples"]["host_physics_steps_per_s"]) == 2
@@ -61,8 +69,8 @@ def test_bench_shows_its_rounds(capsys):
 
 
 def test_training_evaluations_show_progress(monkeypatch):
-    from agents import train
-    from agents.config import preset_config
+    from learning import train
+    from learning.config import preset_config
 
     seen = []
     monkeypatch.setattr(train, "evaluate", lambda *a, **k: (seen.append(k["progress"]), ({}, []))[1])

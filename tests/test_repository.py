@@ -72,9 +72,9 @@ def test_mujoco_gl_is_chosen_in_one_place():
         for n, line in enumerate(f.read_text().splitlines(), 1)
         if re.search(r"""(environ\[|setdefault\(|putenv\()["'](MUJOCO_GL|PYOPENGL_PLATFORM)["']""", line)
     ]
-    # the heli command (agents/cli.py: choose_gl_backend) and the test session (tests/conftest.py); no library
+    # the heli command (heli/cli.py: choose_gl_backend) and the test session (tests/conftest.py); no library
     # module sets it on import
-    assert {s.split(":")[0] for s in setters} == {"agents/cli.py", "tests/conftest.py"}, setters
+    assert {s.split(":")[0] for s in setters} == {"heli/cli.py", "tests/conftest.py"}, setters
     assert len(setters) == 4, setters
     assert "MUJOCO_GL" not in (ROOT / "Makefile").read_text()
 

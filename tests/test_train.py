@@ -13,9 +13,9 @@ import pytest
 import torch
 from helpers import TRAIN_TINY, heli
 
-from agents.config import PRESETS, preset_config
-from agents.logs import RETURNS_HEADER
-from agents.sac import thesis_alpha
+from learning.config import PRESETS, preset_config
+from learning.logs import RETURNS_HEADER
+from learning.sac import thesis_alpha
 
 TINY = TRAIN_TINY
 
@@ -173,7 +173,7 @@ def test_train_collects_from_the_batched_environment(tmp_path, run_heli):
 
 
 def test_bench_spread_report_warns_when_rounds_disagree():
-    from agents.bench import BUSY_SPREAD, spread_report
+    from benchmarks.timing import BUSY_SPREAD, spread_report
 
     calm = spread_report({"updates_per_s": [100.0, 110.0, 105.0]})
     assert "warning" not in calm and calm["updates_per_s_spread"] == pytest.approx(1.1)
@@ -188,7 +188,7 @@ def test_bench_spread_report_warns_when_rounds_disagree():
 
 def test_training_defaults_to_one_torch_thread():
     assert preset_config("fast").threads == 1
-    code = "import torch; from agents.sac import set_threads; set_threads(1); print(torch.get_num_threads(), torch.get_num_interop_threads())"
+    code = "import torch; from learning.sac import set_threads; set_threads(1); print(torch.get_num_threads(), torch.get_num_interop_threads())"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["1", "1"]
 
@@ -262,12 +262,12 @@ def test_a_run_in_which_no_episode_ends_finishes_without_a_curve(tmp_path, run_h
 
 
 def test_ctrl_c_before_the_first_checkpoint_says_there_is_nothing_to_resume(capsys, monkeypatch, tmp_path):
-    import agents.train
+    import learning.train
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(agents.train, "_build", interrupted)
+    monkeypatch.setattr(learning.train, "_build", interrupted)
     rc, lines, _ = heli(capsys, "train", "--frames", "200", "--out", str(tmp_path / "run"), *TINY)
     assert rc == 130 and lines == ["heli train: interrupted; before its first checkpoint: nothing to resume"]
     assert not (tmp_path / "run").exists()  # and no empty run folder is left
@@ -276,7 +276,7 @@ def test_ctrl_c_before_the_first_checkpoint_says_there_is_nothing_to_resume(caps
 def test_a_second_ctrl_c_that_torchrl_wraps_is_one_line(capsys, monkeypatch, tmp_path):
     """A second Ctrl-C lands inside TorchRL's update, which raises its own RuntimeError from it (a 90-line
     traceback, exit 1): it is an interruption like the first."""
-    import agents.train
+    import learning.train
 
     def torchrl_update(*args, **kwargs):
         try:
@@ -284,9 +284,9 @@ def test_a_second_ctrl_c_that_torchrl_wraps_is_one_line(capsys, monkeypatch, tmp
         except KeyboardInterrupt as e:
             raise RuntimeError("error in the compiled update") from e
 
-    monkeypatch.setattr(agents.train, "train", torchrl_update)
+    monkeypatch.setattr(learning.train, "train", torchrl_update)
     rc, lines, _ = heli(capsys, "train", "--frames", "200", "--out", str(tmp_path / "run"), *TINY)
     assert rc == 130 and lines == ["heli train: interrupted; before its first checkpoint: nothing to resume"]
-    monkeypatch.setattr(agents.train, "train", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("a bug")))
+    monkeypatch.setattr(learning.train, "train", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("a bug")))
     with pytest.raises(RuntimeError, match="a bug"):  # any other RuntimeError is not taken for one
         heli(capsys, "train", "--frames", "200", "--out", str(tmp_path / "run"), *TINY)

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
-from helpers import heli
+from helpers import heli, tool
 
 
 def tree(folder: Path) -> dict:
@@ -48,7 +48,6 @@ CASES = [
     (["plot", "--out", "FILE"], "is a file, not a folder"),
     (["demo", "--out", "FILE"], "is a file, not a folder"),  # checked before its two evaluations
     (["train", "--out", "FILE"], "is a file, not a folder"),
-    (["bench", "sim", "--json", "DIR/a_dir.json"], "is a folder"),
     (["tune", "--out", "FILE", "--trials", "1"], "is a file, not a folder"),
     # train options
     (["train", "--task", "nope", "--out", "DIR/run"], "unknown task 'nope'"),
@@ -73,12 +72,10 @@ CASES = [
     (["tune", "--storage", "sqlite:///FILE/x.db", "--out", "DIR/t"], "not a folder"),
     (["tune", "--storage", "journal:DIR", "--out", "DIR/t"], "is a folder"),
     (["tune", "--storage", "nosuchdb://x", "--out", "DIR/t"], "--storage nosuchdb://x"),
-    (["bench", "sim", "--repeats", "0"], "--repeats: expected an integer in 1..100"),
     (["render", "--width", "0", "--out", "DIR/a.mp4"], "--width: expected a positive integer, got '0'"),
     # no run without an end (they ran until killed)
     (["robust", "--count", "100000000"], "--count: expected an integer in 1..1000"),
     (["train", "--envs", "10000000", "--out", "DIR/run"], "--envs must be at most 2160"),
-    (["bench", "sim", "--min-time", "1e308"], "--min-time: expected seconds in (0, 60]"),
     # sizes this machine cannot hold, refused before anything is built (they were torch allocation errors)
     (["train", "--buffer-size", "10000000000000", "--out", "DIR/run"], "GiB of memory; this machine has"),
     (["train", "--actor-hidden", "1000000000", "--out", "DIR/run"], "GiB of memory; this machine has"),
@@ -100,9 +97,28 @@ def test_bad_input_is_one_line_and_writes_nothing(capsys, places, tmp_path, argv
     rc, lines, _ = heli(capsys, *argv)
     assert rc == 2
     assert len(lines) == 1 and "Traceback" not in lines[0], lines
-    command = " ".join(argv[:2]) if argv[0] == "bench" else argv[0]  # heli bench has subcommands
-    assert lines[0].startswith(f"heli {command}: error: ") and message in lines[0], lines
+    assert lines[0].startswith(f"heli {argv[0]}: error: ") and message in lines[0], lines
     assert tree(tmp_path) == before  # nothing written, nothing half-written, no run folder
+
+
+BENCHMARK_CASES = [
+    (["sim", "--json", "DIR/a_dir.json"], "is a folder"),
+    (["sim", "--repeats", "0"], "--repeats: expected an integer in 1..100"),
+    (["sim", "--min-time", "1e308"], "--min-time: expected seconds in (0, 60]"),  # no run without an end
+    (["solve", "--out", "FILE"], "is a file, not a folder"),
+    (["inference", "--controller", "lqr", "--onnx", "x.onnx"], "--controller must be sac:PATH"),
+]
+
+
+@pytest.mark.parametrize("argv, message", BENCHMARK_CASES, ids=[" ".join(c[0]) for c in BENCHMARK_CASES])
+def test_bad_benchmark_input_is_one_line_and_writes_nothing(capsys, places, tmp_path, argv, message):
+    """`python -m benchmarks` takes heli's argument types and its one error translation."""
+    argv = [a.replace("FILE", places["FILE"]).replace("DIR", places["DIR"]) for a in argv]
+    before = tree(tmp_path)
+    rc, lines, _ = tool(capsys, "benchmarks.__main__", *argv)
+    assert rc == 2 and len(lines) == 1, lines
+    assert lines[0].startswith(f"python -m benchmarks {argv[0]}: error: ") and message in lines[0], lines
+    assert tree(tmp_path) == before
 
 
 def test_write_failure_at_the_end_is_one_line(capsys, tmp_path, monkeypatch):
@@ -134,7 +150,7 @@ def test_atomic_file_keeps_the_old_content_when_the_write_fails(tmp_path):
 
 
 def _returns(run: Path, tail: str) -> None:
-    from agents.logs import RETURNS_HEADER
+    from learning.logs import RETURNS_HEADER
 
     run.mkdir()
     rows = "".join(f"{i},{100 * i},1,{10.0 * i},0.0,{10.0 * i},{10.0 * i}\n" for i in range(1, 5))

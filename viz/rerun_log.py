@@ -180,7 +180,7 @@ def record_flights(
 def write_blueprint_only(n_flights: int, path: str | Path, application_id: str = "heli-mj") -> Path:
     """An .rrd with the blueprint of a recording of n_flights flights and no data: the viewer's empty state.
 
-    The browser check (viz.browser_check) compares a recording's screenshot against this one's.
+    The browser check (tools.browser_check) compares a recording's screenshot against this one's.
     """
     if n_flights < 1:
         raise ValueError("write_blueprint_only needs at least one flight")

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
-from agents.evaluate import evaluate, format_table
 from agents.policies import SHIPPED_DIR
+
+from agents.evaluate import evaluate, format_table
+from heli.args import output_folder, show_progress
 from heli_mj.files import write_json
 
 SHIPPED_POLICY = SHIPPED_DIR / "hover_sac.pt"
@@ -21,7 +24,7 @@ THESIS_START_NED = (0.0, 0.0, 1.0)
 """The start of the thesis's figures 4.6 and 4.7 (1 m below the set-point)."""
 
 
-def main(out_dir: str = "runs/demo", progress: bool = False) -> int:
+def demo(out_dir: str = "runs/demo", progress: bool = False) -> int:
     """Evaluate, then leave a Rerun recording, a video and the thesis's figures of the flights.
 
     progress: progress bars (tqdm, stderr) over the evaluations, the recordings and the video.
@@ -57,3 +60,20 @@ def main(out_dir: str = "runs/demo", progress: bool = False) -> int:
     print("wrote:\n  " + "\n  ".join(str(p) for p in written))
     print(f"open a recording with: {open_command(out / 'hover_27_starts.rrd')}")
     return 0
+
+
+def add_parser(add) -> None:
+    """Declare `heli demo` with add(name, **kwargs), the parent parser's subparser factory."""
+    p = add(
+        "demo",
+        help="the README's main job",
+        description="Evaluate the best controller available (the shipped SAC policy if present, else LQR) on "
+        "hover and hover_wind from the 27 starts; print the tables and write JSON under --out.",
+    )
+    p.add_argument("--out", default="runs/demo", metavar="DIR", type=output_folder,
+                      help="output folder (default runs/demo)")  # fmt: skip
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    return demo(out_dir=args.out, progress=show_progress(args))

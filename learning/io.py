@@ -31,13 +31,6 @@ def sha256_file(path: str | os.PathLike, chunk_bytes: int = 1 << 20) -> str:
     return digest.hexdigest()
 
 
-def write_failure(e: OSError, folder: str | os.PathLike | None = None) -> str:
-    """One line for a failed write: what could not be written (the file, else the folder written into) and
-    why (disk full, permission, ...)."""
-    where = f" {e.filename}" if e.filename else (f" in {folder}" if folder else "")
-    return f"cannot write{where}: {e.strerror or e}"
-
-
 LOCK_NAME = ".lock"
 """The lock file of a run folder (it holds the pid of the process that has the folder)."""
 

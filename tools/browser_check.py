@@ -1,6 +1,6 @@
 """Check that a Rerun recording displays: open it in the Rerun web viewer in headless Chromium, screenshot it.
 
-What it does (`heli check-recording`, and tests/test_browser_check.py):
+What it does (`python -m tools.check_recording`, and tests/test_browser_check.py):
 
 1. Serves the Rerun web viewer with the rerun-sdk's own CLI (`rerun --serve-web --bind 127.0.0.1`) and the
    recording(s) from a small HTTP file server on 127.0.0.1 (with the CORS header the viewer needs).

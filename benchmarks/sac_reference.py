@@ -1,7 +1,7 @@
-"""A plain-PyTorch SAC update: the reference `heli bench train` measures TorchRL's update against.
+"""A plain-PyTorch SAC update: the reference `python -m benchmarks train` measures TorchRL's update against.
 
-The same networks (agents.policy.build_actor_net, TorchRL's MLP critics), batch, Adam optimisers, automatic
-temperature and Polyak targets as the update `heli train` runs (agents.sac.make_update), written as
+The same networks (learning.policy.build_actor_net, TorchRL's MLP critics), batch, Adam optimisers, automatic
+temperature and Polyak targets as the update `heli train` runs (learning.sac.make_update), written as
 CleanRL-style PyTorch on a fixed random batch source.
 """
 
@@ -14,8 +14,8 @@ import torch
 from torch import nn
 from torchrl.modules import MLP
 
-from agents.config import TrainConfig
-from agents.policy import build_actor_net
+from learning.config import TrainConfig
+from learning.policy import build_actor_net
 
 
 def plain_sac_update(obs_dim: int, act_dim: int, cfg: TrainConfig, batch_size: int) -> Callable[[], int]:
@@ -26,7 +26,7 @@ def plain_sac_update(obs_dim: int, act_dim: int, cfg: TrainConfig, batch_size: i
         batch_size: samples per update.
 
     Returns:
-        A function doing one update per call (returns 1, as agents.bench.rate wants).
+        A function doing one update per call (returns 1, as benchmarks.timing.rate wants).
     """
     actor = build_actor_net(obs_dim, act_dim, cfg.actor_hidden)
     critics = nn.ModuleList(

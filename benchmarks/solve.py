@@ -1,4 +1,4 @@
-"""`heli bench solve`: how long a `heli train` preset takes to solve `hover`, seed after seed.
+"""`python -m benchmarks solve`: how long a `heli train` preset takes to solve `hover`, seed after seed.
 
 Each seed is one whole `heli train --preset P --seed S --stop-on-success --stop-settle G` process (start-up,
 evaluations and checkpoints included), where G is GOOD_SETTLE_RATIO x LQR's max settle time: the run goes on
@@ -102,7 +102,7 @@ def bench_solve(
         cmd = [
             sys.executable,
             "-m",
-            "agents.cli",
+            "heli.cli",
             "train",
             "--preset",
             preset,

@@ -2,7 +2,7 @@
 
 The builders follow sota-implementations/sac/utils.py: `make_environment`, `make_agent`, `make_loss`,
 `make_collector`, `make_replay_buffer`, `make_optimizer`. Their configuration, `TrainConfig`, and its presets
-are in agents/config.py (no torch there).
+are in learning/config.py (no torch there).
 """
 
 from __future__ import annotations
@@ -34,9 +34,9 @@ from torchrl.objectives import SoftUpdate, group_optimizers
 from torchrl.objectives.sac import SACLoss
 
 import heli_mj  # noqa: F401  (registers the domain with dm_control)
-from agents.config import TrainConfig, whole_collections
-from agents.policy import build_actor_net
 from heli_mj.batched_env import PRIVILEGED_ENTRIES
+from learning.config import TrainConfig, whole_collections
+from learning.policy import build_actor_net
 
 # Scale each observation entry is divided by before it reaches the networks (its unit in brackets):
 # position error [m], body velocity [m/s], rates [rad/s], Euler angles [rad], flapping [rad], controls [rad],
@@ -92,7 +92,7 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
     in one `BatchedHelicopterEnv` of batch size [envs], env i seeded seed + i): one scaled float
     "observation" vector."""
     if cfg.envs > 1:
-        from agents.torchrl_env import BatchedHelicopterEnv, MixedHelicopterEnv
+        from learning.torchrl_env import BatchedHelicopterEnv, MixedHelicopterEnv
 
         common = dict(privileged=cfg.privileged_critic, action_mode=cfg.action_mode, reward=cfg.reward)
         n_models = cfg.envs - cfg.nominal_envs
@@ -245,7 +245,7 @@ def make_collector(
     With cfg.workers > 1, TorchRL's MultiSyncCollector steps that many environment processes (seeded
     seed, seed + 1, ...) and gathers their frames into each batch; the policy weights are sent to the
     workers after every update phase (`update_policy_weights_`). Both frame counts are rounded up to whole collections here, as TorchRL
-    would round them (`agents.config.whole_collections`; `heli train` says so before it starts).
+    would round them (`learning.config.whole_collections`; `heli train` says so before it starts).
     """
     frames = whole_collections(frames, cfg.frames_per_batch)
     random_frames = whole_collections(random_frames, cfg.frames_per_batch)

@@ -2,7 +2,7 @@
 
 Each field carries its help text and its group (TorchRL's SAC config groups: env, collector, replay, optim,
 network, logger, and run for what concerns the whole run) in `dataclasses.field(metadata=...)`; `heli train`
-and `heli tune` build their flags from these fields (agents/cli.py holds no copy; in `heli tune` a flag
+and `heli tune` build their flags from these fields (heli/cli.py holds no copy; in `heli tune` a flag
 given fixes that setting instead of searching it). This module imports no torch, so the command line can build its parser
 without loading it.
 """

@@ -1,4 +1,4 @@
-"""`heli bench train`: SAC updates per second of TorchRL beside plain PyTorch, and collection speed."""
+"""`python -m benchmarks train`: SAC updates per second of TorchRL beside plain PyTorch, and collection speed."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ import time
 import torch
 from tqdm import tqdm
 
-from agents import sac
-from agents.bench import rate, spread_report
-from agents.config import preset_config
-from agents.sac_reference import plain_sac_update
+from benchmarks.sac_reference import plain_sac_update
+from benchmarks.timing import rate, spread_report
+from learning import sac
+from learning.config import preset_config
 
 
 def bench_train(

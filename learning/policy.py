@@ -17,6 +17,7 @@ import numpy as np
 import torch
 from torchrl.modules import MLP
 
+from agents.controllers import flatten_observation
 from agents.errors import CheckpointError
 from heli_mj.files import write_atomic
 
@@ -31,12 +32,6 @@ def build_actor_net(obs_dim: int, action_dim: int, hidden: tuple[int, ...]) -> t
         num_cells=list(hidden),
         activation_class=torch.nn.ReLU,
     )
-
-
-def flatten_observation(observation: dict, keys: list[str], scale: np.ndarray) -> np.ndarray:
-    """Concatenate the observation's entries in `keys` order (along the last axis, so one observation or a
-    batch along leading axes) and divide by `scale`."""
-    return np.concatenate([np.asarray(observation[k], dtype=float) for k in keys], axis=-1) / scale
 
 
 def save_policy(path: str | Path, actor_net: torch.nn.Module, config: dict) -> None:

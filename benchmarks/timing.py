@@ -1,10 +1,5 @@
-"""What every `heli bench` shares: the rate of a repeated call, and the spread of interleaved rounds.
-
-The benchmarks themselves, by what they measure: agents/bench_sim.py (`heli bench sim`: the reference ODE,
-the MuJoCo host, bare MuJoCo, the dm_control and batched environments, the 27-start evaluation),
-agents/bench_train.py (`heli bench train`: SAC updates of TorchRL beside agents/sac_reference.py's
-plain-PyTorch SAC, and collection), agents/export.py's `bench_inference` (ONNX beside torch).
-"""
+"""What every benchmark shares (benchmarks/__init__.py lists them): the rate of a repeated call, the spread
+of interleaved rounds, and the figures as a table."""
 
 from __future__ import annotations
 

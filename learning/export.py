@@ -1,5 +1,5 @@
-"""`heli export`: a SAC policy file to ONNX (the graph and metadata of agents/onnx_policy.py), and the
-inference benchmark of the exported policy beside torch's.
+"""`heli export`: a SAC policy file to ONNX (the graph and metadata of agents/onnx_policy.py); the inference
+benchmark beside torch is benchmarks/inference.py.
 
 The exporter is torch.onnx.export's torch.export-based one (needs onnxscript); the written file passes
 onnx.checker and is verified against torch before it is written.
@@ -10,20 +10,17 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
-import os
-import statistics
 import warnings
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from agents.bench import rate
 from agents.errors import CheckpointError
 from agents.onnx_policy import INPUT_NAME, ONNX_FORMAT, OUTPUT_NAME, load_onnx_policy
-from agents.policy import SACPolicy, load_policy, read_checkpoint
 from heli_mj import rules
 from heli_mj.files import write_atomic
+from learning.policy import SACPolicy, load_policy, read_checkpoint
 
 VERIFY_OBSERVATIONS = 1000
 """Random observations on which an export is checked against torch before it is written."""
@@ -53,7 +50,7 @@ def observation_sizes(keys: list[str]) -> list[int]:
 
 def sample_observations(policy: SACPolicy, n: int, seed: int = 0) -> dict[str, np.ndarray]:
     """n random observation dicts (entries (n, k)) around realistic magnitudes: each element normal with
-    the policy's observation scale as sigma (its typical magnitude in flight, agents.sac.OBS_SCALE)."""
+    the policy's observation scale as sigma (its typical magnitude in flight, learning.sac.OBS_SCALE)."""
     rng = np.random.default_rng(seed)
     sigma = np.asarray(policy.scale, dtype=float)
     flat = rng.standard_normal((n, sigma.size)) * sigma
@@ -152,58 +149,3 @@ def _verify(policy: SACPolicy, data: bytes) -> float:
         exported = load_onnx_policy(path)
         observations = sample_observations(policy, VERIFY_OBSERVATIONS)
         return float(np.max(np.abs(exported.act(observations) - policy.act(observations))))
-
-
-def bench_inference(policy_path: str | Path, onnx_path: str | Path, rounds: int = 7,
-                    min_time_s: float = 0.3, pin_core: bool = True) -> dict:  # fmt: skip
-    """Median time per step [us] of one observation (batch 1) in onnxruntime and in torch, on one thread.
-
-    Each round times every candidate for at least min_time_s, candidates interleaved; the medians over
-    rounds are reported. "network" is the bare model call on a ready (1, obs_dim) float32 array/tensor;
-    "act" is the controller's whole step from an observation dict (flattening included). With pin_core the
-    process runs on one core.
-    """
-    if pin_core and hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        policy = load_policy(policy_path)
-        exported = load_onnx_policy(onnx_path)
-        actor = DeterministicActor(policy.net, policy.scale).eval()
-        one = {k: v[0] for k, v in sample_observations(policy, 1).items()}
-        flat = np.concatenate([one[k] for k in policy.keys])[None].astype(np.float32)
-        flat_t = torch.as_tensor(flat)
-        session = exported.session
-
-        def torch_network() -> None:
-            with torch.no_grad():
-                actor(flat_t)
-
-        candidates = {
-            "onnxruntime_network_us": lambda: session.run([OUTPUT_NAME], {INPUT_NAME: flat}),
-            "torch_network_us": torch_network,
-            "onnxruntime_act_us": lambda: exported.act(one),
-            "torch_act_us": lambda: policy.act(one),
-        }
-        samples: dict[str, list[float]] = {k: [] for k in candidates}
-        for _ in range(rounds):
-            for key, fn in candidates.items():
-                samples[key].append(1e6 / rate(_counted(fn), min_time_s))
-    finally:
-        torch.set_num_threads(threads)
-    doc = {k: statistics.median(v) for k, v in samples.items()}
-    doc["torch_over_onnxruntime_network"] = doc["torch_network_us"] / doc["onnxruntime_network_us"]
-    doc["rounds"] = rounds
-    doc["samples"] = samples
-    return doc
-
-
-def _counted(fn):
-    """fn as agents.bench.rate wants it: one call, returning 1."""
-
-    def call() -> int:
-        fn()
-        return 1
-
-    return call

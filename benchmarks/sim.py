@@ -1,4 +1,4 @@
-"""`heli bench sim`: simulator speed, reference vs host vs bare MuJoCo vs the environments, side by side."""
+"""`python -m benchmarks sim`: simulator speed, reference vs host vs bare MuJoCo vs the environments, side by side."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from tqdm import tqdm
 import aero
 import heli_mj
 from aero.state import POSITION_NED
-from agents.bench import rate, spread_report
+from benchmarks.timing import rate, spread_report
 from heli_mj import Physics
 from heli_mj.rules import CONTROL_TIMESTEP_S
 
@@ -245,7 +245,7 @@ def _batched_env_stepper(n: int, torchrl: bool) -> Callable[[], int]:
         return stepper
     import torch
 
-    from agents.torchrl_env import BatchedHelicopterEnv
+    from learning.torchrl_env import BatchedHelicopterEnv
 
     env = BatchedHelicopterEnv("hover", seeds=0, n=n)
     torch_actions = torch.from_numpy(actions)

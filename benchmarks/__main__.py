@@ -1,0 +1,162 @@
+"""`python -m benchmarks {sim,train,solve,inference}`: the benchmarks, each with its own flags; run them with
+nothing else running (docs/results.md records every figure with its command)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from heli.args import (
+    Parser,
+    UserError,
+    int_at_least,
+    nonnegative_int,
+    output_file,
+    output_folder,
+    positive_int,
+    seconds_up_to,
+    seed_list,
+    show_progress,
+)
+from heli.cli import run_command
+from heli_mj.files import write_json
+
+
+def _report(doc: dict, args: argparse.Namespace) -> int:
+    """Print a benchmark's figures (and its busy-machine warning), write them to --json."""
+    from benchmarks.timing import format_figures
+
+    print(format_figures(doc))
+    if "warning" in doc:
+        print(f"WARNING: {doc['warning']}", file=sys.stderr)
+    if args.json:
+        write_json(args.json, doc)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _sim(args: argparse.Namespace) -> int:
+    from benchmarks.sim import bench_batched, bench_eval, bench_sim
+
+    doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time, progress=show_progress(args))
+    doc.update(
+        bench_batched(repeats=min(args.repeats, 3), min_time_s=args.min_time, progress=show_progress(args))
+    )
+    doc.update(bench_eval(repeats=min(args.repeats, 3), progress=show_progress(args)))
+    return _report(doc, args)
+
+
+def _train(args: argparse.Namespace) -> int:
+    from benchmarks.train import bench_collection, bench_train
+
+    doc = bench_train(
+        repeats=args.repeats, min_time_s=max(args.min_time, 1.0), compile_update=args.compile,
+        threads=args.threads, progress=show_progress(args), preset=args.preset,
+    )  # fmt: skip
+    doc.update(bench_collection(repeats=min(args.repeats, 3), progress=show_progress(args)))
+    return _report(doc, args)
+
+
+def _solve(args: argparse.Namespace) -> int:
+    from benchmarks.solve import bench_solve, format_solve
+
+    try:
+        doc = bench_solve(args.preset, args.seeds, args.out, frames=args.frames, progress=show_progress(args))
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    print(format_solve(doc))
+    if args.json:
+        write_json(args.json, doc)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _inference(args: argparse.Namespace) -> int:
+    from agents.controllers import sac_policy_file
+    from benchmarks.inference import bench_inference
+
+    if not args.controller.startswith("sac:"):
+        raise UserError(f"--controller must be sac:PATH (the policy file exported), got {args.controller!r}")
+    doc = bench_inference(sac_policy_file(args.controller), args.onnx)
+    print(
+        f"median time per step, batch 1, one core ({doc['rounds']} interleaved rounds; a shared machine is noisy):"
+    )
+    return _report({k: v for k, v in doc.items() if k != "rounds"}, args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The benchmarks' parser: a subcommand each."""
+    from learning.config import choices as config_choices
+
+    parser = Parser(prog="python -m benchmarks", description=__doc__.split("\n\n")[0].replace("\n", " "))
+    sub = parser.add_subparsers(dest="command", required=True, metavar="{sim,train,solve,inference}")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--no-progress", action="store_true",
+                        help="no progress bars (they are shown on stderr when it is a terminal)")  # fmt: skip
+
+    def add(name: str, run, **kwargs) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, parents=[common], **kwargs)
+        p.add_argument("--json", metavar="FILE", type=output_file(), help="also write the figures as JSON")
+        p.set_defaults(func=run)
+        return p
+
+    def repeats_flags(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--repeats", type=int_at_least(1, "an integer in 1..100", 100), default=5,
+                       help="interleaved rounds, at most 100 (default 5)")  # fmt: skip
+        p.add_argument("--min-time", type=seconds_up_to(60.0), default=0.5,
+                       help="seconds per measurement, at most 60 (default 0.5)")  # fmt: skip
+
+    bsim = add(
+        "sim", _sim,
+        help="simulator speed",
+        description="Control steps per second of the RK45 reference (the thesis's way), physics steps per "
+        "second of the MuJoCo host with aero and of a bare MuJoCo loop, the dm_control environment's control "
+        "steps per second, and their ratios; the batched simulator's helicopter control steps per second at "
+        "N = 1, 64, 512; the batched and sequential 27-start evaluation times. Medians of interleaved repeats "
+        "on one core.",
+    )  # fmt: skip
+    repeats_flags(bsim)
+    btrain = add(
+        "train", _train,
+        help="SAC update and collection speed",
+        description="SAC updates per second of the TorchRL update heli train uses beside a plain-PyTorch update "
+        "with identical networks, batch and optimiser, and their ratio; frames per second of collection with "
+        "one and two environment processes.",
+    )  # fmt: skip
+    repeats_flags(btrain)
+    btrain.add_argument("--compile", action="store_true", help="torch.compile the TorchRL update")
+    btrain.add_argument("--preset", choices=config_choices("preset"), default="fast",
+                        help="the heli train preset whose networks, batch and learning rate are measured "
+                        "(default fast)")  # fmt: skip
+    btrain.add_argument(
+        "--threads", type=nonnegative_int, default=1, help="torch threads (default 1, as heli train)"
+    )
+    bsolve = add(
+        "solve", _solve,
+        help="time to solve a preset over seeds",
+        description="One whole heli train --preset P run per seed of --seeds, one after another, each until its "
+        "first good hover (27/27 with max settle <= 1.5x LQR's); frames and whole-process seconds to the first "
+        "27/27 and to the good hover, with median, interquartile range and max (run it alone).",
+    )  # fmt: skip
+    bsolve.add_argument("--preset", choices=config_choices("preset"), default="fast",
+                        help="the preset to train (default fast)")  # fmt: skip
+    bsolve.add_argument(
+        "--seeds", type=seed_list, default=list(range(100, 110)), metavar="A-B|N|A,B",
+        help="training seeds, a range, a count or a list (default 100-109: seeds no preset was chosen on)",
+    )  # fmt: skip
+    bsolve.add_argument("--out", type=output_folder, default="runs/solve", metavar="DIR",
+                        help="folder for the runs, one per seed (default runs/solve)")  # fmt: skip
+    bsolve.add_argument("--frames", type=positive_int, help="most frames per run (default the preset's)")
+    binf = add(
+        "inference", _inference,
+        help="one policy step in onnxruntime beside torch",
+        description="Median time per step (batch 1, one core) of a policy file (sac:PATH) and its ONNX export "
+        "(heli export) in interleaved rounds: the bare network and the controller's whole step.",
+    )  # fmt: skip
+    binf.add_argument("--controller", required=True, metavar="sac:PATH", help="the policy file")
+    binf.add_argument("--onnx", required=True, metavar="FILE.onnx", help="its export (heli export --out)")
+    return parser
+
+
+if __name__ == "__main__":
+    sys.exit(run_command(build_parser()))

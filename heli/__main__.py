@@ -1,0 +1,7 @@
+"""`python -m heli`: the `heli` command."""
+
+import sys
+
+from heli.cli import main
+
+sys.exit(main())

@@ -1,0 +1,232 @@
+"""What the `heli` subcommands share: argparse types that check a value in one line, the common flags
+(seeds, flights, TrainConfig's flags) and the flights a flight command flies."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import sys
+
+
+class UserError(Exception):
+    """A mistake in the command line or its inputs: reported in one line, exit status 2."""
+
+
+def show_progress(args: argparse.Namespace) -> bool:
+    """Progress bars (tqdm, on stderr) unless --no-progress, or stderr is not a terminal (tqdm's convention)."""
+    return not args.no_progress and sys.stderr.isatty()
+
+
+def version() -> str:
+    """The installed heli-mj version (package metadata)."""
+    try:
+        return importlib.metadata.version("heli-mj")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with its errors in one line (the usage is one --help away), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def seed_value(text: str) -> int:
+    from agents.checks import MAX_SEED, check_seed
+
+    try:
+        return check_seed(int(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer in 0..{MAX_SEED}, got {text!r}") from None
+
+
+def seed_list(text: str) -> list[int]:
+    from agents.checks import parse_seeds
+
+    try:
+        return parse_seeds(text, "")
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e).strip()) from None
+
+
+def seed_flags(p: argparse.ArgumentParser, seed_help: str) -> None:
+    """--seed N (one evaluation, the default 0) or --seeds A-B|N|A,B,C (many, flown as one batch)."""
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--seed", type=seed_value, default=0, help=f"{seed_help} (default 0)")
+    group.add_argument(
+        "--seeds", type=seed_list, metavar="A-B|N|A,B",
+        help="fly many base seeds together in batched environments (a range A-B, a count N for 0..N-1, or a list) "
+        "and report the success rate with its 95 %% Wilson interval, medians and p90s of settle time and "
+        "final error, the worst margin and the worst episode; the JSON keeps every episode with its seed",
+    )  # fmt: skip
+
+
+def duration_s(text: str) -> float:
+    from agents.checks import MAX_DURATION_S, check_duration
+
+    try:
+        return check_duration(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a finite number of seconds in (0, {MAX_DURATION_S:g}], got {text!r}"
+        ) from None
+
+
+def int_at_least(minimum: int, what: str, maximum: int | None = None):
+    """An argparse type: an integer >= minimum (and <= maximum), else one line naming the value."""
+
+    def convert(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum or (maximum is not None and value > maximum):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return value
+
+    return convert
+
+
+def seconds_up_to(maximum: float):
+    """An argparse type: a finite number of seconds in (0, maximum]."""
+
+    def convert(text: str) -> float:
+        from agents.checks import check_float
+
+        try:
+            return check_float(text, "value", 0.0, maximum)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected seconds in (0, {maximum:g}], got {text!r}") from None
+
+    return convert
+
+
+positive_int = int_at_least(1, "a positive integer")
+
+
+nonnegative_int = int_at_least(0, "an integer >= 0")
+
+
+def positive_float(text: str) -> float:
+    from agents.checks import check_float
+
+    try:
+        return check_float(text, "value", 0.0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a finite positive number, got {text!r}") from None
+
+
+def non_negative_float(text: str) -> float:
+    from agents.checks import check_float
+
+    try:
+        return check_float(text, "value", 0.0, low_open=False)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}") from None
+
+
+def output_file(suffix: str | None = None):
+    """An argparse type for an output file: the right suffix, not a folder, in a folder that can be written."""
+
+    def convert(text: str) -> str:
+        from agents.checks import check_output_file
+
+        if suffix and not text.endswith(suffix):
+            raise argparse.ArgumentTypeError(f"must be a {suffix} file, got {text!r}")
+        try:
+            check_output_file(text, "")
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e).strip()) from None
+        return text
+
+    return convert
+
+
+def output_folder(text: str) -> str:
+    from agents.checks import check_output_dir
+
+    try:
+        check_output_dir(text, "")
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e).strip()) from None
+    return text
+
+
+def start_ned(text: str):
+    import numpy as np
+
+    try:
+        values = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected x,y,z in metres like 0,0,1, got {text!r}") from None
+    if values.shape != (3,) or not np.all(np.isfinite(values)):
+        raise argparse.ArgumentTypeError(f"expected three finite numbers x,y,z, got {text!r}")
+    return values
+
+
+def flights_of(args: argparse.Namespace) -> list:
+    """Fly the controller on the task from --start (or all 27 starts); one-line errors for bad input."""
+    import heli_mj
+    from agents.evaluate import evaluate
+
+    if args.task not in heli_mj.TASKS:
+        raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    starts = None if args.start is None else [args.start]
+    try:
+        _, flights = evaluate(args.controller, args.task, seed=args.seed, duration_s=args.duration,
+                              keep_flights=True, starts=starts, progress=show_progress(args))  # fmt: skip
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    return flights
+
+
+def flight_args(p: argparse.ArgumentParser, start_help: str) -> None:
+    p.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
+    p.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
+    p.add_argument("--start", type=start_ned, metavar="X,Y,Z", help=start_help)
+    p.add_argument("--seed", type=seed_value, default=0, help="base seed (default 0)")
+    p.add_argument(
+        "--duration", type=duration_s, metavar="S", help="episode length in seconds (default: the task's)"
+    )
+
+
+def argparse_type(parse):
+    """An argparse type from one of learning.config's value parsers (its ValueError as argparse's one line);
+    int and float stay themselves, so argparse names them in its own message."""
+    if parse in (int, float, str):
+        return parse
+
+    def convert(text: str):
+        try:
+            return parse(text)
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+
+    convert.__name__ = parse.__name__
+    return convert
+
+
+def add_config_flags(p: argparse.ArgumentParser, own: tuple[str, ...] = ()) -> None:
+    """One flag per TrainConfig field (learning/config.py declares each with its help and group), in an
+    argument group per config group, but for the fields in `own` (the parser declares those itself). Every
+    flag defaults to None: a flag left out takes the preset's value."""
+    from learning.config import GROUPS, choices, flag, setting_type, settings, value_parser
+
+    groups = {
+        name: p.add_argument_group(
+            f"{name}: {about}", "unset flags take the preset's value" if i == 0 else None
+        )
+        for i, (name, about) in enumerate(GROUPS.items())
+    }
+    for f in settings():
+        if f.name in own:
+            continue
+        kwargs = {"dest": f.name, "default": None, "help": f.metadata["help"]}
+        if setting_type(f.name) is bool:
+            kwargs.update(action=argparse.BooleanOptionalAction)  # --no-X turns off a preset's X
+        else:
+            kwargs.update(type=argparse_type(value_parser(f.name)), choices=choices(f.name))
+            if "metavar" in f.metadata:
+                kwargs["metavar"] = f.metadata["metavar"]
+        groups[f.metadata["group"]].add_argument(flag(f.name), **kwargs)

@@ -1,0 +1,75 @@
+"""`heli eval`: score a controller from the 27 starts (agents.evaluate)."""
+
+from __future__ import annotations
+
+import argparse
+
+from heli.args import UserError, argparse_type, duration_s, output_file, seed_flags, show_progress
+
+
+def add_parser(add) -> None:
+    """Declare `heli eval` with add(name, **kwargs), the parent parser's subparser factory."""
+    from heli_mj.rules import ACTION_MODES
+    from learning.config import parse_json_object
+
+    ev = add(
+        "eval",
+        help="score a controller from the 27 starts",
+        description="Fly one episode from each of the thesis's 27 start points and score it: success (no crash, "
+        "and over the last 2 s position error <= 0.1 m and |psi| <= 5 deg), settle time, final error, max yaw "
+        "error, overshoot, control effort, chatter and return. Prints a table; --json writes the document.",
+    )
+    ev.add_argument(
+        "--controller",
+        default="lqr",
+        help="trim, lqr, sac:PATH to a policy file or onnx:PATH to an exported one (default lqr)",
+    )
+    ev.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
+    seed_flags(ev, "base seed for wind, upsets, the track's phase and start jitter")
+    ev.add_argument(
+        "--duration", type=duration_s, metavar="S", help="episode length in seconds (default: the task's)"
+    )
+    ev.add_argument(
+        "--action-mode",
+        choices=ACTION_MODES,
+        help="the action mode to fly (default: the one a sac:/onnx: policy file names, else the task's)",
+    )
+    ev.add_argument(
+        "--task-options", type=argparse_type(parse_json_object), metavar="JSON",
+        help='more task arguments as a JSON object, e.g. \'{"start_jitter": 0.1}\' or \'{"wind": "gusty"}\' '
+        "(docs/environment.md describes every task option)",
+    )  # fmt: skip
+    ev.add_argument("--json", metavar="FILE", type=output_file(), help="write the results as JSON")
+    ev.add_argument(
+        "--sequential",
+        action="store_true",
+        help="fly the starts one by one through dm_control instead of all at once in the batched "
+        "environment (same flights and figures, about 10x slower)",
+    )
+    ev.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import heli_mj
+    from agents.evaluate import evaluate, format_table
+    from heli_mj.files import write_json
+
+    if args.task not in heli_mj.TASKS:
+        raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    task_kwargs = dict(args.task_options or {})
+    if "start" in task_kwargs:
+        raise UserError("--task-options: 'start' is not an option here (heli eval flies the 27 starts)")
+    if args.action_mode:
+        task_kwargs["action_mode"] = args.action_mode
+    try:
+        doc, _ = evaluate(
+            args.controller, args.task, seed=args.seeds or args.seed, duration_s=args.duration,
+            task_kwargs=task_kwargs or None, batched=not args.sequential, progress=show_progress(args),
+        )  # fmt: skip
+    except ValueError as e:  # a task option
+        raise UserError(str(e).splitlines()[0]) from None
+    print(format_table(doc))
+    if args.json:
+        write_json(args.json, doc)
+        print(f"wrote {args.json}")
+    return 0

@@ -1,0 +1,147 @@
+"""`heli train`: TorchRL SAC on the helicopter domain (learning.train), new or resumed."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib.util
+import sys
+
+from agents.errors import cause_of
+from heli.args import UserError, add_config_flags, show_progress
+
+
+def add_parser(add) -> None:
+    """Declare `heli train` with add(name, **kwargs), the parent parser's subparser factory."""
+    tr = add(
+        "train",
+        help="train SAC (TorchRL) to hover",
+        description="Soft Actor-Critic with TorchRL on the helicopter domain. Presets: 'fast' (tuned for a 2-core "
+        "CPU), 'minute' (a hover in about a minute: 32 batched helicopters, one update per 16 frames, 64x64 "
+        "networks; stops at the first 27/27), 'quick' (fast on 4 batched helicopters, stopping at the first "
+        "27/27), 'robust' (servos, sensors, wind and other airframes; see docs/training.md) and 'paper' (the thesis's "
+        "table 4.1: actor 128x128, critic 256x256, batch 2048, lr 3e-3, gamma 0.99, "
+        "tau 5e-3, temperature 3 e^(-0.009 i), log-std in [-20, 1], gains action mode). Every preset value can be "
+        "overridden by its flag. The run folder gets config.json, log/, returns.csv, evals.jsonl, curve.png, "
+        "policy_best.pt, policy_last.pt, checkpoint.pt, replay/ and summary.json. Ctrl-C saves and exits; "
+        "--resume DIR continues.",
+    )
+    tr.add_argument("--out", metavar="DIR", help="run folder (default runs/sac_TASK_PRESET_seedN)")
+    tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
+    add_config_flags(tr)
+    tr.set_defaults(func=run)
+
+
+RESUME_MAY_CHANGE = ("frames", "threads")
+"""The settings `heli train --resume` takes: the new total of frames, and torch's threads (how fast, not what
+it computes); every other flag would be a different run, and is refused."""
+
+
+def _resumed_run(args: argparse.Namespace):
+    """(config, checkpoint state, run folder) of --resume DIR, --frames and --threads applied."""
+    from pathlib import Path
+
+    from learning.config import flag, settings
+    from learning.train import load_run
+
+    given = [
+        flag(f.name)
+        for f in settings()
+        if f.name not in RESUME_MAY_CHANGE and getattr(args, f.name) is not None
+    ]
+    given += ["--out"] if args.out is not None else []  # the run continues in its own folder
+    if given:
+        raise UserError(
+            f"--resume continues the run as it was set up: {', '.join(given)} cannot change (only --frames and "
+            "--threads may); start a new run with --out, or --init-from it"
+        )
+    run = Path(args.resume)
+    cfg, state = load_run(run)  # a CheckpointError is main's one line
+    done = state["counters"]["frames"]
+    if args.threads is not None:
+        cfg = dataclasses.replace(cfg, threads=args.threads)
+    if args.frames is None:
+        if cfg.frames <= done:
+            raise UserError(f"the run in {run} is complete ({done} frames); ask for more with --frames")
+        return cfg, state, run
+    if args.frames <= done:
+        raise UserError(f"--frames {args.frames}: the run in {run} already has {done} frames; ask for more")
+    try:
+        return dataclasses.replace(cfg, frames=args.frames), state, run
+    except ValueError as e:
+        raise UserError(str(e)) from None
+
+
+def _new_run(args: argparse.Namespace):
+    """(config, None, run folder) of a new run: the preset with the flags given, its task checked."""
+    from pathlib import Path
+
+    from agents.checks import check_output_dir
+    from learning.config import TrainConfig, check_memory, check_task, preset_config, settings
+
+    overrides = {f.name: getattr(args, f.name) for f in settings() if f.name != "preset"}
+    try:
+        cfg = preset_config(args.preset or TrainConfig.preset, **overrides)
+        check_task(cfg)
+        check_memory(cfg)
+        out = Path(args.out or f"runs/sac_{cfg.task}_{cfg.preset}seed_value{cfg.seed}")
+        check_output_dir(out)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    return cfg, None, out  # a folder that already holds a run is refused by train(), under its lock
+
+
+def run(args: argparse.Namespace) -> int:
+    from heli_mj.files import write_failure
+    from learning.config import whole_collections
+    from learning.train import train
+
+    cfg, state, out = _resumed_run(args) if args.resume else _new_run(args)
+    if cfg.logger == "tensorboard" and importlib.util.find_spec("tensorboard") is None:
+        raise UserError(
+            "--logger tensorboard needs the tensorboard package: .venv/bin/pip install tensorboard"
+        )
+    collected = whole_collections(cfg.frames, cfg.frames_per_batch)
+    if collected != cfg.frames:  # said before it starts: the collector takes whole batches
+        print(f"heli train: --frames {cfg.frames:,} rounds up to {collected:,}, whole collections of "
+              f"{cfg.frames_per_batch:,} frames (--frames-per-batch)", file=sys.stderr)  # fmt: skip
+    from learning.io import FolderInUse
+
+    def interrupted() -> int:
+        saved = (
+            f"the last checkpoint is in {out} (continue with --resume {out})"
+            if (out / "checkpoint.pt").is_file()
+            else "before its first checkpoint: nothing to resume"
+        )
+        print(f"heli train: interrupted; {saved}", file=sys.stderr)
+        return 130
+
+    try:
+        summary = train(cfg, out, resume=state, progress=show_progress(args))
+    except FolderInUse as e:
+        raise UserError(f"{e}; wait for it to finish, or pick another --out") from None
+    except KeyboardInterrupt:
+        return interrupted()
+    except RuntimeError as e:  # a second Ctrl-C inside TorchRL's update, which wraps it in its own error
+        if cause_of(e, KeyboardInterrupt) is None:
+            raise
+        return interrupted()
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    except OSError as e:  # a full disk, a folder that became unwritable: every file is written atomically
+        kept = f"the last checkpoint in {out} is intact: resume with --resume {out}" if (
+            out / "checkpoint.pt").is_file() else "no checkpoint was written"  # fmt: skip
+        print(f"heli train: error: {write_failure(e, out)}; {kept}", file=sys.stderr)
+        return 1
+    from agents.evaluate import cell
+
+    best = summary["best"]["summary"] or {}
+    first = summary["first_27_of_27"]
+    print(
+        f"trained {summary['frames']:,} frames, {summary['updates']:,} updates in {summary['wall_s']:.0f} s; "
+        f"best eval {cell(best.get('success'), 'd')}/{cell(best.get('total'), 'd')} "
+        f"(max settle {cell(best.get('max_settle_time_s'), '.2f')} s); "
+        + (f"first 27/27 at {first['frames']:,} frames, {first['wall_s']:.0f} s" if first else "never 27/27")
+    )
+    print(f"run folder: {out} (policy: {out / 'policy_best.pt'})")
+    return 0

@@ -1,0 +1,2 @@
+"""Development tools of heli-mj, run from a clone (not part of the installed package): the browser check of
+Rerun recordings (`python -m tools.check_recording`, `make check-recording`)."""

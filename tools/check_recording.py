@@ -1,0 +1,62 @@
+"""`python -m tools.check_recording FILE.rrd`: open a recording of `heli record` in the Rerun web viewer in
+headless Chromium, screenshot it and check that its 3-D view displays (tools/browser_check.py)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from heli.args import Parser, UserError, non_negative_float, output_file, positive_float
+from heli.cli import run_command
+
+PROG = "python -m tools.check_recording"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = Parser(
+        prog=PROG,
+        description="Serve the Rerun web viewer on 127.0.0.1 (rerun --serve-web), open FILE.rrd in headless "
+        "Chromium (Debian's chromium; Playwright drives it; WebGL under the software rasteriser), wait until the "
+        "viewer holds all the data, and screenshot it. Passes (exit 0) when the 3-D view is not blank and differs "
+        "from the viewer's empty state (the same blueprint without data). Prints the load time.",
+    )
+    parser.add_argument("rrd", metavar="FILE.rrd", help="a recording written by heli record")
+    parser.add_argument("--out", metavar="FILE.png", type=output_file(".png"),
+                        help="screenshot to write (default FILE.png beside the recording)")  # fmt: skip
+    parser.add_argument("--time", type=non_negative_float, default=None, metavar="S",
+                        help="move the time cursor to S seconds of sim_time before the screenshot (default: "
+                        "where the viewer opens it, t = 0)")  # fmt: skip
+    parser.add_argument("--timeout", type=positive_float, default=600.0, metavar="S",
+                        help="seconds to wait for the viewer on each page (default 600)")  # fmt: skip
+    parser.set_defaults(func=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """Open a recording in the Rerun web viewer in headless Chromium, screenshot it, check its 3-D view."""
+    from agents.checks import check_output_file
+    from tools.browser_check import BrowserCheckError, check_recording
+
+    rrd = Path(args.rrd)
+    if not rrd.is_file():
+        raise UserError(f"no recording {args.rrd!r}")
+    out = Path(args.out) if args.out else rrd.with_suffix(".png")
+    try:  # before the browser starts: a read-only folder beside the recording is one line
+        check_output_file(out, "--out" if args.out else "the screenshot")
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    try:
+        result = check_recording(rrd, out, timeout_s=args.timeout, at_time_s=args.time)
+    except BrowserCheckError as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 1
+    verdict = "ok" if result.ok else "FAILED: the 3-D view is blank or shows the empty state"
+    print(
+        f"{rrd}: {result.summary()}; screenshot {result.screenshot} (empty state {result.empty_screenshot}): {verdict}"
+    )
+    return 0 if result.ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(run_command(build_parser()))
