@@ -20,6 +20,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from agents.controllers import spec_of
 from agents.metrics import GOOD_SETTLE_RATIO, margin_ratio
 
 CHECK_SEEDS = (10, 11, 12, 13)
@@ -58,7 +59,7 @@ class Claim:
 
     @property
     def spec(self) -> str:
-        return self.controller if self.controller == "lqr" else f"sac:{self.controller}"
+        return spec_of(self.controller)
 
 
 CLAIMS = (

@@ -31,11 +31,14 @@ LQR_INPUT_WEIGHT = 50.0  # R = 50 I, per rad^2
 # For tasks with a moving reference (`track`) the position weights are 100, not 20: the stiffer position
 # loop halves the lag behind the figure-eight (0.117 m -> 0.056 m median) and still hovers 27/27.
 LQR_TRACK_POSITION_WEIGHT = 100.0
-LQI_INTEGRAL_WEIGHTS = np.array([20.0, 20.0, 20.0, 5.0])
+LQI_INTEGRATE_WITHIN_M = 0.3
+"""LQI integrates only while the position error is within this [m] (conditional integration, its
+anti-windup): under LQR a steady 4.5 m/s wind holds the helicopter 0.11 m off; the 27 starts are up to 1.7 m off."""
+LQI_INTEGRAL_WEIGHTS = np.array([10.0, 10.0, 10.0, 2.0])
 """LQI's weights on the integral of the position error (x, y, z, per (m s)^2) and of the heading (per
-(rad s)^2): the `error_integral` observation, which the task clips to rules.ERROR_INTEGRAL_LIMIT
-(anti-windup). Chosen on seed 0 of hover and hover_wind against 0.5, 4 and 100 and a tighter clip of the
-integral (docs/results.md): weaker integrals leave the offset for longer, stronger ones overshoot."""
+(rad s)^2). Chosen on seed 0 of hover, track and the benchmark with each factor alone (docs/results.md,
+"LQI"): stronger integrals remove a gust's offset sooner but follow the sensors' noise (the typical
+sensors alone: 150/540 at 40, 296 at 10, 350 at 5); weaker ones lose track (22/27 at 5)."""
 
 
 class Controller(Protocol):
@@ -108,15 +111,23 @@ class LQRController:
 @dataclass
 class LQIController(LQRController):
     """The LQR with integral action: its state augmented with the integral of the position error and of the
-    heading (the observation's `error_integral`, clipped by the task: the anti-windup), so a steady
-    disturbance (wind) leaves no steady offset.
+    heading, so that a steady disturbance (wind, another airframe's trim) leaves no steady offset.
 
-    The integral of observation k is z_k = z_(k-1) + dt e_k (rules.next_error_integral), so the design model
-    is z_(k+1) = z_k + dt C (Ad x_k + Bd u_k), C picking x, y, z and psi; u = u_trim - K [x - x_trim; z].
+    Anti-windup by conditional integration: the controller keeps its own integral and adds dt e only while
+    the position error is within `integrate_within_m` (the approach from a start winds nothing up), clipped
+    to +-rules.ERROR_INTEGRAL_LIMIT. It starts again from zero where the observation's `error_integral` is
+    zero, which the task makes it at each reset only. The design model is the integral of the observed
+    error, z_k = z_(k-1) + dt e_k: z_(k+1) = z_k + dt C (Ad x_k + Bd u_k), C picking x, y, z and psi;
+    u = u_trim - K [x - x_trim; z].
     """
 
     integral_weights: np.ndarray = field(default_factory=lambda: LQI_INTEGRAL_WEIGHTS.copy())
+    integrate_within_m: float = LQI_INTEGRATE_WITHIN_M
     name: str = "lqi"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.integral: np.ndarray | None = None  # (..., 4) [m s, rad s], the batch's leading shape
 
     def _design(self, ad: np.ndarray, bd: np.ndarray) -> tuple[np.ndarray, float]:
         pick = np.zeros((4, STATE_SIZE))
@@ -128,7 +139,16 @@ class LQIController(LQRController):
         return discrete_lqr(a, b, q, self.input_weight, dt)
 
     def act(self, observation: dict) -> np.ndarray:
-        z = np.concatenate([self.error_state(observation), observation["error_integral"]], axis=-1)
+        position_error = np.asarray(observation["position_error"], dtype=float)
+        error = np.concatenate([position_error, np.asarray(observation["euler"])[..., 2:]], axis=-1)
+        reset = np.all(np.asarray(observation["error_integral"]) == 0.0, axis=-1)
+        if self.integral is None or self.integral.shape != error.shape:
+            self.integral = np.zeros(error.shape)
+        near = np.linalg.norm(position_error, axis=-1) < self.integrate_within_m
+        stepped = self.integral + self.control_step_s * error * near[..., None]
+        limit = rules.ERROR_INTEGRAL_LIMIT
+        self.integral = np.where(reset[..., None], 0.0, np.clip(stepped, -limit, limit))
+        z = np.concatenate([self.error_state(observation), self.integral], axis=-1)
         return np.clip(-(z @ self.gain.T) / self.action_span_rad, -1.0, 1.0)
 
 
@@ -217,7 +237,9 @@ def policy_loader(kind: str) -> Callable:
     return next(iter(found)).load()
 
 
-CONTROLLERS = ("trim", "lqr", "lqi", "lqr_oracle", "sac:PATH", "onnx:PATH")
+BUILT_IN = ("trim", "lqr", "lqi", "lqr_oracle")
+"""The controllers without a file, named as they are."""
+CONTROLLERS = (*BUILT_IN, "sac:PATH", "onnx:PATH")
 """The controllers a command line names: action zero, the LQR, the LQR with integral action, the LQR told
 each episode's airframe and steady wind (a ceiling, not a flyable controller), a `heli train` policy file (or a shipped
 policy's name, `sac:hover_sac`: agents/policies), an ONNX export."""
@@ -232,6 +254,12 @@ class OpenedController:
     name: str
     build: Callable[[object], Controller]
     task_options: dict
+
+
+def spec_of(name: str) -> str:
+    """The --controller of a controller a table or a claim names: a built-in as it is, a shipped policy
+    (its file name, with or without .pt) as sac:policies/NAME.pt."""
+    return name if name in BUILT_IN else f"sac:policies/{name.removesuffix('.pt')}.pt"
 
 
 def open_controller(spec: str) -> OpenedController:

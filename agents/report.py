@@ -12,14 +12,16 @@ import json
 import re
 from pathlib import Path
 
+from agents.controllers import BUILT_IN
 from agents.evaluate import cell
 from agents.metrics import SUCCESS_RADIUS_M, SUCCESS_YAW_DEG, many_summary
+from heli_mj.tasks import BENCHMARK_FACTORS
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"
 """The evaluation JSONs: `eval/CONTROLLER_TASK.json` (`heli eval`), `robust/CONTROLLER.json.gz` (`heli
 robust`, gzipped)."""
-CONTROLLERS = ("lqr", "hover_sac", "hover_sac_robust", "hover_sac_gains", "track_sac")
+CONTROLLERS = ("lqr", "lqi", "lqr_oracle", "hover_sac", "hover_sac_robust", "hover_sac_gains", "track_sac")
 """The shipped controllers, in the tables' order (a policy by its file name in policies/, without .pt)."""
 TASKS = ("hover", "hover_jitter", "hover_wind", "recover", "track")
 """The evaluations of each controller (file-name suffixes of results/eval/)."""
@@ -31,7 +33,7 @@ _BLOCK = re.compile(r"(<!-- report:(\w+) -->\n)(.*?)(<!-- /report -->)", re.S)
 
 
 def _name(controller: str) -> str:
-    return controller if controller == "lqr" else f"`{controller}.pt`"
+    return controller if controller in BUILT_IN else f"`{controller}.pt`"
 
 
 def _load(path: Path) -> dict | None:
@@ -103,7 +105,30 @@ def evaluations(results: Path = RESULTS) -> str:
     return "\n".join(lines)
 
 
-TABLES = {"headline": headline, "evaluations": evaluations}
+def _rate_ci(doc: dict | None) -> str:
+    if doc is None:
+        return "-"
+    s = many_summary(doc["episodes"])
+    lo, hi = s["success_rate_ci95"]
+    return f"{100 * s['success_rate']:.1f} % ({100 * lo:.1f}-{100 * hi:.1f})"
+
+
+def factors(results: Path = RESULTS) -> str:
+    """The benchmark with all its models and with each alone (`heli robust --factors F`), per controller:
+    success rate and 95 % interval (results/robust/C.json.gz, C_FACTOR.json.gz)."""
+    names = ("all", *BENCHMARK_FACTORS)
+    lines = ["| controller | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+    for c in CONTROLLERS:
+        cells = [
+            _rate_ci(_load(results / "robust" / (f"{c}.json" if f == "all" else f"{c}_{f}.json")))
+            for f in names
+        ]
+        if any(cell != "-" for cell in cells):
+            lines.append(f"| {_name(c)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+TABLES = {"headline": headline, "evaluations": evaluations, "factors": factors}
 """Marker name -> the function rendering its table."""
 
 

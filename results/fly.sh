@@ -1,22 +1,25 @@
 #!/usr/bin/env bash
 # Re-fly the shipped controllers' evaluations over seeds 0-9 into results/eval/ and their robustness
-# benchmarks into results/robust/ (gzipped); `heli report` renders the tables of the README and
-# docs/results.md from them. About 10 minutes on one core.
-# Usage: results/fly.sh [OUT_DIR]   (default results; set NPY_DISABLE_CPU_FEATURES=X86_V3 for the
-# lowered float path and give another OUT_DIR).
+# benchmarks, with all their models and each alone, into results/robust/ (gzipped); `heli report`
+# renders the tables of the README and docs/results.md from them. About 25 minutes on one core (the
+# factor runs took 22-95 s each here, the oracle's weather the longest).
+# Usage: results/fly.sh [OUT_DIR [CONTROLLER...]]   (default results and every controller of the tables;
+# set NPY_DISABLE_CPU_FEATURES=X86_V3 for the lowered float path and give another OUT_DIR).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-results}"
+shift $(( $# > 0 ? 1 : 0 ))
 mkdir -p "$out/eval" "$out/robust"
 heli=.venv/bin/heli
 py=.venv/bin/python
 seeds=0-9
 # The controllers and tasks of the tables (agents/report.py) and the perturbed starts of the claims.
-controllers=$("$py" -c 'from agents.report import CONTROLLERS; print(*CONTROLLERS)')
+controllers="${*:-$("$py" -c 'from agents.report import CONTROLLERS; print(*CONTROLLERS)')}"
 all_tasks=$("$py" -c 'from agents.report import TASKS; print(*TASKS)')
 jitter=$("$py" -c 'import json; from agents.claims import JITTER; print(json.dumps(JITTER))')
+factors=$("$py" -c 'from heli_mj.tasks import BENCHMARK_FACTORS; print(*BENCHMARK_FACTORS)')
 for c in $controllers; do
-  spec="$c"; [ "$c" = lqr ] || spec="sac:policies/$c.pt"
+  spec=$("$py" -c "from agents.controllers import spec_of; print(spec_of('$c'))")
   tasks="$all_tasks"
   [ "$c" = track_sac ] && tasks="track"  # it reads track's reference entries, which the hover tasks lack
   for t in $tasks; do
@@ -27,8 +30,11 @@ for c in $controllers; do
     esac
     "$heli" eval --controller "$spec" "${args[@]}" --no-progress --json "$out/eval/${c}_${t}.json" | tail -n 4
   done
-  if [ "$c" != track_sac ]; then  # the benchmark is hover's
-    "$heli" robust --controller "$spec" --seeds "$seeds" --no-progress --json "$out/robust/$c.json" | tail -n 4
-    gzip -9 -f "$out/robust/$c.json"
+  if [ "$c" != track_sac ]; then  # the benchmark is hover's: all its models, then each alone
+    for f in all $factors; do
+      name="$c"; [ "$f" = all ] || name="${c}_$f"
+      "$heli" robust --controller "$spec" --seeds "$seeds" --factors "$f" --no-progress --json "$out/robust/$name.json" | tail -n 4
+      gzip -9 -f "$out/robust/$name.json"
+    done
   fi
 done

@@ -72,7 +72,8 @@ def test_compare_finds_the_episodes_another_float_path_flies_otherwise(tmp_path)
     other = tmp_path / "other"
     shutil.copytree(report.RESULTS, other)
     rows = {r["file"]: r for r in report.compare(other)}
-    assert len(rows) == 25 and all(
+    shipped = [*report.RESULTS.glob("eval/*.json"), *report.RESULTS.glob("robust/*.json.gz")]
+    assert len(rows) == len(shipped) > 25 and all(
         r["outcomes_differ"] == 0 and r["max_relative_difference"] == 0 for r in rows.values()
     )
     path = other / "eval" / "lqr_hover.json"
