@@ -37,7 +37,7 @@ class Claim:
 
     Attributes:
         name: what is claimed, as the docs say it.
-        controller: "lqr", or a shipped policy's file name (flown as sac:NAME: agents/policies).
+        controller: a built-in ("lqr", "lqi") or a shipped policy's file name (agents.controllers.spec_of).
         task: the task flown, or BENCHMARK (`heli robust`'s default benchmark of each seed).
         seeds: the base seeds flown (one seed for `hover`'s fixed starts: every seed flies the same).
         task_options: more task options (e.g. JITTER).
@@ -79,8 +79,13 @@ CLAIMS = (
           seeds=(1,), min_success_rate=0.35),
     Claim("track_sac.pt flies part of the randomised figure-eight", "track_sac.pt", "track",
           min_success_rate=0.25),
+    Claim("lqi hovers from all 27 starts as fast as LQR", "lqi", "hover", seeds=(0,), max_settle_vs_lqr=1.25),
+    Claim("lqi holds the thesis wind", "lqi", "hover_wind", min_success_rate=0.97),
+    Claim("lqi flies a fifth of the robustness benchmark, LQR almost none", "lqi", BENCHMARK, seeds=(10,),
+          min_success_rate=0.15),
 )  # fmt: skip
-"""Every shipped policy's claims (docs/results.md shows the figures they were set from)."""
+"""Every shipped policy's claims, and lqi's (docs/results.md shows the figures they were set from: lqi's
+benchmark 18.7-33.9 % per seed over 0-9, the thesis wind 100 %)."""
 
 
 def check(claim: Claim, progress: bool = False) -> tuple[bool, str]:

@@ -14,25 +14,21 @@ from heli.args import (
     output_file,
     output_folder,
     positive_int,
+    report,
     seconds_up_to,
     seed_list,
     show_progress,
 )
 from heli.cli import run_command
-from heli_mj.files import write_json
 
 
 def _report(doc: dict, args: argparse.Namespace) -> int:
     """Print a benchmark's figures (and its busy-machine warning), write them to --json."""
     from benchmarks.timing import format_figures
 
-    print(format_figures(doc))
     if "warning" in doc:
         print(f"WARNING: {doc['warning']}", file=sys.stderr)
-    if args.json:
-        write_json(args.json, doc)
-        print(f"wrote {args.json}")
-    return 0
+    return report(format_figures(doc), doc, args.json)
 
 
 def _sim(args: argparse.Namespace) -> int:
@@ -64,11 +60,7 @@ def _solve(args: argparse.Namespace) -> int:
         doc = bench_solve(args.preset, args.seeds, args.out, frames=args.frames, progress=show_progress(args))
     except ValueError as e:
         raise UserError(str(e)) from None
-    print(format_solve(doc))
-    if args.json:
-        write_json(args.json, doc)
-        print(f"wrote {args.json}")
-    return 0
+    return report(format_solve(doc), doc, args.json)
 
 
 def _inference(args: argparse.Namespace) -> int:

@@ -12,6 +12,17 @@ class UserError(Exception):
     """A mistake in the command line or its inputs: reported in one line, exit status 2."""
 
 
+def report(text: str, doc: dict, json_path: str | None) -> int:
+    """Print a command's table, and write its document to --json where one is asked for; exit status 0."""
+    from heli_mj.files import write_json
+
+    print(text)
+    if json_path:
+        write_json(json_path, doc)
+        print(f"wrote {json_path}")
+    return 0
+
+
 def show_progress(args: argparse.Namespace) -> bool:
     """Progress bars (tqdm, on stderr) unless --no-progress, or stderr is not a terminal (tqdm's convention)."""
     return not args.no_progress and sys.stderr.isatty()

@@ -7,9 +7,7 @@ from pathlib import Path
 
 from agents.policies import SHIPPED_DIR
 
-from agents.evaluate import evaluate, format_table
 from heli.args import output_folder, show_progress
-from heli_mj.files import write_json
 
 SHIPPED_POLICY = SHIPPED_DIR / "hover_sac.pt"
 """The trained policy that ships with the project (see policies/README.md)."""
@@ -29,6 +27,8 @@ def demo(out_dir: str = "runs/demo", progress: bool = False) -> int:
 
     progress: progress bars (tqdm, stderr) over the evaluations, the recordings and the video.
     """
+    from agents.evaluate import evaluate, format_table
+    from heli_mj.files import write_json
     from viz.figures import plot_controls, plot_states
     from viz.render import RenderError, render_flight
     from viz.rerun_log import open_command, record_flights

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from heli.args import UserError, argparse_type, duration_s, output_file, seed_flags, show_progress
+from heli.args import UserError, argparse_type, duration_s, output_file, report, seed_flags, show_progress
 
 
 def add_parser(add) -> None:
@@ -52,7 +52,6 @@ def add_parser(add) -> None:
 def run(args: argparse.Namespace) -> int:
     import heli_mj
     from agents.evaluate import evaluate, format_table
-    from heli_mj.files import write_json
 
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
@@ -68,8 +67,4 @@ def run(args: argparse.Namespace) -> int:
         )  # fmt: skip
     except ValueError as e:  # a task option
         raise UserError(str(e).splitlines()[0]) from None
-    print(format_table(doc))
-    if args.json:
-        write_json(args.json, doc)
-        print(f"wrote {args.json}")
-    return 0
+    return report(format_table(doc), doc, args.json)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from heli.args import UserError, int_at_least, output_file, seed_flags, show_progress
+from heli.args import UserError, int_at_least, output_file, report, seed_flags, show_progress
 
 
 def add_parser(add) -> None:
@@ -45,15 +45,10 @@ MAX_BENCHMARK_AIRFRAMES = 1000
 
 def run(args: argparse.Namespace) -> int:
     from agents.robust import format_robust, robust
-    from heli_mj.files import write_json
 
     try:
         doc = robust(args.controller, count=args.count, seed=args.seeds or args.seed, spread=args.spread,
                      factors=args.factors, progress=show_progress(args))  # fmt: skip
     except ValueError as e:
         raise UserError(str(e).splitlines()[0]) from None
-    print(format_robust(doc))
-    if args.json:
-        write_json(args.json, doc)
-        print(f"wrote {args.json}")
-    return 0
+    return report(format_robust(doc), doc, args.json)

@@ -19,7 +19,8 @@ def add_parser(add) -> None:
         description="Soft Actor-Critic with TorchRL on the helicopter domain. Presets: 'fast' (tuned for a 2-core "
         "CPU), 'minute' (a hover in about a minute: 32 batched helicopters, one update per 16 frames, 64x64 "
         "networks; stops at the first 27/27), 'quick' (fast on 4 batched helicopters, stopping at the first "
-        "27/27), 'robust' (servos, sensors, wind and other airframes; see docs/training.md) and 'paper' (the thesis's "
+        "27/27), 'robust' (servos, sensors, wind and other airframes; see docs/training.md), 'flight' (robust on "
+        "hover, hover_wind, recover and track at once: one policy for every task) and 'paper' (the thesis's "
         "table 4.1: actor 128x128, critic 256x256, batch 2048, lr 3e-3, gamma 0.99, "
         "tau 5e-3, temperature 3 e^(-0.009 i), log-std in [-20, 1], gains action mode). Every preset value can be "
         "overridden by its flag. The run folder gets config.json, log/, returns.csv, evals.jsonl, curve.png, "
@@ -137,11 +138,16 @@ def run(args: argparse.Namespace) -> int:
 
     best = summary["best"]["summary"] or {}
     first = summary["first_27_of_27"]
+    all_ = best.get("total", 27)  # the evaluation's episodes: 27 starts of each task trained on
     print(
         f"trained {summary['frames']:,} frames, {summary['updates']:,} updates in {summary['wall_s']:.0f} s; "
         f"best eval {cell(best.get('success'), 'd')}/{cell(best.get('total'), 'd')} "
         f"(max settle {cell(best.get('max_settle_time_s'), '.2f')} s); "
-        + (f"first 27/27 at {first['frames']:,} frames, {first['wall_s']:.0f} s" if first else "never 27/27")
+        + (
+            f"first {all_}/{all_} at {first['frames']:,} frames, {first['wall_s']:.0f} s"
+            if first
+            else f"never {all_}/{all_}"
+        )
     )
     print(f"run folder: {out} (policy: {out / 'policy_best.pt'})")
     return 0

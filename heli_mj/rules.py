@@ -143,7 +143,20 @@ ERROR_INTEGRAL_LIMIT = np.array([1.0, 1.0, 1.0, 0.5])
 """Each component of `error_integral` is clipped to +- this (x, y, z [m s], heading [rad s]): anti-windup,
 so an integral wound up far from the set-point does not outlast the approach."""
 REFERENCE_OBSERVATION_SIZES = collections.OrderedDict(reference_position=3, reference_velocity=3)
-"""Entries added where the set-point moves (`track`): reference position (NED, m) and velocity (NED, m/s)."""
+"""Entries added where the set-point moves (`track`): reference position (NED, m) and velocity (NED, m/s).
+A task whose set-point is still does not emit them (dm_control's suite_test refuses constant observation
+elements); `with_reference` gives them for a policy that reads every task (`heli train --tasks`)."""
+
+
+def with_reference(observation: dict) -> dict:
+    """The observation with the reference entries a still task leaves out: its set-point, the origin (its
+    position error is the position), and zero velocity, along the observation's leading axes. The one layout
+    of every task for a policy trained on several; an observation that has them is returned as it is."""
+    if all(k in observation for k in REFERENCE_OBSERVATION_SIZES):
+        return observation
+    lead = np.shape(observation["position_error"])[:-1]
+    still = {k: np.zeros((*lead, n)) for k, n in REFERENCE_OBSERVATION_SIZES.items()}
+    return {**observation, **still}
 
 
 def _norm(v: np.ndarray) -> np.ndarray:

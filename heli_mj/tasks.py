@@ -137,10 +137,14 @@ class TaskDefinition:
         numbers in all) cannot fly this task, or None: the one fit check of every policy file."""
         if action_size != self.action_size:
             return f"gives {action_size} actions, task {self.name!r} ({self.action_mode}) takes {self.action_size}"
-        missing = [k for k in keys if k not in self.observation_sizes]
+        sizes = {
+            **rules.REFERENCE_OBSERVATION_SIZES,
+            **self.observation_sizes,
+        }  # a still reference: rules.with_reference
+        missing = [k for k in keys if k not in sizes]
         if missing:
             return f"needs observations {missing} that task {self.name!r} lacks"
-        size = sum(self.observation_sizes[k] for k in keys)
+        size = sum(sizes[k] for k in keys)
         if size != observation_size:
             return f"takes a {observation_size}-element observation, task {self.name!r}'s {list(keys)} make {size}"
         return None

@@ -85,6 +85,15 @@ class TrainConfig:
         metavar="DIR",
     )
     task: str = _setting("hover", "env", "helicopter task to train on (default hover)")
+    tasks: tuple[str, ...] = _setting(
+        (),
+        "env",
+        "also train on these tasks side by side, e.g. hover,track: the --nominal-envs helicopters are split "
+        "evenly over them (the others fly --task with --task-options), every task observes the reference "
+        "(a still set-point's where it is still), and each evaluation flies every task's 27 starts and counts "
+        "them together (default: --task alone)",
+        metavar="T,T",
+    )
     action_mode: str = _setting("direct", "env", "action mode of the task")
     reward: str = _setting("tolerance", "env", "training reward (see docs/environment.md)")
     reward_scale: float = _setting(
@@ -180,8 +189,7 @@ class TrainConfig:
         """Check every field (ValueError naming the flag and the bad value); called on construction."""
         if self.preset not in PRESETS:
             raise ValueError(f"unknown preset {self.preset!r}; choose one of {', '.join(PRESETS)}")
-        if self.task not in TASKS:
-            raise ValueError(f"unknown task {self.task!r}; choose one of {', '.join(TASKS)}")
+        self._validate_tasks()
         for name, allowed in CHOICES.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(
@@ -210,6 +218,17 @@ class TrainConfig:
         if self.privileged_critic and self.envs < 2:
             raise ValueError(
                 f"{flag('privileged_critic')} needs the batched environment: set {flag('envs')} >= 2"
+            )
+
+    def _validate_tasks(self) -> None:
+        """--task and --tasks: known tasks, and at least one nominal helicopter for each of --tasks."""
+        for task in (self.task, *self.tasks):
+            if task not in TASKS:
+                raise ValueError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
+        if self.tasks and self.nominal_envs < len(self.tasks):
+            raise ValueError(
+                f"{flag('tasks')} splits the {flag('nominal_envs')} helicopters over its {len(self.tasks)} tasks: "
+                f"set {flag('nominal_envs')} to at least {len(self.tasks)}, got {self.nominal_envs}"
             )
 
     def _validate_counts(self) -> None:
@@ -288,6 +307,14 @@ def parse_int_list(text: str) -> tuple[int, ...]:
     return values
 
 
+def parse_task_list(text: str) -> tuple[str, ...]:
+    """Comma-separated task names like hover,track (checked against the tasks by TrainConfig)."""
+    values = tuple(v.strip() for v in text.split(",") if v.strip())
+    if not values:
+        raise ValueError(f"expected comma-separated task names like hover,track, got {text!r}")
+    return values
+
+
 def parse_auto_or_float(text: str) -> str | float:
     """ "auto" or a number."""
     if text == "auto":
@@ -321,6 +348,7 @@ _PARSERS: dict[object, Callable[[str], object]] = {
     bool: parse_bool,
     dict: parse_json_object,
     tuple[int, ...]: parse_int_list,
+    tuple[str, ...]: parse_task_list,
     float | None: float,
     str | None: str,
     str | float: parse_auto_or_float,
@@ -409,6 +437,18 @@ PRESETS["robust"] = dict(
 """`fast` on 16 batched helicopters, 8 with the benchmark's models and 8 nominal (so the policy does not lean
 on the servos' filter), the networks seeing the error integral and the command history, the critics also the
 hidden state (docs/history.md: what each of these fixed)."""
+PRESETS["flight"] = dict(
+    PRESETS["robust"],
+    tasks=("hover", "hover_wind", "recover", "track"),
+    envs=20,
+    nominal_envs=12,
+    frames_per_batch=260,
+    frames=150_020,
+    eval_every=10_400,
+)
+"""One policy for every task (issue 23, `policies/heli_sac.pt`): `robust` on 20 batched helicopters, 8 flying
+`hover` with the benchmark's models and 3 nominal ones on each of hover, hover_wind, recover and track, every
+task observing the reference; each evaluation flies the four tasks' 27 starts (108 episodes)."""
 
 
 def whole_collections(frames: int, frames_per_batch: int) -> int:

@@ -94,12 +94,19 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
     if cfg.envs > 1:
         from learning.torchrl_env import BatchedHelicopterEnv, MixedHelicopterEnv
 
-        common = dict(privileged=cfg.privileged_critic, action_mode=cfg.action_mode, reward=cfg.reward)
+        common = dict(privileged=cfg.privileged_critic, action_mode=cfg.action_mode, reward=cfg.reward,
+                      reference=bool(cfg.tasks))  # fmt: skip
         n_models = cfg.envs - cfg.nominal_envs
-        base = BatchedHelicopterEnv(cfg.task, seeds=seed, n=n_models, **common, **cfg.task_options)
-        if cfg.nominal_envs:
-            nominal = BatchedHelicopterEnv(cfg.task, seeds=seed + n_models, n=cfg.nominal_envs, **common)
-            base = MixedHelicopterEnv([base, nominal])
+        groups = [BatchedHelicopterEnv(cfg.task, seeds=seed, n=n_models, **common, **cfg.task_options)]
+        tasks = cfg.tasks or (cfg.task,)
+        counts = [
+            cfg.nominal_envs // len(tasks) + (i < cfg.nominal_envs % len(tasks)) for i in range(len(tasks))
+        ]
+        first = seed + n_models
+        for task, count in zip(tasks, counts if cfg.nominal_envs else [], strict=False):
+            groups.append(BatchedHelicopterEnv(task, seeds=first, n=count, **common))
+            first += count
+        base = groups[0] if len(groups) == 1 else MixedHelicopterEnv(groups)
     else:
         base = DMControlEnv(
             "helicopter", cfg.task, action_mode=cfg.action_mode, reward=cfg.reward, **cfg.task_options

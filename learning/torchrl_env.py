@@ -16,6 +16,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from heli_mj import rules
 from heli_mj.batched_env import PRIVILEGED_SIZE, BatchedEnvironment
 
 
@@ -42,6 +43,9 @@ class BatchedHelicopterEnv(EnvBase):
         n: number of envs (default len(seeds)).
         privileged: also output "privileged" (N, PRIVILEGED_SIZE), `BatchedEnvironment.privileged()`: the
             state the sensors hide, for a critic in training (TrainConfig.privileged_critic).
+        reference: output the reference entries on a task whose set-point is still too (its set-point and
+            zero velocity: heli_mj.rules.with_reference), so that groups of different tasks mix
+            (MixedHelicopterEnv, TrainConfig.tasks).
         **options: time_limit, start, params, action_mode, wind, reward (see `BatchedEnvironment`).
 
     Unlike a dm_control env, stepping an env that is done without resetting it does not reset it: it flies
@@ -54,10 +58,11 @@ class BatchedHelicopterEnv(EnvBase):
         seeds: int | Sequence[int] = 0,
         n: int | None = None,
         privileged: bool = False,
+        reference: bool = False,
         **options,
     ):
         self.batched = BatchedEnvironment(task, seeds, n, **options)
-        self.privileged = privileged
+        self.privileged, self.reference = privileged, reference
         super().__init__(device="cpu", batch_size=torch.Size([self.batched.n]))
         self.task, self.n = task, self.batched.n
         self.u_trim = self.batched.u_trim
@@ -65,6 +70,8 @@ class BatchedHelicopterEnv(EnvBase):
 
     def _make_specs(self) -> None:
         sizes = dict(self.batched.observation_sizes)
+        if self.reference:
+            sizes.update((k, n) for k, n in rules.REFERENCE_OBSERVATION_SIZES.items() if k not in sizes)
         if self.privileged:
             sizes["privileged"] = PRIVILEGED_SIZE
         _set_specs(self, sizes, self.batched.action_size)
@@ -94,6 +101,8 @@ class BatchedHelicopterEnv(EnvBase):
 
     def _output(self, observation: dict, reward: np.ndarray | None) -> TensorDictBase:
         b = self.batched
+        if self.reference:
+            observation = rules.with_reference(observation)
         out = {key: torch.from_numpy(np.ascontiguousarray(v)) for key, v in observation.items()}
         if self.privileged:
             out["privileged"] = torch.from_numpy(b.privileged())
@@ -106,9 +115,9 @@ class BatchedHelicopterEnv(EnvBase):
 
 
 class MixedHelicopterEnv(EnvBase):
-    """Groups of `BatchedHelicopterEnv` of one task (the same entries; other models: e.g. some helicopters
-    with servos, sensors, wind and airframe variation and some nominal) as one environment of batch size
-    [sum of the groups' n], the groups' envs in order.
+    """Groups of `BatchedHelicopterEnv` with the same observation entries (other models: e.g. some
+    helicopters with servos, sensors, wind and airframe variation and some nominal; other tasks, each with
+    `reference=True`) as one environment of batch size [sum of the groups' n], the groups' envs in order.
 
     Args:
         groups: the BatchedHelicopterEnvs; they must have the same observation entries and action size.

@@ -25,6 +25,7 @@ from torchrl.record.loggers import get_logger
 
 from agents.errors import CheckpointError
 from agents.evaluate import evaluate
+from agents.metrics import summarize
 from heli_mj.files import write_atomic, write_json
 from learning.io import folder_lock, remove_temporaries
 from learning.logs import RETURNS_HEADER, cut_back, read_returns, returns_row
@@ -64,13 +65,20 @@ def _policy_config(cfg: TrainConfig, env, obs_keys: list[str]) -> dict:
 
 
 def _eval_policy(actor_net, policy_cfg: dict, cfg: TrainConfig, progress: bool = False) -> dict:
+    """The 27-start evaluation on --task, or on every task of --tasks with their episodes counted together
+    (each episode then names its task; `per_task` holds each task's summary)."""
     net = copy.deepcopy(actor_net).eval()
     policy = SACPolicy(net, policy_cfg["obs_keys"], np.asarray(policy_cfg["obs_scale"]), name="sac")
-    doc, _ = evaluate(
-        policy, cfg.task, seed=cfg.seed, task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward},
-        progress=progress,
-    )  # fmt: skip
-    return doc
+    docs = {
+        task: evaluate(policy, task, seed=cfg.seed, progress=progress,
+                       task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward})[0]
+        for task in cfg.tasks or (cfg.task,)
+    }  # fmt: skip
+    if len(docs) == 1:
+        return next(iter(docs.values()))
+    episodes = [{**e, "task": task} for task, doc in docs.items() for e in doc["episodes"]]
+    return {"tasks": list(docs), "episodes": episodes, "summary": summarize(episodes),
+            "per_task": {task: doc["summary"] for task, doc in docs.items()}}  # fmt: skip
 
 
 def _score(summary: dict) -> tuple:
@@ -295,11 +303,13 @@ def _evaluation(run: _Run, progress: bool) -> dict:
     policy_best.pt, the checkpoint's best and summary.json agree after a kill at any point). Returns its
     summary."""
     frames, wall_s = run.counters["frames"], run.counters["wall_s"]
-    s = _eval_policy(run.actor_net, run.policy_cfg, run.cfg, progress)["summary"]
+    doc = _eval_policy(run.actor_net, run.policy_cfg, run.cfg, progress)
+    s = doc["summary"]
+    row = {"frames": frames, "wall_s": wall_s, "unix_time_s": time.time(), "summary": s}
+    if "per_task" in doc:  # --tasks: each task's summary too
+        row["per_task"] = doc["per_task"]
     with (run.out / "evals.jsonl").open("a") as f:
-        f.write(
-            json.dumps({"frames": frames, "wall_s": wall_s, "unix_time_s": time.time(), "summary": s}) + "\n"
-        )
+        f.write(json.dumps(row) + "\n")
     improved = run.best["score"] is None or _score(s) > tuple(run.best["score"])
     if improved:
         run.best = {"score": list(_score(s)), "summary": s, "frames": frames}

@@ -20,9 +20,7 @@ jitter=$("$py" -c 'import json; from agents.claims import JITTER; print(json.dum
 factors=$("$py" -c 'from heli_mj.tasks import BENCHMARK_FACTORS; print(*BENCHMARK_FACTORS)')
 for c in $controllers; do
   spec=$("$py" -c "from agents.controllers import spec_of; print(spec_of('$c'))")
-  tasks="$all_tasks"
-  [ "$c" = track_sac ] && tasks="track"  # it reads track's reference entries, which the hover tasks lack
-  for t in $tasks; do
+  for t in $all_tasks; do
     case "$t" in
       hover) args=(--task hover --seed 0) ;;  # the 27 fixed starts: every seed flies the same flights
       hover_jitter) args=(--task hover --seeds "$seeds" --task-options "$jitter") ;;
@@ -30,11 +28,9 @@ for c in $controllers; do
     esac
     "$heli" eval --controller "$spec" "${args[@]}" --no-progress --json "$out/eval/${c}_${t}.json" | tail -n 4
   done
-  if [ "$c" != track_sac ]; then  # the benchmark is hover's: all its models, then each alone
-    for f in all $factors; do
-      name="$c"; [ "$f" = all ] || name="${c}_$f"
-      "$heli" robust --controller "$spec" --seeds "$seeds" --factors "$f" --no-progress --json "$out/robust/$name.json" | tail -n 4
-      gzip -9 -f "$out/robust/$name.json"
-    done
-  fi
+  for f in all $factors; do  # the benchmark (hover's): all its models, then each alone
+    name="$c"; [ "$f" = all ] || name="${c}_$f"
+    "$heli" robust --controller "$spec" --seeds "$seeds" --factors "$f" --no-progress --json "$out/robust/$name.json" | tail -n 4
+    gzip -9 -f "$out/robust/$name.json"
+  done
 done

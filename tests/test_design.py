@@ -36,7 +36,7 @@ def test_design_lists_every_preset():
 
 
 def test_design_lists_every_controller():
-    (listed,) = re.findall(r"`heli eval --controller \{([a-z:A-Z|]+)\}", DESIGN)
+    (listed,) = re.findall(r"`heli eval --controller \{([a-z_:A-Z|]+)\}", DESIGN)
     assert listed.split("|") == list(CONTROLLERS)
 
 

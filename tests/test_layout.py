@@ -147,3 +147,13 @@ def test_no_import_circle_among_our_modules() -> None:
         if m not in state:
             visit(m, [m])
     assert circles == []
+
+
+def test_the_command_modules_import_nothing_heavy_at_their_top() -> None:
+    """`import heli.cli` (every subcommand module) loads neither MuJoCo, dm_control nor torch: each command
+    imports its work when it runs, so `heli --help` and a typo stay quick (heli.demo's top-level import of
+    agents.evaluate cost every start-up 0.9 s)."""
+    heavy = ("mujoco", "dm_control", "torch", "heli_mj.helicopter", "scipy")
+    code = f"import sys, heli.cli; print(','.join(m for m in {heavy!r} if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"import heli.cli loaded {out.stdout.strip()}"

@@ -109,7 +109,7 @@ def test_paper_preset_is_the_thesis_table():
     assert (cfg.log_std_min, cfg.log_std_max) == (-20.0, 1.0) and cfg.action_mode == "gains"
     assert thesis_alpha(0) == 3.0 and thesis_alpha(100) == pytest.approx(3.0 * 2.718281828**-0.9)
     # the --preset choices of heli train and tune
-    assert set(PRESETS) == {"fast", "minute", "paper", "quick", "robust"}
+    assert set(PRESETS) == {"fast", "minute", "paper", "quick", "robust", "flight"}
 
 
 def test_two_collection_workers(tmp_path, run_heli):
