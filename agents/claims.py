@@ -20,8 +20,8 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from agents.controllers import spec_of
 from agents.metrics import GOOD_SETTLE_RATIO, margin_ratio
+from agents.names import spec_of
 
 CHECK_SEEDS = (10, 11, 12, 13)
 """The base seeds the claims are checked on (the results table, which chose the bounds, flies 0-9)."""
@@ -37,7 +37,7 @@ class Claim:
 
     Attributes:
         name: what is claimed, as the docs say it.
-        controller: a built-in ("lqr", "lqi") or a shipped policy's file name (agents.controllers.spec_of).
+        controller: a built-in ("lqr", "lqi") or a shipped policy's file name (agents.names.spec_of).
         task: the task flown, or BENCHMARK (`heli robust`'s default benchmark of each seed).
         seeds: the base seeds flown (one seed for `hover`'s fixed starts: every seed flies the same).
         task_options: more task options (e.g. JITTER).

@@ -22,6 +22,7 @@ import scipy.signal
 import aero
 from aero.state import EULER, POSITION_NED, STATE_SIZE, VELOCITY_B
 from agents.errors import CheckpointError, ControllerError
+from agents.names import controller_choices
 from heli_mj import rules
 from heli_mj.tasks import TaskDefinition, hover_trim
 
@@ -240,14 +241,6 @@ def policy_loader(kind: str) -> Callable:
     return next(iter(found)).load()
 
 
-BUILT_IN = ("trim", "lqr", "lqi", "lqr_oracle")
-"""The controllers without a file, named as they are."""
-CONTROLLERS = (*BUILT_IN, "sac:PATH", "onnx:PATH")
-"""The controllers a command line names: action zero, the LQR, the LQR with integral action, the LQR told
-each episode's airframe and steady wind (a ceiling, not a flyable controller), a `heli train` policy file (or a shipped
-policy's name, `sac:hover_sac`: agents/policies), an ONNX export."""
-
-
 @dataclass(frozen=True)
 class OpenedController:
     """A controller named on the command line, its policy file read once: `build(env)` gives it for an
@@ -257,12 +250,6 @@ class OpenedController:
     name: str
     build: Callable[[object], Controller]
     task_options: dict
-
-
-def spec_of(name: str) -> str:
-    """The --controller of a controller a table or a claim names: a built-in as it is, a shipped policy
-    (its file name, with or without .pt) as sac:policies/NAME.pt."""
-    return name if name in BUILT_IN else f"sac:policies/{name.removesuffix('.pt')}.pt"
 
 
 def open_controller(spec: str) -> OpenedController:
@@ -283,9 +270,7 @@ def open_controller(spec: str) -> OpenedController:
     elif spec.startswith("onnx:"):
         policy = policy_loader("onnx")(spec.removeprefix("onnx:"))
     else:
-        raise ControllerError(
-            f"unknown controller {spec!r}; choose {', '.join(CONTROLLERS[:-1])} or {CONTROLLERS[-1]}"
-        )
+        raise ControllerError(f"unknown controller {spec!r}; choose {controller_choices()}")
     mode = policy.action_mode if policy.action_mode in rules.ACTION_MODES else None
     return OpenedController(spec, lambda env: _fitted(policy, env), {"action_mode": mode} if mode else {})
 

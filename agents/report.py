@@ -12,9 +12,9 @@ import json
 import re
 from pathlib import Path
 
-from agents.controllers import BUILT_IN
 from agents.evaluate import cell
 from agents.metrics import SUCCESS_RADIUS_M, SUCCESS_YAW_DEG, many_summary
+from agents.names import BUILT_IN
 from heli_mj.tasks import BENCHMARK_FACTORS
 
 ROOT = Path(__file__).resolve().parents[1]

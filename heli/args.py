@@ -192,9 +192,24 @@ def flights_of(args: argparse.Namespace) -> list:
     return flights
 
 
+def controller_flag(p: argparse.ArgumentParser) -> None:
+    """--controller, its choices in the help from agents.names (the one list)."""
+    from agents.names import controller_choices
+
+    p.add_argument("--controller", default="lqr", help=f"{controller_choices()} (default lqr)")
+
+
+def task_flag(p: argparse.ArgumentParser, what: str = "the task to fly") -> None:
+    """--task, its choices in the help from heli_mj.TASKS (the one list; a bad name is refused in one line
+    where the command runs)."""
+    from heli_mj import TASKS
+
+    p.add_argument("--task", default="hover", help=f"{what}: {', '.join(TASKS)} (default hover)")
+
+
 def flight_args(p: argparse.ArgumentParser, start_help: str) -> None:
-    p.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
-    p.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
+    controller_flag(p)
+    task_flag(p)
     p.add_argument("--start", type=start_ned, metavar="X,Y,Z", help=start_help)
     p.add_argument("--seed", type=seed_value, default=0, help="base seed (default 0)")
     p.add_argument(

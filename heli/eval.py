@@ -4,7 +4,17 @@ from __future__ import annotations
 
 import argparse
 
-from heli.args import UserError, argparse_type, duration_s, output_file, report, seed_flags, show_progress
+from heli.args import (
+    UserError,
+    argparse_type,
+    controller_flag,
+    duration_s,
+    output_file,
+    report,
+    seed_flags,
+    show_progress,
+    task_flag,
+)
 
 
 def add_parser(add) -> None:
@@ -19,12 +29,8 @@ def add_parser(add) -> None:
         "and over the last 2 s position error <= 0.1 m and |psi| <= 5 deg), settle time, final error, max yaw "
         "error, overshoot, control effort, chatter and return. Prints a table; --json writes the document.",
     )
-    ev.add_argument(
-        "--controller",
-        default="lqr",
-        help="trim, lqr, sac:PATH to a policy file or onnx:PATH to an exported one (default lqr)",
-    )
-    ev.add_argument("--task", default="hover", help="hover, hover_wind, recover or track (default hover)")
+    controller_flag(ev)
+    task_flag(ev)
     seed_flags(ev, "base seed for wind, upsets, the track's phase and start jitter")
     ev.add_argument(
         "--duration", type=duration_s, metavar="S", help="episode length in seconds (default: the task's)"

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import argparse
 
-from heli.args import UserError, int_at_least, output_file, report, seed_flags, show_progress
+from heli.args import (
+    UserError,
+    controller_flag,
+    int_at_least,
+    output_file,
+    report,
+    seed_flags,
+    show_progress,
+)
 
 
 def add_parser(add) -> None:
@@ -21,7 +29,7 @@ def add_parser(add) -> None:
         "environment. The defaults are the published benchmark (docs/evaluation.md). --factors flies one factor "
         "alone.",
     )
-    rob.add_argument("--controller", default="lqr", help="trim, lqr, sac:PATH or onnx:PATH (default lqr)")
+    controller_flag(rob)
     rob.add_argument("--count", default=20,
                      type=int_at_least(1, f"an integer in 1..{MAX_BENCHMARK_AIRFRAMES}", MAX_BENCHMARK_AIRFRAMES),
                      help=f"airframes, at most {MAX_BENCHMARK_AIRFRAMES} (default 20)")  # fmt: skip

@@ -7,7 +7,14 @@ import dataclasses
 import sys
 
 from agents.errors import cause_of
-from heli.args import UserError, add_config_flags, positive_int, seed_value, show_progress
+from heli.args import (
+    UserError,
+    add_config_flags,
+    positive_int,
+    seed_value,
+    show_progress,
+    task_flag,
+)
 
 
 def add_parser(add) -> None:
@@ -35,7 +42,7 @@ def add_parser(add) -> None:
     tu.add_argument(
         "--preset", default="fast", choices=config_choices("preset"), help="base configuration (default fast)"
     )
-    tu.add_argument("--task", default="hover", help="task to train on (default hover)")
+    task_flag(tu, "the task to train on")
     tu.add_argument(
         "--sampler-seed", type=seed_value, metavar="N", help="the Optuna sampler's seed (default: random)"
     )

@@ -19,7 +19,7 @@ all_tasks=$("$py" -c 'from agents.report import TASKS; print(*TASKS)')
 jitter=$("$py" -c 'import json; from agents.claims import JITTER; print(json.dumps(JITTER))')
 factors=$("$py" -c 'from heli_mj.tasks import BENCHMARK_FACTORS; print(*BENCHMARK_FACTORS)')
 for c in $controllers; do
-  spec=$("$py" -c "from agents.controllers import spec_of; print(spec_of('$c'))")
+  spec=$("$py" -c "from agents.names import spec_of; print(spec_of('$c'))")
   for t in $all_tasks; do
     case "$t" in
       hover) args=(--task hover --seed 0) ;;  # the 27 fixed starts: every seed flies the same flights

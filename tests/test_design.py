@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 
 import benchmarks.__main__ as benchmarks_main
-from agents.controllers import CONTROLLERS
+from agents.names import CONTROLLERS
 from heli.cli import build_parser
 from heli_mj.tasks import TASK_OPTIONS
 from learning.config import PRESETS
