@@ -151,4 +151,4 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 if __name__ == "__main__":
-    sys.exit(run_command(build_parser()))
+    sys.exit(run_command(build_parser))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Callable
 
 from agents.errors import CheckpointError, ControllerError
 from heli import demo, export, plot, record, render, report, robust, train, tune, view
@@ -54,13 +55,15 @@ def choose_gl_backend() -> None:
 def main(argv: list[str] | None = None) -> int:
     """`heli ARGS`: the exit status (0 done, 1 a failure of the machine such as a full disk, 2 the user's
     mistake, 130 interrupted); every error is one line on stderr."""
-    return run_command(build_parser(), argv)
+    return run_command(build_parser, argv)
 
 
-def run_command(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
-    """Parse argv with parser (subcommands set `func` and `command`) and run it, each typed error one line:
-    the one error translation of `heli`, `python -m benchmarks` and `python -m tools.check_recording`."""
+def run_command(build: Callable[[], argparse.ArgumentParser], argv: list[str] | None = None) -> int:
+    """Build the parser (after choosing MuJoCo's GL backend: building it imports heli_mj), parse argv
+    (subcommands set `func` and `command`) and run it, each typed error one line: the one error translation
+    of `heli`, `python -m benchmarks` and `python -m tools.check_recording`."""
     choose_gl_backend()
+    parser = build()
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:  # a bad argument (one line printed, status 2), or --help (0)

@@ -49,7 +49,7 @@ def tool(capsys, module: str, *argv: str) -> tuple[int, list[str], str]:
     """Run `python -m MODULE ARGV` (benchmarks, tools.check_recording) in this process, as `heli` above."""
     import importlib
 
-    rc = run_command(importlib.import_module(module).build_parser(), list(argv))
+    rc = run_command(importlib.import_module(module).build_parser, list(argv))
     out, err = capsys.readouterr()
     return rc, [ln for ln in err.splitlines() if ln.strip() and "%|" not in ln], out
 

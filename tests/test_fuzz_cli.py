@@ -118,7 +118,7 @@ def test_generated_flags_end_in_0_1_or_2_without_a_traceback(command, tmp_path, 
         err = io.StringIO()
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
             try:
-                rc = run_command(TOOLS[prog](), argv)
+                rc = run_command(TOOLS[prog], argv)
             except ReachedWork:
                 rc = 0
         text = err.getvalue()

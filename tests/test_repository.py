@@ -101,3 +101,23 @@ def test_citation_file_names_the_project_and_the_thesis_as_pyproject_and_the_doc
     assert cff["version"] == version and cff["license"] == "Apache-2.0"
     (thesis,) = [r for r in cff["references"] if r["type"] == "thesis"]
     assert f"*{thesis['title']}*" in (ROOT / "docs/MODEL.md").read_text()
+
+
+def test_the_command_chooses_egl_before_anything_imports_mujoco():
+    """Without a display, `heli` sets MUJOCO_GL=egl before its parser imports heli_mj (dm_control); when the
+    parser was built first, dm_control took GLFW and printed GLFW's missing-DISPLAY warning on every command,
+    so a refusal was three lines, not one (the wheel check caught it)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL", "PYOPENGL_PLATFORM")
+    }
+    code = "import sys, heli.cli; sys.exit(heli.cli.main(['eval', '--task', 'nope']))"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT)
+    assert r.returncode == 2 and r.stderr.strip().splitlines() == [
+        "heli eval: error: unknown task 'nope'; choose one of hover, hover_wind, recover, track"
+    ], r.stderr

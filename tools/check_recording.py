@@ -59,4 +59,4 @@ def run(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(run_command(build_parser()))
+    sys.exit(run_command(build_parser))
