@@ -262,7 +262,8 @@ def open_controller(spec: str) -> OpenedController:
     if spec == "trim":
         return OpenedController(spec, lambda env: TrimController(env.definition.action_size), {})
     if spec in ("lqr", "lqi"):
-        return OpenedController(spec, lambda env: _lqr(env.definition, spec), {})
+        kind = LQIController if spec == "lqi" else LQRController
+        return OpenedController(spec, lambda env: _lqr(env.definition, kind), {})
     if spec == "lqr_oracle":
         return OpenedController(spec, _oracle, {})
     if spec.startswith("sac:"):
@@ -275,25 +276,20 @@ def open_controller(spec: str) -> OpenedController:
     return OpenedController(spec, lambda env: _fitted(policy, env), {"action_mode": mode} if mode else {})
 
 
-def _lqr(definition: TaskDefinition, name: str = "lqr") -> LQRController:
-    """The LQR (or LQI) for a task: stiffer position weights where the set-point moves."""
+def _lqr(definition: TaskDefinition, kind: type[LQRController] = LQRController, **extra) -> LQRController:
+    """An LQR of this kind (LQR, LQI, the oracle) for a task: stiffer position weights where the set-point
+    moves; `extra` are the kind's own fields."""
     if definition.action_mode != "direct":
-        raise ControllerError(f"the {name} controller needs action_mode 'direct'")
+        raise ControllerError(f"the {kind.name} controller needs action_mode 'direct'")
     weights = LQR_STATE_WEIGHTS.copy()
     if definition.moving_setpoint:
         weights[POSITION_NED] = LQR_TRACK_POSITION_WEIGHT
-    kind = LQIController if name == "lqi" else LQRController  # lqr_oracle: _oracle redesigns per episode
-    return kind(rules.ACTION_SPAN_RAD.copy(), state_weights=weights)
+    return kind(rules.ACTION_SPAN_RAD.copy(), state_weights=weights, **extra)
 
 
 def _oracle(env) -> OracleLQRController:
-    lqr = _lqr(env.definition, "lqr_oracle")
-    return OracleLQRController(
-        lqr.action_span_rad,
-        state_weights=lqr.state_weights,
-        truth=env.truth,
-        command_trim=env.definition.u_trim,
-    )
+    """The oracle, told by env (its `truth()`), flying the task's trim as action zero."""
+    return _lqr(env.definition, OracleLQRController, truth=env.truth, command_trim=env.definition.u_trim)
 
 
 def _fitted(policy, env):

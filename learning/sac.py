@@ -103,9 +103,10 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
             cfg.nominal_envs // len(tasks) + (i < cfg.nominal_envs % len(tasks)) for i in range(len(tasks))
         ]
         first = seed + n_models
-        for task, count in zip(tasks, counts if cfg.nominal_envs else [], strict=False):
-            groups.append(BatchedHelicopterEnv(task, seeds=first, n=count, **common))
-            first += count
+        for task, count in zip(tasks, counts, strict=True):
+            if count:  # none without --nominal-envs
+                groups.append(BatchedHelicopterEnv(task, seeds=first, n=count, **common))
+                first += count
         base = groups[0] if len(groups) == 1 else MixedHelicopterEnv(groups)
     else:
         base = DMControlEnv(
