@@ -185,6 +185,20 @@ class HeliParams:
         )
 
     @cached_property
+    def has_blade_offsets(self) -> bool:
+        """Whether any blade pitch offset is non-zero (for one airframe or a stack of them)."""
+        return bool(
+            np.any(self.collective_offset_rad)
+            or np.any(self.lateral_offset_rad)
+            or np.any(self.longitudinal_offset_rad)
+        )
+
+    @cached_property
+    def has_empennage(self) -> bool:
+        """Whether the fin or the stabilizer has area (both 0 by default, docs/MODEL.md)."""
+        return bool(np.any(self.fin_area_m2) or np.any(self.stab_area_m2))
+
+    @cached_property
     def inertia_diag_kgm2(self) -> tuple[float, float, float]:
         """(Ixx, Iyy, Izz) about the body FRD axes [kg m^2]."""
         return (self.ixx_kgm2, self.iyy_kgm2, self.izz_kgm2)

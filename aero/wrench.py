@@ -53,35 +53,51 @@ def aero_wrench(
         a, b, c, d: main rotor and stabilizer bar flapping [rad].
         d_col, d_lat, d_lon, d_ped: control inputs [rad], as commanded: the blade pitch offsets of params
             (rigging errors, 0 nominal) are added here, so every output is what the rotor flies.
+
+    Written with as few array operations as the equations allow (shared subexpressions, no terms that are
+    exact zeros): a batch pays numpy's fixed cost per operation, and this runs every physics step.
         params: model parameters.
     """
-    d_col = d_col + params.collective_offset_rad  # 0 nominal: bit-identical
-    d_lat = d_lat + params.lateral_offset_rad
-    d_lon = d_lon + params.longitudinal_offset_rad
+    if params.has_blade_offsets:  # 0 nominal
+        d_col = d_col + params.collective_offset_rad
+        d_lat = d_lat + params.lateral_offset_rad
+        d_lon = d_lon + params.longitudinal_offset_rad
     tip = params.tip_speed_mps
     mu_x = u_r / tip
     mu_y = v_r / tip
     mu_z = w_r / tip
-    v_i = induced_velocity(
-        params.hover_induced_velocity_mps, w_r, (u_r * u_r + v_r * v_r) ** 0.5, params.inflow
-    )
+    horizontal_sq = u_r * u_r + v_r * v_r
+    mu_sq = horizontal_sq / (tip * tip)
+    v_i = induced_velocity(params.hover_induced_velocity_mps, w_r, horizontal_sq, params.inflow)
     lambda_0 = v_i / tip
-    thrust, torque = main_rotor_thrust_torque(mu_x, mu_y, mu_z, lambda_0, d_col, d_lat, d_lon, params)
-    tail_thrust, v_itr = tail_rotor_thrust(u_r, v_r, w_r, q, r, v_i, d_ped, params)
-    x_fus, y_fus, z_fus = fuselage_force(u_r, v_r, w_r, v_i, params)
-    y_vt, z_ht = empennage_force(u_r, v_r, w_r, q, r, v_i, v_itr, params)
+    thrust, torque = main_rotor_thrust_torque(mu_x, mu_y, mu_sq, mu_z - lambda_0, d_col, d_lat, d_lon, params)
+    w_wake = w_r - params.downwash_factor * v_i  # the main rotor's downwash at the fuselage and the tail
+    tail_thrust, v_itr = tail_rotor_thrust(u_r, v_r, w_wake, q, r, d_ped, params)
+    x_fus, y_fus, z_fus = fuselage_force(u_r, v_r, w_wake, horizontal_sq, params)
     a_dot, b_dot, c_dot, d_dot = flapping_derivative(
-        mu_x, mu_y, mu_z, lambda_0, p, q, a, b, c, d, d_col, d_lat, d_lon, params
+        mu_x, mu_y, mu_z, mu_sq, lambda_0, p, q, a, b, c, d, d_col, d_lat, d_lon, params
     )
     # Flapping moment per rad of tilt [N m/rad]: hub spring K_beta plus thrust T acting at the hub (FRD z_cg).
     hub_moment_per_rad = params.hub_stiffness_nmprad - thrust * params.hub_z_m
+    fy = b * thrust + tail_thrust + y_fus
+    fz = z_fus - thrust
+    mx = hub_moment_per_rad * b
+    my = hub_moment_per_rad * a
+    mz = torque + tail_thrust * params.tail_hub_x_m
+    if params.has_empennage:  # off by default (areas 0): its terms would add exact zeros
+        y_vt, z_ht = empennage_force(u_r, v_r, w_wake, q, r, v_itr, params)
+        fy = fy + y_vt
+        fz = fz + z_ht
+        mx = mx - params.fin_z_m * y_vt
+        my = my - params.stab_x_m * z_ht
+        mz = mz + params.fin_x_m * y_vt
     return AeroOutput(  # positional: this runs every physics step
-        -a * thrust + x_fus,
-        b * thrust + tail_thrust + y_fus + y_vt,
-        -thrust + z_fus + z_ht,
-        hub_moment_per_rad * b - params.fin_z_m * y_vt,
-        hub_moment_per_rad * a - params.stab_x_m * z_ht,
-        torque + tail_thrust * params.tail_hub_x_m + params.fin_x_m * y_vt,
+        x_fus - a * thrust,
+        fy,
+        fz,
+        mx,
+        my,
+        mz,
         a_dot,
         b_dot,
         c_dot,

@@ -3,7 +3,8 @@
 `BatchedHelicopter` builds one model holding N copies of the `heli` free body of models/heli.xml (MjSpec,
 name prefixes `h{i}_`, contacts off) and advances them together: each physics step it computes the aero
 wrench of all N with one call of `aero.aero_wrench` on (N,) arrays, in the same operation order as the
-single host (`Physics._apply_aero`), so that a batched helicopter and a single one agree to rounding.
+single host (`Physics._apply_aero`), so that a batched helicopter and a single one agree to rounding. The
+free bodies come one after another, so MuJoCo's qpos, qvel and qfrc_applied are (N, 7), (N, 6), (N, 6).
 
 The tasks on top of it are `heli_mj.batched_env.BatchedEnvironment` (numpy) and
 `learning.torchrl_env.BatchedHelicopterEnv` (TorchRL).
@@ -22,7 +23,15 @@ from aero.state import FLAPPING, STATE_SIZE
 from heli_mj.actuators import ServoActuators, servo_step
 from heli_mj.airframe import stack_airframes
 from heli_mj.frames import mujoco_from_state, state_from_mujoco
-from heli_mj.physics import BODY, MODELS_DIR, SCENE_XML, named_id, setpoint_world, world_wrench
+from heli_mj.physics import (
+    BODY,
+    MODELS_DIR,
+    SCENE_XML,
+    check_cg_at_origin,
+    joint_force,
+    named_id,
+    setpoint_world,
+)
 
 HELI_XML = MODELS_DIR / "heli.xml"
 MAX_HELICOPTERS = 2160
@@ -129,7 +138,7 @@ class BatchedHelicopter:
 
     Each physics step does what `heli_mj.Physics.step` does for one helicopter, for all N together: reads
     the body rotation (xmat) and velocity (qvel), forms the air-relative FRD velocity, calls
-    `aero.aero_wrench` on (N,) arrays, writes the wrench (world frame, at the CG) to xfrc_applied,
+    `aero.aero_wrench` on (N,) arrays, writes the wrench to the free joints' qfrc_applied,
     advances the flapping by explicit Euler, then `mj_step2` + `mj_step1`. Flapping, controls and wind
     live in numpy arrays here (the single host keeps them in userdata and ctrl). Accessors return NED/FRD
     quantities, SI units, one row per helicopter.
@@ -158,12 +167,17 @@ class BatchedHelicopter:
         last = named_id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"h{self.n - 1}_{BODY}")
         if last - first != self.n - 1 or self.model.nq != 7 * self.n or self.model.nv != 6 * self.n:
             raise RuntimeError("expected n consecutive free bodies")
+        check_cg_at_origin(self.model, first)
         d = self.data
         self._qpos = d.qpos.reshape(self.n, 7)  # views into MjData
         self._qvel = d.qvel.reshape(self.n, 6)
         self._xpos = d.xpos[first : first + self.n]
         self._xmat = d.xmat[first : first + self.n]
-        self._xfrc = d.xfrc_applied[first : first + self.n]
+        self._qfrc = d.qfrc_applied.reshape(self.n, 6)
+        # Component-major copies of xmat and qvel, refreshed every physics step: the aero's (N,) rows are then
+        # contiguous, which numpy runs faster than strided views.
+        self._xmat_rows = np.empty((9, self.n))
+        self._qvel_rows = np.empty((6, self.n))
         # Component-major (k, N) so that each component is a contiguous (N,) row for the aero call.
         self._flap = np.zeros((4, self.n))  # a, b, c, d [rad]
         self._ctrl = np.zeros((4, self.n))  # applied d_col, d_lat, d_lon, d_ped [rad]
@@ -197,24 +211,23 @@ class BatchedHelicopter:
     def _apply_aero(self) -> None:
         """Write the aero wrench of every helicopter and advance their flapping by one Euler step.
 
-        `heli_mj.physics.world_wrench`, the single host's arithmetic, on (N,) arrays.
+        `heli_mj.physics.joint_force`, the single host's arithmetic, on (N,) arrays.
         """
-        wrench, flap_dot = world_wrench(
-            self._xmat.T, self._qvel.T, self._flap, self._wind, self._ctrl, self.params
-        )
-        xfrc = self._xfrc
+        xmat, qvel = self._xmat_rows, self._qvel_rows
+        xmat[:] = self._xmat.T
+        qvel[:] = self._qvel.T
+        force, flap_dot = joint_force(xmat, qvel, self._flap, self._wind, self._ctrl, self.params)
+        qfrc = self._qfrc
         for k in range(6):
-            xfrc[:, k] = wrench[k]
-        if not np.abs(xfrc).max() < _WRENCH_LIMIT:
+            qfrc[:, k] = force[k]
+        if not np.abs(qfrc).max() < _WRENCH_LIMIT:
             self._cut_off_bad_wrenches()
-        dt = self.timestep
-        for row, rate in zip(self._flap, flap_dot, strict=True):
-            row += dt * rate
+        self._flap += self.timestep * np.array(flap_dot)
 
     def _cut_off_bad_wrenches(self) -> None:
         """Zero the wrench of helicopters whose wrench is non-finite or huge, and flag them."""
-        bad = ~np.all(np.abs(self._xfrc) < _WRENCH_LIMIT, axis=1)
-        self._xfrc[bad] = 0.0
+        bad = ~np.all(np.abs(self._qfrc) < _WRENCH_LIMIT, axis=1)
+        self._qfrc[bad] = 0.0
         self._warning |= bad
 
     # -- inputs ----------------------------------------------------------------------------------------------

@@ -28,6 +28,8 @@ MODELS_DIR = Path(str(files("heli_mj.models")))
 SCENE_XML = MODELS_DIR / "scene.xml"
 BODY = "heli"
 """The helicopter's free body in models/heli.xml."""
+ROOT_JOINT = "root"
+"""Its free joint."""
 SETPOINT_SITE = "setpoint"
 """The hover set-point site of models/scene.xml: NED positions are offsets from it (heli_mj/frames.py)."""
 _FLAP = slice(0, 4)  # userdata: a, b, c, d [rad]
@@ -52,11 +54,29 @@ def setpoint_world(model: mujoco.MjModel) -> np.ndarray:
     return model.site_pos[named_id(model, mujoco.mjtObj.mjOBJ_SITE, SETPOINT_SITE)].copy()
 
 
-def world_wrench(xmat, qvel, flapping, wind_ned, controls, params: aero.HeliParams):
-    """The aero wrench in the MuJoCo world frame at the CG, and the flapping rates, from MuJoCo's state.
+def check_cg_at_origin(model: mujoco.MjModel, body_id: int) -> None:
+    """Refuse a helicopter body whose CG is not its frame's origin: `joint_force` puts the aero moment on the
+    free joint as it stands, which is the moment about the CG only there.
 
-    Written with plain operators so that it takes one helicopter as Python floats (the single host) or N
-    helicopters as (N,) arrays per component (the batched host), with the same operations in the same order.
+    Raises:
+        ValueError: the body's inertial pos is not (0, 0, 0).
+    """
+    if np.any(model.body_ipos[body_id] != 0.0):
+        raise ValueError(
+            f"the helicopter's <inertial pos> must be 0 0 0 (its CG at the body frame's origin), got "
+            f"{model.body_ipos[body_id].tolist()}: the aero wrench goes in as the free joint's generalized force"
+        )
+
+
+def joint_force(xmat, qvel, flapping, wind_ned, controls, params: aero.HeliParams):
+    """The aero wrench as the free joint's generalized force (qfrc_applied), and the flapping rates.
+
+    A free joint's 6 degrees of freedom are the world-frame translation and the body-frame rotation, and the
+    body's CG is its frame's origin (models/heli.xml), so the force goes in as the world-frame force and the
+    moment as the body-frame moment: no Jacobian for MuJoCo to apply (xfrc_applied's path) and no rotation
+    of the moment here. Written with plain operators so that it takes one helicopter as Python floats (the
+    single host) or N helicopters as (N,) arrays per component (the batched host), with the same operations
+    in the same order.
 
     Args:
         xmat: the 9 entries of the body rotation (MuJoCo body -> world), row-major.
@@ -65,7 +85,8 @@ def world_wrench(xmat, qvel, flapping, wind_ned, controls, params: aero.HeliPara
         params: aero parameters.
 
     Returns:
-        ((fx, fy, fz, mx, my, mz) world frame [N, N m], (a', b', c', d') [rad/s]).
+        ((fx, fy, fz) in the MuJoCo world [N] and (mx, my, mz) in the MuJoCo body [N m], (a', b', c', d')
+        [rad/s]).
     """
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat
     vx, vy, vz, wx, wy, wz = qvel
@@ -78,25 +99,24 @@ def world_wrench(xmat, qvel, flapping, wind_ned, controls, params: aero.HeliPara
     v_r = -(r01 * ax + r11 * ay + r21 * az)
     w_r = -(r02 * ax + r12 * ay + r22 * az)
     out = aero.aero_wrench(u_r, v_r, w_r, wx, -wy, -wz, a, b, c, d, d_col, d_lat, d_lon, d_ped, params)
-    # FRD -> MuJoCo body (flip y, z) -> world (R).
+    # FRD -> MuJoCo body (flip y, z); the force on to the world (R).
     fx, fy, fz, mx, my, mz, a_dot, b_dot, c_dot, d_dot = out[:10]
-    fy, fz, my, mz = -fy, -fz, -my, -mz
-    wrench = (
-        r00 * fx + r01 * fy + r02 * fz,
-        r10 * fx + r11 * fy + r12 * fz,
-        r20 * fx + r21 * fy + r22 * fz,
-        r00 * mx + r01 * my + r02 * mz,
-        r10 * mx + r11 * my + r12 * mz,
-        r20 * mx + r21 * my + r22 * mz,
+    force = (
+        r00 * fx - r01 * fy - r02 * fz,
+        r10 * fx - r11 * fy - r12 * fz,
+        r20 * fx - r21 * fy - r22 * fz,
+        mx,
+        -my,
+        -mz,
     )
-    return wrench, (a_dot, b_dot, c_dot, d_dot)
+    return force, (a_dot, b_dot, c_dot, d_dot)
 
 
 class Physics(engine.Physics):
     """Helicopter physics: MuJoCo integrates the fuselage, `aero` supplies forces, moments and flapping.
 
     Each physics step (model.opt.timestep, explicit Euler) it reads the state, computes the aero wrench
-    from the controls in data.ctrl and the wind in userdata, applies it at the CG through xfrc_applied,
+    from the controls in data.ctrl and the wind in userdata, applies it to the free joint through qfrc_applied,
     advances the flapping states in userdata, and lets MuJoCo advance the rigid body (with MuJoCo's
     gravity). All of the state therefore lives in MjData, as dm_control expects.
     Accessors return NED/FRD quantities in SI units.
@@ -122,9 +142,11 @@ class Physics(engine.Physics):
             )
         raw = self.data.ptr
         self._body_id = named_id(self.model.ptr, mujoco.mjtObj.mjOBJ_BODY, BODY)
+        check_cg_at_origin(self.model.ptr, self._body_id)
         self._qvel = raw.qvel
         self._xmat = raw.xmat[self._body_id]
-        self._xfrc = raw.xfrc_applied[self._body_id]
+        dof = self.model.ptr.jnt_dofadr[named_id(self.model.ptr, mujoco.mjtObj.mjOBJ_JOINT, ROOT_JOINT)]
+        self._qfrc = raw.qfrc_applied[dof : dof + 6]
         self._userdata = raw.userdata
         self._ctrl = raw.ctrl
         self._opt = self.model.ptr.opt
@@ -149,16 +171,16 @@ class Physics(engine.Physics):
                 mujoco.mj_step1(m, d)
 
     def _apply_aero(self) -> None:
-        """Write the aero wrench (world frame, at the CG) and advance the flapping by one Euler step.
+        """Write the aero wrench (the free joint's generalized force) and advance the flapping by one Euler step.
 
         Plain floats, not numpy: for one helicopter this is about 10x faster (docs/DESIGN.md).
         Relies on mj_step1 having run for the current qpos/qvel (dm_control's legacy step order).
         """
         ud = self._userdata.tolist()
-        wrench, flap_dot = world_wrench(
+        force, flap_dot = joint_force(
             self._xmat.tolist(), self._qvel.tolist(), ud[0:4], ud[4:7], self._ctrl.tolist(), self.params
         )
-        self._xfrc[:] = wrench
+        self._qfrc[:] = force
         dt = self._opt.timestep
         a, b, c, d = ud[0:4]
         a_dot, b_dot, c_dot, d_dot = flap_dot

@@ -2,9 +2,9 @@
   Evolution-EX small-scale helicopter (thesis "Low-level control of small scale helicopter using Soft
   Actor-Critic method", docs/MODEL.md; models/README.md gives the source of every number). Mass and
   inertia: docs/MODEL.md (Izz 1.9, not the thesis's 2.0, which no rigid body has); a test checks them
-  against aero.HeliParams. MuJoCo hosts only the rigid body: the rotor and
-  fuselage aerodynamics come from the `aero` package through xfrc_applied, so density="0" and
-  viscosity="0" keep MuJoCo from adding drag of its own.
+  against aero.HeliParams. MuJoCo hosts only the rigid body: the rotor and fuselage aerodynamics come
+  from the `aero` package through the free joint's qfrc_applied (so the inertial pos must stay 0 0 0:
+  the hosts check it), and density="0" and viscosity="0" keep MuJoCo from adding drag of its own.
   Frames: MuJoCo world is z-up; the NED hover set-point is the site "setpoint" of scene.xml (this file
   describes the helicopter alone, as MuJoCo Menagerie's robot files do). The body frame is x forward,
   y left, z up (FRD rotated by pi about x).

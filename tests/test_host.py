@@ -150,3 +150,42 @@ def test_named_lookups_fail_loudly():
     heli_alone = mujoco.MjModel.from_xml_path(str(SCENE_XML.with_name("heli.xml")))
     with pytest.raises(KeyError, match="setpoint"):  # the world's, in scene.xml (Menagerie's split)
         setpoint_world(heli_alone)
+
+
+def test_joint_force_is_the_wrench_at_the_cg(trim):
+    """The aero wrench written as the free joint's generalized force (qfrc_applied: world force, body
+    moment) accelerates the body exactly as the same wrench applied at the CG in the world frame
+    (xfrc_applied, through MuJoCo's own Jacobian) does; a moment left in the world frame would not."""
+    rng = np.random.default_rng(5)
+    physics = Physics.from_scene()
+    x = trim[0] + 0.4 * rng.standard_normal(16)  # tilted and turning, so the frames differ
+    physics.set_state(x)
+    physics.set_controls(trim[1] + 0.05 * rng.standard_normal(4))
+    physics.set_wind_ned(np.array([2.0, -1.0, 0.5]))
+    m, d = physics.model.ptr, physics.data.ptr
+    physics._apply_aero()
+    joint = d.qfrc_applied.copy()
+    assert np.all(np.abs(joint) > 1e-6)
+    mujoco.mj_forward(m, d)
+    qacc_joint = d.qacc.copy()
+    body = named_id(m, mujoco.mjtObj.mjOBJ_BODY, "heli")
+    rot = d.xmat[body].reshape(3, 3)
+    d.qfrc_applied[:] = 0.0
+    d.xfrc_applied[body] = np.concatenate([joint[:3], rot @ joint[3:]])
+    mujoco.mj_forward(m, d)
+    np.testing.assert_allclose(qacc_joint, d.qacc, rtol=1e-12, atol=1e-12)
+    d.xfrc_applied[body] = joint  # the moment taken as a world-frame one: another motion
+    mujoco.mj_forward(m, d)
+    assert np.max(np.abs(qacc_joint - d.qacc)) > 1e-3
+
+
+def test_a_cg_off_the_body_origin_is_refused():
+    from heli_mj.physics import check_cg_at_origin
+
+    spec = mujoco.MjSpec.from_file(str(SCENE_XML))
+    spec.body("heli").ipos = [0.05, 0.0, 0.0]
+    model = spec.compile()
+    with pytest.raises(ValueError, match="inertial pos"):
+        check_cg_at_origin(model, named_id(model, mujoco.mjtObj.mjOBJ_BODY, "heli"))
+    nominal = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    check_cg_at_origin(nominal, named_id(nominal, mujoco.mjtObj.mjOBJ_BODY, "heli"))  # the shipped model
