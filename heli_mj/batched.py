@@ -60,7 +60,7 @@ def build_model(n: int, xml_path=HELI_XML, visual: bool = False) -> mujoco.MjMod
     Returns:
         The compiled model: bodies 1..n are the helicopters, all at the body position of the MJCF (so the
         arithmetic matches the single model's exactly), contacts disabled so they fly through each other;
-        timestep, integrator, gravity, density and viscosity as in the MJCF.
+        timestep, integrator, gravity, density, viscosity and disabled passes as in the MJCF.
     """
     if n < 1:
         raise ValueError(f"n must be at least 1, got {n}")
@@ -69,7 +69,7 @@ def build_model(n: int, xml_path=HELI_XML, visual: bool = False) -> mujoco.MjMod
     spec = mujoco.MjSpec()
     spec.modelname = f"heli_x{n}"
     spec.copy_during_attach = True
-    for field in ("timestep", "integrator", "gravity", "density", "viscosity"):
+    for field in ("timestep", "integrator", "gravity", "density", "viscosity", "disableflags"):
         setattr(spec.option, field, getattr(child.option, field))
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
     src = child.body(BODY)

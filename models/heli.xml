@@ -17,7 +17,11 @@
 <mujoco model="heli">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.003" integrator="Euler" density="0" viscosity="0" gravity="0 0 -9.81"/>
+  <!-- No joint has damping, so MuJoCo's damper pass only costs time (about 15 % of a step of the batched
+       model, bit-identical flights): it is switched off. -->
+  <option timestep="0.003" integrator="Euler" density="0" viscosity="0" gravity="0 0 -9.81">
+    <flag damper="disable"/>
+  </option>
 
   <size nuserdata="7"/>
 

@@ -189,3 +189,13 @@ def test_a_cg_off_the_body_origin_is_refused():
         check_cg_at_origin(model, named_id(model, mujoco.mjtObj.mjOBJ_BODY, "heli"))
     nominal = mujoco.MjModel.from_xml_path(str(SCENE_XML))
     check_cg_at_origin(nominal, named_id(nominal, mujoco.mjtObj.mjOBJ_BODY, "heli"))  # the shipped model
+
+
+def test_the_disabled_damper_pass_has_nothing_to_do():
+    """models/heli.xml switches MuJoCo's damper pass off for speed: right only while no degree of freedom
+    has damping (the free joint's is 0), for the single model and the batched one alike."""
+    from heli_mj.batched import build_model
+
+    for model in (mujoco.MjModel.from_xml_path(str(SCENE_XML)), build_model(3)):
+        assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_DAMPER
+        assert not np.any(model.dof_damping)
