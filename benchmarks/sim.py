@@ -13,6 +13,7 @@ from tqdm import tqdm
 
 import aero
 import heli_mj
+import heli_mj.batched
 from aero.state import POSITION_NED
 from benchmarks.timing import rate, spread_report
 from heli_mj import Physics
@@ -162,7 +163,32 @@ def bench_batched(
         "task_rules": us["batched_env_control_steps_per_s"] - us["batched_sim_control_steps_per_s"],
         "torchrl": us["batched_torchrl_env_control_steps_per_s"] - us["batched_env_control_steps_per_s"],
     }
+    split = doc["cost_split_us_per_helicopter_step"]
+    doc["aero_over_mujoco_per_helicopter_step"] = split["aero"] / split["mujoco"]
+    doc.update(
+        _floor(
+            n, doc["bare_mujoco_batched_control_steps_per_s"][n], doc["batched_sim_control_steps_per_s"][n]
+        )
+    )
     return doc
+
+
+def _floor(n: int, bare_rate: float, sim_rate: float) -> dict:
+    """The floor of n helicopters' control steps per second (benchmarks.floor) and the simulator's ratio to it."""
+    from benchmarks.floor import aero_operations, batched_step_floor_s, cpu_peaks
+
+    substeps = round(CONTROL_TIMESTEP_S / heli_mj.batched.BatchedHelicopter(1).timestep)
+    peaks = cpu_peaks()
+    operations = aero_operations()
+    floor = batched_step_floor_s(n, n / bare_rate / substeps, peaks, operations)
+    floor_rate = n / (floor["floor_s"] * substeps)
+    return {
+        "cpu_peaks": peaks,
+        "aero_operations_per_physics_step": operations,
+        "floor_us_per_physics_step": {k: 1e6 * v for k, v in floor.items()},
+        "floor_control_steps_per_s": floor_rate,
+        "batched_sim_over_floor": sim_rate / floor_rate,
+    }
 
 
 def bench_eval(task: str = "hover", repeats: int = 3, progress: bool = False) -> dict:

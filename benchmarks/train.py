@@ -8,6 +8,7 @@ import time
 import torch
 from tqdm import tqdm
 
+from benchmarks.floor import cpu_peaks, sac_update_flops
 from benchmarks.sac_reference import plain_sac_update
 from benchmarks.timing import rate, spread_report
 from learning import sac
@@ -56,6 +57,17 @@ def bench_train(
         samples["plain_torch_updates_per_s"].append(rate(plain_update, min_time_s))
     doc: dict = {k: statistics.median(v) for k, v in samples.items()}
     doc["ratio"] = doc["torchrl_updates_per_s"] / doc["plain_torch_updates_per_s"]
+    flops = sac_update_flops(
+        obs_dim, env.action_spec_unbatched.shape[-1], cfg.actor_hidden, cfg.critic_hidden, cfg.batch_size
+    )
+    peak = cpu_peaks()["fp32_gemm_flop_per_s"]
+    doc.update(
+        update_mflop=flops / 1e6,
+        fp32_gemm_flop_per_s=peak,
+        floor_updates_per_s=peak / flops,
+        torchrl_over_floor=doc["torchrl_updates_per_s"] * flops / peak,
+        plain_torch_over_floor=doc["plain_torch_updates_per_s"] * flops / peak,
+    )
     doc.update(spread_report(samples))
     doc.update(
         preset=preset,
