@@ -45,7 +45,9 @@ def aero_wrench(
 ) -> AeroOutput:
     """Aerodynamic force and moment on the helicopter (3.21-3.24, 3.42-3.45) and flapping rates.
 
-    Gravity is not included (the integrator adds it). Inputs are floats or broadcastable arrays.
+    Gravity is not included (the integrator adds it). Inputs are floats or broadcastable arrays. Written with
+    as few array operations as the equations allow (shared subexpressions, no terms that are exact zeros):
+    a batch pays numpy's fixed cost per operation, and this runs every physics step.
 
     Args:
         u_r, v_r, w_r: air-relative body velocity, FRD [m/s] (body velocity minus body-frame wind).
@@ -53,9 +55,6 @@ def aero_wrench(
         a, b, c, d: main rotor and stabilizer bar flapping [rad].
         d_col, d_lat, d_lon, d_ped: control inputs [rad], as commanded: the blade pitch offsets of params
             (rigging errors, 0 nominal) are added here, so every output is what the rotor flies.
-
-    Written with as few array operations as the equations allow (shared subexpressions, no terms that are
-    exact zeros): a batch pays numpy's fixed cost per operation, and this runs every physics step.
         params: model parameters.
     """
     if params.has_blade_offsets:  # 0 nominal
