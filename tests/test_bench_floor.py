@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from benchmarks.floor import FUSED_BYTES_PER_HELICOPTER, aero_operations, batched_step_floor_s, sac_update_flops
+from benchmarks.floor import (
+    FUSED_BYTES_PER_HELICOPTER,
+    aero_operations,
+    batched_step_floor_s,
+    sac_update_flops,
+)
 
 
 def test_update_flops_count_every_matrix_product():
