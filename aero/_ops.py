@@ -13,10 +13,10 @@ import numpy as np
 
 
 def relu(x):
-    """max(x, 0): np.maximum for arrays (one call), max for a float."""
+    """max(x, 0), NaN kept: np.maximum for arrays (one call), max for a float."""
     if isinstance(x, np.ndarray):
         return np.maximum(x, 0.0)
-    return x if x > 0.0 else 0.0
+    return max(x, 0.0)
 
 
 def where(cond, if_true, if_false):

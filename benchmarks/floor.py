@@ -58,7 +58,7 @@ def cpu_peaks(min_time_s: float = 0.5) -> dict:
 def aero_operations(n: int = 64) -> int:
     """Elementwise numpy operations one batched physics step's aero makes (`heli_mj.physics.joint_force` on
     (n,) arrays, counted by a recording array type): each is one arithmetic operation per helicopter."""
-    from heli_mj.batched import BatchedHelicopter
+    import aero
     from heli_mj.physics import joint_force
 
     counts: collections.Counter = collections.Counter()
@@ -76,9 +76,11 @@ def aero_operations(n: int = 64) -> int:
             out = func(*plain, **kwargs)
             return out.view(Counted) if isinstance(out, np.ndarray) else out
 
-    heli = BatchedHelicopter(n)
-    rows = (heli._xmat.T.copy(), heli._qvel.T.copy(), heli._flap, heli._wind, heli._ctrl)
-    joint_force(*(r.view(Counted) for r in rows), heli.params)
+    # Level at rest with the hover collective (every branch is computed for arrays, so the values do not
+    # change the count): xmat, qvel, flapping, wind, controls as the batched host hands them over.
+    rows = [np.tile(np.eye(3).ravel()[:, None], n), np.zeros((6, n)), np.zeros((4, n)), np.zeros((3, n))]
+    rows.append(np.tile(aero.hover_trim()[1][:, None], n))
+    joint_force(*(r.view(Counted) for r in rows), aero.HeliParams())
     return sum(counts.values())
 
 
