@@ -176,6 +176,14 @@ class TrainConfig:
     )
     logger: str = _setting("csv", "logger", "TorchRL logger backend (default csv)")
     eval_every: int = _setting(5_000, "logger", "frames between 27-start evaluations")
+    eval_workers: int = _setting(
+        1,
+        "logger",
+        "processes that fly the 27-start evaluations beside training (default 1: on the core one torch thread "
+        "leaves idle, while the next iteration collects and updates; each is recorded, checkpointed and "
+        "checked for --stop-on-success one iteration after it started); 0: in the training process, which "
+        "waits for each. The training itself is the same either way",
+    )
     stop_on_success: bool = _setting(False, "logger", "stop at the first 27/27 evaluation")
     stop_settle: float | None = _setting(
         None, "logger", "with --stop-on-success, stop only at a 27/27 evaluation whose max settle time is at "
@@ -245,6 +253,8 @@ class TrainConfig:
             check_int(getattr(self, name), flag(name), 1)
         for name in ("init_random_frames", "threads"):
             check_int(getattr(self, name), flag(name), 0)
+        if self.eval_workers not in (0, 1) or isinstance(self.eval_workers, bool):
+            raise ValueError(f"{flag('eval_workers')} must be 0 or 1, got {self.eval_workers!r}")
         if self.envs > MAX_HELICOPTERS:
             raise ValueError(
                 f"{flag('envs')} must be at most {MAX_HELICOPTERS} (one batched MuJoCo model), got {self.envs}"

@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torchrl.modules import MLP
 
 from agents.controllers import flatten_observation
 from agents.errors import CheckpointError
@@ -24,14 +23,17 @@ from heli_mj.files import write_atomic
 POLICY_FORMAT = "heli-mj-policy/1"
 
 
-def build_actor_net(obs_dim: int, action_dim: int, hidden: tuple[int, ...]) -> torch.nn.Module:
-    """The actor MLP: obs_dim -> hidden (ReLU) -> 2 * action_dim (loc and scale parameters)."""
-    return MLP(
-        in_features=obs_dim,
-        out_features=2 * action_dim,
-        num_cells=list(hidden),
-        activation_class=torch.nn.ReLU,
-    )
+def build_actor_net(obs_dim: int, action_dim: int, hidden: tuple[int, ...]) -> torch.nn.Sequential:
+    """The actor MLP: obs_dim -> hidden (ReLU) -> 2 * action_dim (loc and scale parameters).
+
+    Plain torch layers, so that flying a policy imports no TorchRL (2 s); the same layers, names and
+    initialisation as TorchRL's `MLP(num_cells=hidden, activation_class=ReLU)`, which built it until
+    2026-12-20 (a test holds them equal), so older policy files load and a seed trains as before."""
+    layers: list[torch.nn.Module] = []
+    for size in hidden:
+        layers += [torch.nn.Linear(obs_dim, size), torch.nn.ReLU()]
+        obs_dim = size
+    return torch.nn.Sequential(*layers, torch.nn.Linear(obs_dim, 2 * action_dim))
 
 
 def save_policy(path: str | Path, actor_net: torch.nn.Module, config: dict) -> None:

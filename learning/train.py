@@ -15,6 +15,7 @@ import json
 import logging
 import signal
 import time
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,12 +25,11 @@ import tqdm
 from torchrl.record.loggers import get_logger
 
 from agents.errors import CheckpointError
-from agents.evaluate import evaluate
-from agents.metrics import summarize
 from heli_mj.files import write_atomic, write_json
+from learning.evaluator import Evaluations
 from learning.io import folder_lock, remove_temporaries
 from learning.logs import RETURNS_HEADER, cut_back, read_returns, returns_row
-from learning.policy import SACPolicy, read_checkpoint, save_policy
+from learning.policy import read_checkpoint, save_policy
 from learning.replay import check_replay, load_replay, prune_replay, replay_name, save_replay
 from learning.sac import (
     TrainConfig,
@@ -62,23 +62,6 @@ def _policy_config(cfg: TrainConfig, env, obs_keys: list[str]) -> dict:
         "reward": cfg.reward,
         "seed": cfg.seed,
     }
-
-
-def _eval_policy(actor_net, policy_cfg: dict, cfg: TrainConfig, progress: bool = False) -> dict:
-    """The 27-start evaluation on --task, or on every task of --tasks with their episodes counted together
-    (each episode then names its task; `per_task` holds each task's summary)."""
-    net = copy.deepcopy(actor_net).eval()
-    policy = SACPolicy(net, policy_cfg["obs_keys"], np.asarray(policy_cfg["obs_scale"]), name="sac")
-    docs = {
-        task: evaluate(policy, task, seed=cfg.seed, progress=progress,
-                       task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward})[0]
-        for task in cfg.tasks or (cfg.task,)
-    }  # fmt: skip
-    if len(docs) == 1:
-        return next(iter(docs.values()))
-    episodes = [{**e, "task": task} for task, doc in docs.items() for e in doc["episodes"]]
-    return {"tasks": list(docs), "episodes": episodes, "summary": summarize(episodes),
-            "per_task": {task: doc["summary"] for task, doc in docs.items()}}  # fmt: skip
 
 
 def _score(summary: dict) -> tuple:
@@ -199,6 +182,8 @@ class _Run:
     replay_record: dict | None = None
     best_actor: dict | None = None
     """The best evaluation's actor weights: in the checkpoint, from which policy_best.pt is written."""
+    start_wall: float = 0.0
+    """time.perf_counter() when the run's clock (counters["wall_s"]) read 0."""
 
     @property
     def returns_csv(self) -> Path:
@@ -297,14 +282,33 @@ def _log_episodes(run: _Run, batch) -> dict:
     }
 
 
-def _evaluation(run: _Run, progress: bool) -> dict:
-    """The 27-start evaluation of the current policy: appended to evals.jsonl, its weights kept as the best
-    when it beats the best so far, the first 27/27 noted, then a checkpoint, then policy_best.pt (so that
-    policy_best.pt, the checkpoint's best and summary.json agree after a kill at any point). Returns its
-    summary."""
-    frames, wall_s = run.counters["frames"], run.counters["wall_s"]
-    doc = _eval_policy(run.actor_net, run.policy_cfg, run.cfg, progress)
-    s = doc["summary"]
+@dataclass
+class _Pending:
+    """An evaluation started and not yet recorded: the frames and actor weights it evaluates, its document
+    to come."""
+
+    frames: int
+    weights: dict
+    doc: Future
+
+
+def _start_evaluation(run: _Run, evaluations: Evaluations) -> _Pending:
+    """Start the 27-start evaluation of the current policy (learning.evaluator)."""
+    weights = {k: v.detach().clone() for k, v in run.actor_net.state_dict().items()}
+    return _Pending(
+        run.counters["frames"], weights, evaluations.start(run.actor_net, run.policy_cfg, run.cfg)
+    )
+
+
+def _record_evaluation(run: _Run, pending: _Pending) -> dict:
+    """An evaluation's result (waited for): appended to evals.jsonl, its weights kept as the best when it
+    beats the best so far, the first 27/27 noted, then a checkpoint, then policy_best.pt (so that
+    policy_best.pt, the checkpoint's best and summary.json agree after a kill at any point). The row's
+    frames are those of the weights it flew; its wall_s and unix_time_s are when its result was in.
+    Returns its summary."""
+    doc = pending.doc.result()
+    run.counters["wall_s"] = time.perf_counter() - run.start_wall
+    frames, wall_s, s = pending.frames, run.counters["wall_s"], doc["summary"]
     row = {"frames": frames, "wall_s": wall_s, "unix_time_s": time.time(), "summary": s}
     if "per_task" in doc:  # --tasks: each task's summary too
         row["per_task"] = doc["per_task"]
@@ -313,7 +317,7 @@ def _evaluation(run: _Run, progress: bool) -> dict:
     improved = run.best["score"] is None or _score(s) > tuple(run.best["score"])
     if improved:
         run.best = {"score": list(_score(s)), "summary": s, "frames": frames}
-        run.best_actor = {k: v.detach().clone() for k, v in run.actor_net.state_dict().items()}
+        run.best_actor = pending.weights
     if run.first_success is None and s["success"] == s["total"]:
         run.first_success = {"frames": frames, "wall_s": wall_s, "summary": s}
     _save(run)
@@ -388,6 +392,12 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
 
 
 def _train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None, progress: bool) -> dict:
+    with Evaluations(cfg.eval_workers, progress) as evaluations:  # its worker starts while the run builds
+        return _train_with(evaluations, cfg, out_dir, resume, progress)
+
+
+def _train_with(evaluations: Evaluations, cfg: TrainConfig, out_dir: str | Path, resume: dict | None,
+                progress: bool) -> dict:  # fmt: skip
     run = _build(cfg, Path(out_dir), resume)
     out, counters = run.out, run.counters
     _prepare_folder(run, resume is not None)
@@ -401,8 +411,9 @@ def _train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None, progress:
     )
     num_updates = max(1, round(cfg.frames_per_batch * cfg.utd_ratio))
     next_eval = (counters["frames"] // cfg.eval_every + 1) * cfg.eval_every
-    start_wall = time.perf_counter() - counters["wall_s"]
+    run.start_wall = time.perf_counter() - counters["wall_s"]
     last_return, last_eval = float("nan"), "-"
+    pending: _Pending | None = None  # an evaluation started in a worker, recorded an iteration later
     interrupt = _GracefulInterrupt()
     try:
         for batch in collector:
@@ -412,21 +423,35 @@ def _train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None, progress:
             run.replay_buffer.extend(batch.reshape(-1))
             metrics = {**_learn(run, num_updates), **_log_episodes(run, batch)}
             last_return = metrics.get("train/episode_return", last_return)
-            counters["wall_s"] = time.perf_counter() - start_wall
+            counters["wall_s"] = time.perf_counter() - run.start_wall
             metrics["time/frames_per_s"] = counters["frames"] / max(counters["wall_s"], 1e-9)
             metrics["time/wall_s"] = counters["wall_s"]
-            if counters["frames"] >= next_eval or counters["frames"] >= cfg.frames:
+            due = counters["frames"] >= next_eval or counters["frames"] >= cfg.frames
+            recorded = []  # (frames evaluated, summary)
+            if pending is not None:  # started an iteration ago
+                recorded.append((pending.frames, _record_evaluation(run, pending)))
+                pending = None
+            stopping = cfg.stop_on_success and _stops(cfg, run)
+            if due and not stopping:
                 next_eval += cfg.eval_every
-                s = _evaluation(run, progress)
-                metrics.update({f"eval/{k}": v for k, v in s.items() if isinstance(v, int | float)})
-                last_eval = f"{s['success']}/{s['total']}"
+                pending = _start_evaluation(run, evaluations)
+                if not evaluations.in_background or counters["frames"] >= cfg.frames:
+                    recorded.append((pending.frames, _record_evaluation(run, pending)))
+                    pending = None
             for key, value in metrics.items():
                 logger.log_scalar(key, value, step=counters["frames"])
+            for frames, s in recorded:  # logged at the frames of the weights evaluated
+                for key, value in s.items():
+                    if isinstance(value, int | float):
+                        logger.log_scalar(f"eval/{key}", value, step=frames)
+                last_eval = f"{s['success']}/{s['total']}"
             pbar.update(batch.numel())
             pbar.set_postfix(ret=f"{last_return:.0f}", eval=last_eval, upd=counters["updates"])
-            if cfg.stop_on_success and _stops(cfg, run):
+            if stopping or (cfg.stop_on_success and _stops(cfg, run)):
                 break
             if interrupt.requested:
+                if pending is not None:  # a few seconds at most: the evaluation is not lost
+                    _record_evaluation(run, pending)
                 _save(run)
                 raise KeyboardInterrupt
     finally:

@@ -101,3 +101,19 @@ def test_every_command_refuses_a_bad_policy_in_one_line(capsys, tmp_path, comman
         and KINDS[kind] in lines[0]
     )
     assert not out.exists()
+
+
+def test_the_actor_is_torchrls_mlp_without_torchrl():
+    """build_actor_net's plain layers are TorchRL's MLP (which built the actor before): the same parameter
+    names, the same initial weights from a seed and the same outputs, so policy files of either load in the
+    other and a seed trains as it did."""
+    from torchrl.modules import MLP
+
+    torch.manual_seed(7)
+    ours = build_actor_net(20, 4, (64, 32))
+    torch.manual_seed(7)
+    theirs = MLP(in_features=20, out_features=8, num_cells=[64, 32], activation_class=torch.nn.ReLU)
+    a, b = ours.state_dict(), theirs.state_dict()
+    assert list(a) == list(b) and all(torch.equal(a[k], b[k]) for k in a)
+    x = torch.randn(5, 20)
+    assert torch.equal(ours(x), theirs(x))

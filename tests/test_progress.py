@@ -69,15 +69,17 @@ def test_bench_shows_its_rounds(capsys):
 
 
 def test_training_evaluations_show_progress(monkeypatch):
-    from learning import train
+    from learning import evaluator
     from learning.config import preset_config
 
     seen = []
-    monkeypatch.setattr(train, "evaluate", lambda *a, **k: (seen.append(k["progress"]), ({}, []))[1])
+    monkeypatch.setattr(evaluator, "evaluate", lambda *a, **k: (seen.append(k["progress"]), ({}, []))[1])
     cfg = preset_config("fast")
-    train._eval_policy(_TinyNet(), {"obs_keys": [], "obs_scale": []}, cfg, progress=True)
-    train._eval_policy(_TinyNet(), {"obs_keys": [], "obs_scale": []}, cfg)
-    assert seen == [True, False]
+    evaluator.evaluate_actor(_TinyNet(), {"obs_keys": [], "obs_scale": []}, cfg, progress=True)
+    evaluator.evaluate_actor(_TinyNet(), {"obs_keys": [], "obs_scale": []}, cfg)
+    # in the training process (--eval-workers 0) the evaluation shows its bar when asked
+    evaluator.Evaluations(0, progress=True).start(_TinyNet(), {"obs_keys": [], "obs_scale": []}, cfg)
+    assert seen == [True, False, True]
 
 
 class _TinyNet:

@@ -49,6 +49,16 @@ def test_smoke_train_then_eval(tmp_path, run_heli):
     # The same folder again is refused rather than overwritten.
     r = run_heli("train", "--frames", "600", "--out", str(out), *TINY)
     assert r.returncode == 2 and "--resume" in r.stderr and "Traceback" not in r.stderr
+    # Its evaluations ran in a worker process (the default, --eval-workers 1); in the training process the
+    # run is the same: the same evaluations of the same weights, the same best policy.
+    inline = tmp_path / "inline"
+    r = run_heli("train", "--frames", "550", "--eval-every", "300", "--eval-workers", "0", "--out", str(inline),
+                 *TINY)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    rows = [json.loads(line) for line in (inline / "evals.jsonl").read_text().splitlines()]
+    assert [(e["frames"], e["summary"]) for e in rows] == [(e["frames"], e["summary"]) for e in evals]
+    ours, theirs = (torch.load(d / "policy_best.pt", weights_only=True)["actor"] for d in (out, inline))
+    assert all(torch.equal(ours[k], theirs[k]) for k in ours)
 
 
 def test_interrupted_run_resumes_from_saved_counters(tmp_path, run_heli, heli_exe):
