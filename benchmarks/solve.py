@@ -10,6 +10,7 @@ many times over.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import subprocess
@@ -65,11 +66,29 @@ def _stats(values: list[float | None]) -> dict:
     return {"reached": sum(v is not None for v in values), **quantiles}
 
 
+BUSY_LOOP = "while True: pass"
+"""The CPU-bound process `--busy` runs beside each run: one Python busy loop, one core's worth of work."""
+
+
+@contextlib.contextmanager
+def busy_process(busy: bool = True):
+    """With busy, one CPU-bound process (BUSY_LOOP) runs while the block does, and is killed after; yields
+    it (None without busy)."""
+    proc = subprocess.Popen([sys.executable, "-c", BUSY_LOOP]) if busy else None
+    try:
+        yield proc
+    finally:
+        if proc is not None:
+            proc.kill()
+            proc.wait()
+
+
 def bench_solve(
     preset: str,
     seeds: Sequence[int],
     out_dir: str | Path,
     frames: int | None = None,
+    busy: bool = False,
     progress: bool = True,
 ) -> dict:
     """Train `preset` once per seed, one run after another, and time each run to its milestones.
@@ -79,6 +98,7 @@ def bench_solve(
         seeds: training seeds (quote seeds that did not choose the preset).
         out_dir: a folder for the runs (one sub-folder per seed, which must not exist yet).
         frames: the most frames per run (default: the preset's).
+        busy: run one CPU-bound process beside each run (busy_process).
         progress: a progress bar over the seeds.
 
     Returns:
@@ -118,9 +138,10 @@ def bench_solve(
         if frames is not None:
             cmd += ["--frames", str(frames)]
         run.parent.mkdir(parents=True, exist_ok=True)
-        launch = time.time()
-        done = subprocess.run(cmd, capture_output=True, text=True)
-        whole_s = time.time() - launch
+        with busy_process(busy):
+            launch = time.time()
+            done = subprocess.run(cmd, capture_output=True, text=True)
+            whole_s = time.time() - launch
         evals = run / "evals.jsonl"
         row = {"seed": seed, "exit_status": done.returncode, "whole_process_s": whole_s}
         row.update(_milestones(evals, launch, good_settle_s) if evals.is_file() else {})
@@ -131,6 +152,7 @@ def bench_solve(
     return {
         "preset": preset,
         "seeds": list(seeds),
+        "busy": busy,
         "lqr_max_settle_s": lqr_settle,
         "good_settle_s": good_settle_s,
         "runs": rows,
@@ -142,7 +164,8 @@ def format_solve(doc: dict) -> str:
     """One row per seed and the median, IQR and max of each figure."""
     lines = [
         f"heli train --preset {doc['preset']}: time to solve hover (good hover: 27/27 with max settle <= "
-        f"{doc['good_settle_s']:.2f} s = {GOOD_SETTLE_RATIO:g} x LQR's {doc['lqr_max_settle_s']:.2f} s)",
+        f"{doc['good_settle_s']:.2f} s = {GOOD_SETTLE_RATIO:g} x LQR's {doc['lqr_max_settle_s']:.2f} s)"
+        + (", one busy process beside each run" if doc.get("busy") else ""),
         f"{'seed':>6} {'27/27 frames':>12} {'27/27 s':>8} {'good frames':>11} {'good s':>7} {'process s':>9}",
     ]
     for r in doc["runs"]:

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
+import time
+from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -72,3 +75,21 @@ def test_bench_solve_cli_runs_each_seed_as_a_whole_process(tmp_path):
     assert "to a good hover" in format_solve(doc) and "to a good hover" in r.stdout
     r = run_module(*args)  # the run folders exist now: refused in one line, nothing overwritten
     assert r.returncode == 2 and "exists already" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_busy_process_runs_beside_the_block_and_is_gone_after():
+    from benchmarks.solve import busy_process
+
+    with busy_process() as proc:
+        time.sleep(0.3)
+        assert proc.poll() is None  # alive, spinning
+        assert cpu_seconds(proc.pid) > 0.05
+    assert proc.poll() is not None
+    with busy_process(False) as none:
+        assert none is None
+
+
+def cpu_seconds(pid: int) -> float:
+    """The CPU seconds (user + system) a Linux process has used, from /proc."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
