@@ -89,6 +89,7 @@ def bench_solve(
     out_dir: str | Path,
     frames: int | None = None,
     busy: bool = False,
+    eval_workers: int | None = None,
     progress: bool = True,
 ) -> dict:
     """Train `preset` once per seed, one run after another, and time each run to its milestones.
@@ -99,6 +100,7 @@ def bench_solve(
         out_dir: a folder for the runs (one sub-folder per seed, which must not exist yet).
         frames: the most frames per run (default: the preset's).
         busy: run one CPU-bound process beside each run (busy_process).
+        eval_workers: heli train's --eval-workers (None: its default).
         progress: a progress bar over the seeds.
 
     Returns:
@@ -137,6 +139,8 @@ def bench_solve(
         ]
         if frames is not None:
             cmd += ["--frames", str(frames)]
+        if eval_workers is not None:
+            cmd += ["--eval-workers", str(eval_workers)]
         run.parent.mkdir(parents=True, exist_ok=True)
         with busy_process(busy):
             launch = time.time()
@@ -153,6 +157,7 @@ def bench_solve(
         "preset": preset,
         "seeds": list(seeds),
         "busy": busy,
+        "eval_workers": eval_workers,
         "lqr_max_settle_s": lqr_settle,
         "good_settle_s": good_settle_s,
         "runs": rows,
