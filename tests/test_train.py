@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import subprocess
@@ -64,12 +65,13 @@ def test_smoke_train_then_eval(tmp_path, run_heli):
 def test_interrupted_run_resumes_from_saved_counters(tmp_path, run_heli, heli_exe):
     out = tmp_path / "run"
     args = [heli_exe, "train", "--frames", "3000", "--eval-every", "300", "--out", str(out), *TINY]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
     deadline = time.time() + 300
     while not (out / "checkpoint.pt").exists() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.2)
     time.sleep(1.0)
-    proc.send_signal(signal.SIGINT)  # Ctrl-C
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C, as a terminal sends it: to the evaluation worker too
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err[-2000:]
     assert "--resume" in err and "Traceback" not in err
