@@ -22,11 +22,13 @@ HELI = str(Path(sys.executable).with_name("heli"))
 """The `heli` console script of the interpreter running the tests."""
 
 TRAIN_TINY = ["--actor-hidden", "16,16", "--critic-hidden", "16,16", "--batch-size", "32", "--frames-per-batch", "100",
-        "--init-random-frames", "200", "--utd-ratio", "0.5", "--threads", "1"]  # fmt: skip
-"""Tiny `heli train` overrides: a smoke run in seconds."""
+        "--init-random-frames", "200", "--utd-ratio", "0.5", "--threads", "1", "--eval-workers", "0"]  # fmt: skip
+"""Tiny `heli train` overrides: a smoke run in seconds. Its evaluations run in the training process: a run this
+small would wait seconds for an evaluation worker to start (its imports); the tests of that worker add
+`--eval-workers 1` after these (the last flag given wins)."""
 TUNE_TINY = ["--actor-hidden", "16,16", "--critic-hidden", "16,16", "--batch-size", "32", "--frames-per-batch", "100",
-        "--init-random-frames", "200", "--threads", "1"]  # fmt: skip
-"""Tiny `heli tune` fixed settings (heli train's flags)."""
+        "--init-random-frames", "200", "--threads", "1", "--eval-workers", "0"]  # fmt: skip
+"""Tiny `heli tune` fixed settings (heli train's flags), evaluating in the training process as TRAIN_TINY."""
 
 
 def run_heli(*args: str, timeout: float = 600, cwd=None, env=None) -> subprocess.CompletedProcess:

@@ -23,7 +23,9 @@ TINY = TRAIN_TINY
 
 def test_smoke_train_then_eval(tmp_path, run_heli):
     out = tmp_path / "run"
-    r = run_heli("train", "--frames", "550", "--eval-every", "300", "--out", str(out), *TINY)
+    r = run_heli(
+        "train", "--frames", "550", "--eval-every", "300", "--out", str(out), *TINY, "--eval-workers", "1"
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     # said before it starts, and nothing else: no TorchRL warning or log line
     assert (
@@ -50,11 +52,10 @@ def test_smoke_train_then_eval(tmp_path, run_heli):
     # The same folder again is refused rather than overwritten.
     r = run_heli("train", "--frames", "600", "--out", str(out), *TINY)
     assert r.returncode == 2 and "--resume" in r.stderr and "Traceback" not in r.stderr
-    # Its evaluations ran in a worker process (the default, --eval-workers 1); in the training process the
-    # run is the same: the same evaluations of the same weights, the same best policy.
+    # Its evaluations ran in a worker process (--eval-workers 1, the default); in the training process (TINY's
+    # --eval-workers 0) the run is the same: the same evaluations of the same weights, the same best policy.
     inline = tmp_path / "inline"
-    r = run_heli("train", "--frames", "550", "--eval-every", "300", "--eval-workers", "0", "--out", str(inline),
-                 *TINY)  # fmt: skip
+    r = run_heli("train", "--frames", "550", "--eval-every", "300", "--out", str(inline), *TINY)
     assert r.returncode == 0, r.stderr[-2000:]
     rows = [json.loads(line) for line in (inline / "evals.jsonl").read_text().splitlines()]
     assert [(e["frames"], e["summary"]) for e in rows] == [(e["frames"], e["summary"]) for e in evals]
@@ -64,7 +65,19 @@ def test_smoke_train_then_eval(tmp_path, run_heli):
 
 def test_interrupted_run_resumes_from_saved_counters(tmp_path, run_heli, heli_exe):
     out = tmp_path / "run"
-    args = [heli_exe, "train", "--frames", "3000", "--eval-every", "300", "--out", str(out), *TINY]
+    args = [
+        heli_exe,
+        "train",
+        "--frames",
+        "3000",
+        "--eval-every",
+        "300",
+        "--out",
+        str(out),
+        *TINY,
+        "--eval-workers",
+        "1",
+    ]
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # fmt: skip
     deadline = time.time() + 300
