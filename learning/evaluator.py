@@ -9,7 +9,6 @@ the same training, the same evaluations and the same checkpoints whatever the ma
 
 from __future__ import annotations
 
-import copy
 import logging
 import multiprocessing
 import signal
@@ -29,8 +28,9 @@ def evaluate_actor(
 ) -> dict:
     """The 27-start evaluation on --task, or on every task of --tasks with their episodes counted together
     (each episode then names its task; `per_task` holds each task's summary)."""
-    net = copy.deepcopy(actor_net).eval()
-    policy = SACPolicy(net, policy_cfg["obs_keys"], np.asarray(policy_cfg["obs_scale"]), name="sac")
+    policy = SACPolicy(
+        actor_net.eval(), policy_cfg["obs_keys"], np.asarray(policy_cfg["obs_scale"]), name="sac"
+    )
     docs = {
         task: evaluate(policy, task, seed=cfg.seed, progress=progress,
                        task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward})[0]
@@ -51,11 +51,15 @@ def _start_worker() -> None:
     logging.getLogger("torchrl").setLevel(logging.WARNING)
 
 
-def _evaluate_weights(weights: dict, policy_cfg: dict, cfg_json: dict) -> dict:
-    """In the worker: the evaluation of the actor with these weights."""
-    net = build_actor_net(policy_cfg["obs_dim"], policy_cfg["action_dim"], tuple(policy_cfg["hidden"]))
+def _evaluate_weights(weights: dict, policy_cfg: dict, cfg_json: dict, progress: bool = False) -> dict:
+    """The evaluation of an actor with these weights, built afresh (in the worker, or in this process). It is
+    built on the meta device, so that no initialisation draws from torch's random stream: in the training
+    process that stream is the training's."""
+    with torch.device("meta"):
+        net = build_actor_net(policy_cfg["obs_dim"], policy_cfg["action_dim"], tuple(policy_cfg["hidden"]))
+    net = net.to_empty(device="cpu")
     net.load_state_dict(weights)
-    return evaluate_actor(net, policy_cfg, TrainConfig.from_json(cfg_json))
+    return evaluate_actor(net, policy_cfg, TrainConfig.from_json(cfg_json), progress)
 
 
 def _ready() -> None:
@@ -86,14 +90,13 @@ class Evaluations:
         """Whether evaluations run in a worker process."""
         return self._pool is not None
 
-    def start(self, actor_net: torch.nn.Module, policy_cfg: dict, cfg: TrainConfig) -> Future:
-        """Start the evaluation of actor_net's current weights (see evaluate_actor); a Future of its
-        document."""
+    def start(self, weights: dict, policy_cfg: dict, cfg: TrainConfig) -> Future:
+        """Start the evaluation of the actor with these weights (a state dict the caller no longer changes;
+        see evaluate_actor); a Future of its document."""
         if self._pool is None:
             done: Future = Future()
-            done.set_result(evaluate_actor(actor_net, policy_cfg, cfg, self.progress))
+            done.set_result(_evaluate_weights(weights, policy_cfg, cfg.to_json(), self.progress))
             return done
-        weights = {k: v.detach().clone() for k, v in actor_net.state_dict().items()}
         return self._pool.submit(_evaluate_weights, weights, policy_cfg, cfg.to_json())
 
     def close(self) -> None:

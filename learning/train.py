@@ -295,9 +295,7 @@ class _Pending:
 def _start_evaluation(run: _Run, evaluations: Evaluations) -> _Pending:
     """Start the 27-start evaluation of the current policy (learning.evaluator)."""
     weights = {k: v.detach().clone() for k, v in run.actor_net.state_dict().items()}
-    return _Pending(
-        run.counters["frames"], weights, evaluations.start(run.actor_net, run.policy_cfg, run.cfg)
-    )
+    return _Pending(run.counters["frames"], weights, evaluations.start(weights, run.policy_cfg, run.cfg))
 
 
 def _record_evaluation(run: _Run, pending: _Pending) -> dict:

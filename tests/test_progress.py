@@ -71,6 +71,7 @@ def test_bench_shows_its_rounds(capsys):
 def test_training_evaluations_show_progress(monkeypatch):
     from learning import evaluator
     from learning.config import preset_config
+    from learning.policy import build_actor_net
 
     seen = []
     monkeypatch.setattr(evaluator, "evaluate", lambda *a, **k: (seen.append(k["progress"]), ({}, []))[1])
@@ -78,7 +79,10 @@ def test_training_evaluations_show_progress(monkeypatch):
     evaluator.evaluate_actor(_TinyNet(), {"obs_keys": [], "obs_scale": []}, cfg, progress=True)
     evaluator.evaluate_actor(_TinyNet(), {"obs_keys": [], "obs_scale": []}, cfg)
     # in the training process (--eval-workers 0) the evaluation shows its bar when asked
-    evaluator.Evaluations(0, progress=True).start(_TinyNet(), {"obs_keys": [], "obs_scale": []}, cfg)
+    net, policy_cfg = build_actor_net(3, 2, (4,)), {"obs_dim": 3, "action_dim": 2, "hidden": [4]}
+    evaluator.Evaluations(0, progress=True).start(
+        net.state_dict(), {**policy_cfg, "obs_keys": [], "obs_scale": []}, cfg
+    )
     assert seen == [True, False, True]
 
 
