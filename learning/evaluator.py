@@ -11,7 +11,10 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import multiprocessing.connection
+import os
 import signal
+import threading
 from concurrent.futures import Future, ProcessPoolExecutor
 
 import numpy as np
@@ -45,10 +48,21 @@ def evaluate_actor(
 
 def _start_worker() -> None:
     """A worker's start: Ctrl-C is the training process's to handle (it finishes its iteration and records
-    the evaluation), one torch thread, TorchRL's INFO lines held back."""
+    the evaluation), the worker ends with the training process however that ends (a kill too), one torch
+    thread, TorchRL's INFO lines held back."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        threading.Thread(target=_exit_with, args=(parent.sentinel,), daemon=True).start()
     torch.set_num_threads(1)
     logging.getLogger("torchrl").setLevel(logging.WARNING)
+
+
+def _exit_with(parent_sentinel: int) -> None:
+    """In the worker: wait until the training process is gone, then exit (a killed training process would
+    otherwise leave its worker waiting for work that never comes)."""
+    multiprocessing.connection.wait([parent_sentinel])
+    os._exit(0)
 
 
 def _evaluate_weights(weights: dict, policy_cfg: dict, cfg_json: dict, progress: bool = False) -> dict:

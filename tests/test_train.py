@@ -315,3 +315,16 @@ def test_a_second_ctrl_c_that_torchrl_wraps_is_one_line(capsys, monkeypatch, tmp
     monkeypatch.setattr(learning.train, "train", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("a bug")))
     with pytest.raises(RuntimeError, match="a bug"):  # any other RuntimeError is not taken for one
         heli(capsys, "train", "--frames", "200", "--out", str(tmp_path / "run"), *TINY)
+
+
+def test_the_evaluation_worker_ends_with_a_killed_training_process():
+    """A training process killed outright (no clean-up) takes its evaluation worker with it."""
+    code = ("import os, signal; from learning.evaluator import Evaluations; e = Evaluations(1); "
+            "print(e._pool.submit(os.getpid).result(), flush=True); os.kill(os.getpid(), signal.SIGKILL)")  # fmt: skip
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == -signal.SIGKILL, r.stderr[-2000:]
+    worker = int(r.stdout.split()[0])
+    deadline = time.time() + 20
+    while os.path.exists(f"/proc/{worker}") and time.time() < deadline:
+        time.sleep(0.1)
+    assert not os.path.exists(f"/proc/{worker}")
