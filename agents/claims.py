@@ -46,6 +46,10 @@ class Claim:
             (None: not claimed).
         max_margin_ratio: the largest `agents.metrics.margin_ratio` of a successful episode (how much of the
             0.1 m / 5 deg tolerances the closest success used; None: not claimed).
+        max_chatter_vs_lqr: the largest mean chatter [rad/step] as a multiple of LQR's on the same task and
+            seeds (None: not claimed).
+        max_yaw_vs_lqr: the largest heading excursion over the episodes as a multiple of LQR's (None: not
+            claimed).
     """
 
     name: str
@@ -56,6 +60,8 @@ class Claim:
     min_success_rate: float = 1.0
     max_settle_vs_lqr: float | None = None
     max_margin_ratio: float | None = None
+    max_chatter_vs_lqr: float | None = None
+    max_yaw_vs_lqr: float | None = None
 
     @property
     def spec(self) -> str:
@@ -63,6 +69,17 @@ class Claim:
 
 
 CLAIMS = (
+    Claim("heli_sac.pt hovers from all 27 starts within 1.5x LQR's settle time, as smoothly as LQR within 3x",
+          "heli_sac.pt", "hover", seeds=(0,), max_settle_vs_lqr=GOOD_SETTLE_RATIO, max_margin_ratio=0.8,
+          max_chatter_vs_lqr=3.0),
+    Claim("heli_sac.pt hovers from perturbed starts", "heli_sac.pt", "hover", task_options=JITTER,
+          min_success_rate=0.97, max_settle_vs_lqr=GOOD_SETTLE_RATIO),
+    Claim("heli_sac.pt holds the thesis wind", "heli_sac.pt", "hover_wind", min_success_rate=0.95),
+    Claim("heli_sac.pt recovers from upsets", "heli_sac.pt", "recover", min_success_rate=0.95),
+    Claim("heli_sac.pt flies the randomised figure-eight, its heading within half of LQR's swing", "heli_sac.pt",
+          "track", min_success_rate=0.9, max_yaw_vs_lqr=0.5),
+    Claim("heli_sac.pt flies most of the robustness benchmark", "heli_sac.pt", BENCHMARK, seeds=(10,),
+          min_success_rate=0.55),
     Claim("hover_sac.pt hovers from all 27 starts within 1.5x LQR's settle time", "hover_sac.pt", "hover",
           seeds=(0,), max_settle_vs_lqr=GOOD_SETTLE_RATIO, max_margin_ratio=0.9),
     Claim("hover_sac.pt hovers from perturbed starts", "hover_sac.pt", "hover", task_options=JITTER,
@@ -77,8 +94,6 @@ CLAIMS = (
           task_options=JITTER, min_success_rate=0.95),
     Claim("hover_sac_robust.pt flies much of the robustness benchmark", "hover_sac_robust.pt", BENCHMARK,
           seeds=(1,), min_success_rate=0.35),
-    Claim("track_sac.pt flies part of the randomised figure-eight", "track_sac.pt", "track",
-          min_success_rate=0.25),
     Claim("lqi hovers from all 27 starts as fast as LQR", "lqi", "hover", seeds=(0,), max_settle_vs_lqr=1.25),
     Claim("lqi holds the thesis wind", "lqi", "hover_wind", min_success_rate=0.97),
     Claim("lqi flies a fifth of the robustness benchmark, LQR almost none", "lqi", BENCHMARK, seeds=(10,),
@@ -90,7 +105,7 @@ benchmark 18.7-33.9 % per seed over 0-9, the thesis wind 100 %)."""
 
 def check(claim: Claim, progress: bool = False) -> tuple[bool, str]:
     """Fly a claim; (whether it holds, one line of what was flown against what is claimed)."""
-    from agents.evaluate import cell, evaluate
+    from agents.evaluate import evaluate
     from agents.robust import robust
 
     seeds = list(claim.seeds)
@@ -105,14 +120,22 @@ def check(claim: Claim, progress: bool = False) -> tuple[bool, str]:
     if rate < claim.min_success_rate:
         failures.append(f"success rate {rate:.3f} < {claim.min_success_rate:g}")
     measured = [f"success {summary['success']}/{summary['total']}"]
-    if claim.max_settle_vs_lqr is not None:
+    against_lqr = {  # summary key, bound as a multiple of LQR's, what it is called, its format
+        "max_settle_time_s": (claim.max_settle_vs_lqr, "max settle", "{:.2f} s"),
+        "mean_chatter": (claim.max_chatter_vs_lqr, "mean chatter", "{:.4f} rad/step"),
+        "max_yaw_error_deg": (claim.max_yaw_vs_lqr, "max yaw", "{:.1f} deg"),
+    }
+    against_lqr = {k: v for k, v in against_lqr.items() if v[0] is not None}
+    if against_lqr:
         if claim.task == BENCHMARK:
-            raise ValueError(f"{claim.name}: a benchmark claim has no settle bound")
+            raise ValueError(f"{claim.name}: a benchmark claim has no bound against LQR")
         lqr = evaluate("lqr", claim.task, seed=seeds, task_kwargs=options, progress=progress)[0]["summary"]
-        settle, bound = summary["max_settle_time_s"], claim.max_settle_vs_lqr * lqr["max_settle_time_s"]
-        measured.append(f"max settle {cell(settle, '.2f')} s (bound {bound:.2f} s)")
-        if settle is None or settle > bound:
-            failures.append(f"max settle {cell(settle, '.2f')} s > {bound:.2f} s")
+        for key, (ratio, what, form) in against_lqr.items():
+            value, bound = summary[key], ratio * lqr[key]
+            shown = "-" if value is None else form.format(value)
+            measured.append(f"{what} {shown} (bound {form.format(bound)})")
+            if value is None or value > bound:
+                failures.append(f"{what} {shown} > {form.format(bound)}")
     if claim.max_margin_ratio is not None:
         worst = max((margin_ratio(e) for e in episodes if e["success"]), default=math.inf)
         measured.append(f"worst margin ratio {worst:.2f} (bound {claim.max_margin_ratio:g})")

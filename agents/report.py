@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"
 """The evaluation JSONs: `eval/CONTROLLER_TASK.json` (`heli eval`), `robust/CONTROLLER.json.gz` (`heli
 robust`, gzipped)."""
-CONTROLLERS = ("lqr", "lqi", "lqr_oracle", "hover_sac", "hover_sac_robust", "hover_sac_gains", "track_sac")
+CONTROLLERS = ("lqr", "lqi", "lqr_oracle", "heli_sac", "hover_sac", "hover_sac_robust", "hover_sac_gains")
 """The shipped controllers, in the tables' order (a policy by its file name in policies/, without .pt)."""
 TASKS = ("hover", "hover_jitter", "hover_wind", "recover", "track")
 """The evaluations of each controller (file-name suffixes of results/eval/)."""

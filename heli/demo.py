@@ -9,8 +9,8 @@ from agents.policies import SHIPPED_DIR
 
 from heli.args import output_folder, show_progress
 
-SHIPPED_POLICY = SHIPPED_DIR / "hover_sac.pt"
-"""The trained policy that ships with the project (see policies/README.md)."""
+SHIPPED_POLICY = SHIPPED_DIR / "heli_sac.pt"
+"""The one flight controller that ships with the project: one SAC policy for every task (policies/README.md)."""
 
 
 def best_controller() -> str:

@@ -450,15 +450,25 @@ hidden state (docs/history.md: what each of these fixed)."""
 PRESETS["flight"] = dict(
     PRESETS["robust"],
     tasks=("hover", "hover_wind", "recover", "track"),
-    envs=20,
-    nominal_envs=12,
-    frames_per_batch=260,
-    frames=150_020,
-    eval_every=10_400,
+    envs=64,
+    nominal_envs=40,
+    frames_per_batch=4096,
+    utd_ratio=1 / 16,
+    actor_hidden=(64, 64),
+    critic_hidden=(64, 64),
+    lr=2e-3,
+    gamma=0.97,
+    tau=0.02,
+    target_entropy=2.0,
+    frames=600_000,
+    eval_every=40_960,
 )
-"""One policy for every task (issue 23, `policies/heli_sac.pt`): `robust` on 20 batched helicopters, 8 flying
-`hover` with the benchmark's models and 3 nominal ones on each of hover, hover_wind, recover and track, every
-task observing the reference; each evaluation flies the four tasks' 27 starts (108 episodes)."""
+"""One policy for every task (issue 23, `policies/heli_sac.pt`): `robust`'s observations and models with
+`minute`'s cheap updates, on 64 batched helicopters: 24 flying `hover` with the benchmark's models and 10
+nominal ones on each of hover, hover_wind, recover and track, every task observing the reference. The target
+entropy is +2 (not auto's -4): a policy kept wide has no reason to saturate, so it does not learn the
+bang-bang, chattering flight that lower targets give (docs/training.md). Each evaluation flies the four
+tasks' 27 starts (108 episodes)."""
 
 
 def whole_collections(frames: int, frames_per_batch: int) -> int:

@@ -145,7 +145,7 @@ def test_lqr_tracks_the_figure_eight():
 
 
 def test_the_demo_flies_the_shipped_policy():
-    """`heli demo` flies policies/hover_sac.pt; what it is claimed to fly is checked in tests/test_claims.py."""
+    """`heli demo` flies policies/heli_sac.pt; what it is claimed to fly is checked in tests/test_claims.py."""
     from heli.demo import SHIPPED_POLICY, best_controller
 
     assert SHIPPED_POLICY.is_file() and best_controller() == f"sac:{SHIPPED_POLICY}"

@@ -31,10 +31,10 @@ def test_a_still_task_emits_no_reference_and_reads_as_its_set_point():
 
 
 def test_a_policy_that_reads_the_reference_fits_and_flies_every_task():
-    """track_sac.pt reads track's reference entries; it used to be refused by the hover tasks."""
+    """heli_sac.pt reads the reference entries, which only track emits; the hover tasks used to refuse it."""
     for task in heli_mj.TASKS:
         env = heli_mj.load(task, task_kwargs={"random": 0})
-        policy = make_controller("sac:track_sac", env)
+        policy = make_controller("sac:heli_sac", env)
         assert set(rules.REFERENCE_OBSERVATION_SIZES) <= set(policy.keys)
         action = policy.act(env.reset().observation)
         assert action.shape == (4,) and np.all(np.abs(action) <= 1.0)
@@ -80,3 +80,22 @@ def test_a_run_on_several_tasks_evaluates_each_and_counts_them_together(capsys, 
     assert row["summary"]["success"] == sum(s["success"] for s in row["per_task"].values())
     policy = json.loads((out / "config.json").read_text())
     assert policy["tasks"] == ["hover", "hover_wind", "recover", "track"]
+
+
+def test_the_shipped_flight_controller_is_what_its_preset_and_seed_make():
+    """policies/heli_sac.pt's recorded config is `--preset flight --seed 0` as the preset stands, and its file
+    is the best evaluation of the run recorded beside it (108/108): a preset changed after the policy was
+    made fails here."""
+    import json
+    from pathlib import Path
+
+    from learning.config import preset_config
+
+    policies = Path(__file__).resolve().parents[1] / "policies"
+    recorded = json.loads((policies / "heli_sac_config.json").read_text())
+    made_by = json.loads(json.dumps(preset_config("flight", seed=0).to_json()))
+    assert {k: v for k, v in recorded.items() if recorded[k] != made_by.get(k)} == {}
+    evals = [json.loads(line) for line in (policies / "heli_sac_evals.jsonl").read_text().splitlines()]
+    best = max(evals, key=lambda r: (r["summary"]["success"], -r["summary"]["max_settle_time_s"]))
+    assert best["summary"]["success"] == best["summary"]["total"] == 108
+    assert list(best["per_task"]) == list(recorded["tasks"])
