@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import math
 import sys
@@ -103,6 +104,16 @@ CLAIMS = (
 benchmark 18.7-33.9 % per seed over 0-9, the thesis wind 100 %)."""
 
 
+@functools.cache
+def _lqr_summary(task: str, seeds: tuple[int, ...], options_json: str) -> dict:
+    """LQR's summary on a task, seeds and task options (JSON): what the bounds against LQR are multiples of,
+    flown once for every claim that asks (LQR's flights depend on nothing else)."""
+    from agents.evaluate import evaluate
+
+    options = json.loads(options_json) or None
+    return evaluate("lqr", task, seed=list(seeds), task_kwargs=options, progress=False)[0]["summary"]
+
+
 def check(claim: Claim, progress: bool = False) -> tuple[bool, str]:
     """Fly a claim; (whether it holds, one line of what was flown against what is claimed)."""
     from agents.evaluate import evaluate
@@ -129,7 +140,7 @@ def check(claim: Claim, progress: bool = False) -> tuple[bool, str]:
     if against_lqr:
         if claim.task == BENCHMARK:
             raise ValueError(f"{claim.name}: a benchmark claim has no bound against LQR")
-        lqr = evaluate("lqr", claim.task, seed=seeds, task_kwargs=options, progress=progress)[0]["summary"]
+        lqr = _lqr_summary(claim.task, claim.seeds, json.dumps(claim.task_options, sort_keys=True))
         for key, (ratio, what, form) in against_lqr.items():
             value, bound = summary[key], ratio * lqr[key]
             shown = "-" if value is None else form.format(value)

@@ -425,13 +425,15 @@ PRESETS["minute"] = dict(
     lr=2e-3,
     gamma=0.97,
     tau=0.02,
+    target_entropy=2.0,
     frames=200_000,
     eval_every=2_048,
     stop_on_success=True,
 )
 """A hover in a minute (docs/training.md): 32 batched helicopters with one update per 16 frames (the
 frames are cheap, the updates are not), 64x64 networks, a shorter horizon (gamma 0.97) and faster targets
-(tau 0.02), the 27-start evaluation every 2,048 frames, stopping at the first 27/27."""
+(tau 0.02), a target entropy of +2 (a wide policy does not learn to chatter: docs/history.md), the
+27-start evaluation every 2,048 frames, stopping at the first 27/27."""
 PRESETS["robust"] = dict(
     PRESETS["fast"],
     envs=16,
