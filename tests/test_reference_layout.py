@@ -83,9 +83,9 @@ def test_a_run_on_several_tasks_evaluates_each_and_counts_them_together(capsys, 
 
 
 def test_the_shipped_flight_controller_is_what_its_preset_and_seed_make():
-    """policies/heli_sac.pt's recorded config is `--preset flight --seed 0` as the preset stands, and its file
-    is the best evaluation of the run recorded beside it (108/108): a preset changed after the policy was
-    made fails here."""
+    """policies/heli_sac.pt's recorded config is `--preset flight --seed 0` as the preset stands (a preset
+    changed after the policy was made fails here), and the run's best recorded evaluation, the one its
+    policy_best.pt keeps, is 108/108 over the four tasks."""
     import json
     from pathlib import Path
 
