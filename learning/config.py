@@ -415,10 +415,7 @@ PRESETS = {
 PRESETS["quick"] = dict(PRESETS["fast"], envs=4, frames_per_batch=256, eval_every=4_096, stop_on_success=True)
 """`fast` collecting from 4 batched helicopters, a cheap batched evaluation every 4,096 frames, stopping at the
 first 27/27: the first step toward a hover in a minute (docs/training.md), which `minute` reaches."""
-PRESETS["minute"] = dict(
-    PRESETS["fast"],
-    envs=32,
-    frames_per_batch=2048,
+CHEAP_UPDATES = dict(
     utd_ratio=1 / 16,
     actor_hidden=(64, 64),
     critic_hidden=(64, 64),
@@ -426,14 +423,21 @@ PRESETS["minute"] = dict(
     gamma=0.97,
     tau=0.02,
     target_entropy=2.0,
+)
+"""`minute`'s learner, which `flight` shares: one update per 16 frames (the frames are cheap, the updates are
+not), 64x64 networks, a shorter horizon (gamma 0.97), faster targets (tau 0.02) and a target entropy of +2
+(a wide policy does not learn to chatter: docs/history.md)."""
+PRESETS["minute"] = dict(
+    PRESETS["fast"],
+    **CHEAP_UPDATES,
+    envs=32,
+    frames_per_batch=2048,
     frames=200_000,
     eval_every=2_048,
     stop_on_success=True,
 )
-"""A hover in a minute (docs/training.md): 32 batched helicopters with one update per 16 frames (the
-frames are cheap, the updates are not), 64x64 networks, a shorter horizon (gamma 0.97) and faster targets
-(tau 0.02), a target entropy of +2 (a wide policy does not learn to chatter: docs/history.md), the
-27-start evaluation every 2,048 frames, stopping at the first 27/27."""
+"""A hover in a minute (docs/training.md): CHEAP_UPDATES on 32 batched helicopters, the 27-start evaluation
+every 2,048 frames, stopping at the first 27/27."""
 PRESETS["robust"] = dict(
     PRESETS["fast"],
     envs=16,
@@ -455,18 +459,12 @@ PRESETS["flight"] = dict(
     envs=64,
     nominal_envs=40,
     frames_per_batch=4096,
-    utd_ratio=1 / 16,
-    actor_hidden=(64, 64),
-    critic_hidden=(64, 64),
-    lr=2e-3,
-    gamma=0.97,
-    tau=0.02,
-    target_entropy=2.0,
+    **CHEAP_UPDATES,
     frames=600_000,
     eval_every=40_960,
 )
 """One policy for every task (issue 23, `policies/heli_sac.pt`): `robust`'s observations and models with
-`minute`'s cheap updates, on 64 batched helicopters: 24 flying `hover` with the benchmark's models and 10
+`minute`'s learner (CHEAP_UPDATES), on 64 batched helicopters: 24 flying `hover` with the benchmark's models and 10
 nominal ones on each of hover, hover_wind, recover and track, every task observing the reference. The target
 entropy is +2 (not auto's -4): a policy kept wide has no reason to saturate, so it does not learn the
 bang-bang, chattering flight that lower targets give (docs/training.md). Each evaluation flies the four
