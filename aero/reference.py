@@ -1,13 +1,22 @@
-"""RK45 reference integration of the 16-state ODE (scipy), the way the thesis stepped its model."""
+"""RK45 reference integration of the 16-state ODE (scipy), the way the thesis stepped its model.
+
+scipy.integrate is imported at the first integration, not with `aero`: the simulator never needs it.
+"""
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from aero.params import HeliParams
 from aero.rigid_body import state_derivative
 from aero.validation import as_batch
+
+
+def _rk45(fun, t_span, y0, **options):
+    """scipy.integrate.solve_ivp with method RK45."""
+    from scipy.integrate import solve_ivp
+
+    return solve_ivp(fun, t_span, y0, method="RK45", **options)
 
 
 def simulate_reference(
@@ -36,11 +45,10 @@ def simulate_reference(
         raise ValueError(
             f"simulate_reference takes one state (16,) and input (4,), got {x0.shape}, {u.shape}"
         )
-    sol = solve_ivp(
+    sol = _rk45(
         lambda _t, x: state_derivative(x, u, wind_ned, params),
         (0.0, duration_s),
         x0,
-        method="RK45",
         t_eval=times_s,
         rtol=rtol,
         atol=atol,
@@ -58,5 +66,5 @@ def step_reference(
     params: HeliParams = HeliParams(),
 ) -> np.ndarray:
     """Advance one control step of dt_s with RK45 at scipy's default tolerances (the thesis's stepping)."""
-    sol = solve_ivp(lambda _t, s: state_derivative(s, u, wind_ned, params), (0.0, dt_s), x, method="RK45")
+    sol = _rk45(lambda _t, s: state_derivative(s, u, wind_ned, params), (0.0, dt_s), x)
     return sol.y[:, -1]

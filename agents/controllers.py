@@ -17,7 +17,6 @@ from typing import Protocol
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 import aero
 from aero.state import EULER, POSITION_NED, STATE_SIZE, VELOCITY_B
@@ -80,9 +79,7 @@ class LQRController:
     def __post_init__(self) -> None:
         self.x_trim, self.u_trim = hover_trim()  # nominal: the LQR is not told of another airframe
         a, b = aero.linearize(self.x_trim, self.u_trim)
-        ad, bd, *_ = scipy.signal.cont2discrete(
-            (a, b, np.eye(STATE_SIZE), np.zeros((STATE_SIZE, 4))), self.control_step_s
-        )
+        ad, bd = zero_order_hold(a, b, self.control_step_s)
         self.gain, self.closed_loop_spectral_radius = self._design(ad, bd)
 
     def _design(self, ad: np.ndarray, bd: np.ndarray) -> tuple[np.ndarray, float]:
@@ -182,13 +179,23 @@ class OracleLQRController(LQRController):
         return action[0] if one else action
 
 
+def zero_order_hold(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The discrete (ad, bd) of x' = a x + b u with u held over each dt_s [s] (scipy.signal.cont2discrete's
+    zero-order hold). scipy.signal is imported here, not with the module: it costs about 0.7 s of start-up
+    that a process training SAC never needs."""
+    import scipy.signal
+
+    ad, bd, *_ = scipy.signal.cont2discrete((a, b, np.eye(len(a)), np.zeros((len(a), b.shape[1]))), dt_s)
+    return ad, bd
+
+
 @functools.lru_cache(maxsize=4096)
 def _oracle_design(params, wind_ned: tuple, state_weights: tuple, input_weight: float, dt_s: float):
     """(x_trim, u_trim, K) of one airframe in one steady wind (cached: an episode asks each step)."""
     wind = np.array(wind_ned)
     x_trim, u_trim = aero.hover_trim(params, wind_ned=wind)
     a, b = aero.linearize(x_trim, u_trim, params, wind_ned=wind)
-    ad, bd, *_ = scipy.signal.cont2discrete((a, b, np.eye(STATE_SIZE), np.zeros((STATE_SIZE, 4))), dt_s)
+    ad, bd = zero_order_hold(a, b, dt_s)
     gain, _ = discrete_lqr(ad, bd, np.diag(state_weights), input_weight, dt_s)
     return x_trim, u_trim, gain
 
