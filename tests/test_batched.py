@@ -33,13 +33,20 @@ def _actions(rng: np.random.Generator, size: int) -> np.ndarray:
     return actions
 
 
+def _assert_close(batched, singles, where: str) -> None:
+    """Batched values (N, ...) against the single envs' (one per env) to TOL absolute, NaN failing: one
+    comparison for all envs (numpy.testing's per-value assertions were a third of this module's time)."""
+    error = np.abs(np.asarray(batched, dtype=float) - np.asarray(singles, dtype=float))
+    bad = ~(error <= TOL)
+    assert not bad.any(), (
+        f"{where}: envs {sorted(set(np.nonzero(bad)[0].tolist()))} differ by {np.nanmax(error):.3g}"
+    )
+
+
 def _assert_observations(obs: dict, timesteps, where: str) -> None:
     assert list(obs) == list(timesteps[0].observation), where
-    for i, ts in enumerate(timesteps):
-        for key, value in ts.observation.items():
-            np.testing.assert_allclose(
-                obs[key][i], value, rtol=0, atol=TOL, err_msg=f"{where}: env {i} {key}"
-            )
+    for key in obs:
+        _assert_close(obs[key], [ts.observation[key] for ts in timesteps], f"{where}: {key}")
 
 
 REALISM = {  # the models between the helicopter and the controller (heli_mj.actuators, sensors, airframe)
@@ -49,11 +56,24 @@ REALISM = {  # the models between the helicopter and the controller (heli_mj.act
     "airframe": {"airframe": 0.2},
     "all": {"actuators": "servo", "sensors": "typical", "airframe": 0.2, "wind": "gusty"},
 }
-CASES = [  # every task x action mode x reward x wind model with drawn starts, and with fixed starts
-    *itertools.product(TASKS, rules.ACTION_MODES, rules.REWARDS, [*WIND_MODELS, None], ["drawn"], ["ideal"]),
+WINDS = [*WIND_MODELS, None]  # None: the task's own
+TRIPLES = list(itertools.product(TASKS, rules.ACTION_MODES, rules.REWARDS))
+CASES = [  # every task x action mode x reward, each in two winds, with drawn starts; fixed starts; realism
+    *((*triple, WINDS[(i + shift) % len(WINDS)], "drawn", "ideal") for i, triple in enumerate(TRIPLES)
+      for shift in (0, 3)),
     *itertools.product(TASKS, rules.ACTION_MODES, ["tolerance"], [None], ["fixed"], ["ideal"]),
     *itertools.product(TASKS, rules.ACTION_MODES, ["tolerance"], [None], ["drawn"], list(REALISM)[1:]),
-]
+]  # fmt: skip
+"""The two winds of each triple are chosen so that every wind meets every task, every action mode and every
+reward (test_the_cases_meet_every_wind_with_every_setting): each setting's batched rule against every other's,
+in 48 cases instead of the 168 of the whole product (the settings are separate rules, heli_mj/rules.py)."""
+
+
+def test_the_cases_meet_every_wind_with_every_setting() -> None:
+    drawn = [case for case in CASES if case[4:] == ("drawn", "ideal")]
+    assert {case[:3] for case in drawn} == set(TRIPLES)
+    for k, values in enumerate((TASKS, rules.ACTION_MODES, rules.REWARDS)):
+        assert {(case[k], case[3]) for case in drawn} == set(itertools.product(values, WINDS)), k
 
 
 @pytest.mark.parametrize(("task", "action_mode", "reward", "wind", "start", "realism"), CASES)
@@ -87,10 +107,11 @@ def test_batched_env_matches_single_envs(task, action_mode, reward, wind, start,
         out = benv.step(actions)
         timesteps = [env.step(a) for env, a in zip(singles, actions, strict=True)]
         _assert_observations(out.observation, timesteps, f"step {step}")
-        for i, (ts, env) in enumerate(zip(timesteps, singles, strict=True)):
-            assert out.reward[i] == pytest.approx(ts.reward, rel=0, abs=TOL), (step, i)
-            for name, value in env.task.reward_terms.items():
-                assert out.reward_terms[name][i] == pytest.approx(value, rel=0, abs=TOL), (step, i, name)
+        _assert_close(out.reward, [ts.reward for ts in timesteps], f"step {step}: reward")
+        for name in singles[0].task.reward_terms:
+            terms = [env.task.reward_terms[name] for env in singles]
+            _assert_close(out.reward_terms[name], terms, f"step {step}: {name}")
+        for i, ts in enumerate(timesteps):
             terminated, truncated = ts.last() and ts.discount == 0.0, ts.last() and ts.discount == 1.0
             assert bool(out.terminated[i]) == terminated, (step, i)
             assert bool(out.truncated[i]) == truncated, (step, i)
