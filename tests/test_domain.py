@@ -12,6 +12,7 @@ from dm_env import test_utils
 
 import heli_mj
 from aero.state import EULER
+from heli_mj.batched_env import BatchedEnvironment
 from heli_mj.starts import START_POINTS_NED
 
 TASKS = heli_mj.TASKS
@@ -202,16 +203,18 @@ def test_trim_from_centre_stays_within_5_cm():
 
 
 def test_hover_wind_matches_eq_4_1():
-    """Per control step each NED component steps uniformly in [-0.1, 0.1] m/s from 0: variance k * 0.01/3."""
+    """Per control step each NED component steps uniformly in [-0.1, 0.1] m/s from 0: variance k * 0.01/3.
+
+    400 episodes of the task, flown as one batched environment: its wind is the dm_control env's, seed for
+    seed (tests/test_batched.py), and 400 single envs took 25 s here."""
     seeds, steps = 400, 40
+    env = BatchedEnvironment("hover_wind", seeds=range(seeds), start=np.zeros(3))
+    env.reset()
     winds = np.empty((seeds, steps + 1, 3))
-    for s in range(seeds):
-        env = heli_mj.load("hover_wind", task_kwargs={"random": s, "start": (0.0, 0.0, 0.0)})
-        env.reset()
-        winds[s, 0] = env.physics.wind_ned()
-        for k in range(steps):
-            env.step(np.zeros(4))
-            winds[s, k + 1] = env.physics.wind_ned()
+    winds[:, 0] = env.physics.wind_ned()
+    for k in range(steps):
+        env.step(np.zeros((seeds, 4)))
+        winds[:, k + 1] = env.physics.wind_ned()
     np.testing.assert_array_equal(winds[:, 0], 0.0)
     increments = np.diff(winds, axis=1)
     assert np.max(np.abs(increments)) <= 0.1
