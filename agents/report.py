@@ -8,9 +8,11 @@ from what its JSONs say. `make results` re-flies the JSONs (`results/fly.sh`).
 from __future__ import annotations
 
 import gzip
+import hashlib
 import json
 import re
 from pathlib import Path
+from typing import NamedTuple
 
 from agents.evaluate import cell
 from agents.metrics import SUCCESS_RADIUS_M, SUCCESS_YAW_DEG, many_summary
@@ -36,12 +38,23 @@ def _name(controller: str) -> str:
     return controller if controller in BUILT_IN else f"`{controller}.pt`"
 
 
+def _read(path: Path) -> tuple[bytes, bool] | None:
+    """The bytes of an evaluation JSON, or of its gzipped copy (path + ".gz"), and whether they are gzipped;
+    None if neither exists."""
+    for candidate, packed in ((path, False), (path.with_name(path.name + ".gz"), True)):
+        if candidate.is_file():
+            return candidate.read_bytes(), packed
+    return None
+
+
+def _decode(data: bytes, packed: bool) -> dict:
+    return json.loads(gzip.decompress(data) if packed else data)
+
+
 def _load(path: Path) -> dict | None:
     """An evaluation JSON, or its gzipped copy (path + ".gz"); None if neither exists."""
-    if path.is_file():
-        return json.loads(path.read_text())
-    packed = path.with_name(path.name + ".gz")
-    return json.loads(gzip.decompress(packed.read_bytes())) if packed.is_file() else None
+    found = _read(path)
+    return None if found is None else _decode(*found)
 
 
 def _seeds(doc: dict) -> str:
@@ -51,11 +64,33 @@ def _seeds(doc: dict) -> str:
     return ",".join(str(s) for s in seeds)
 
 
-def _rate(doc: dict | None) -> str:
-    if doc is None:
+class _Evaluation(NamedTuple):
+    summary: dict  # agents.metrics.many_summary of its episodes
+    seeds: str  # as the tables write them
+
+
+_SUMMARIES: dict[bytes, _Evaluation] = {}
+"""Each evaluation file's summary by the BLAKE2 digest of its bytes: summarised once per content in a
+process (every table and document reads the same files, the robustness JSONs are large, and hashing a file
+costs a fraction of decoding it)."""
+
+
+def _evaluation(path: Path) -> _Evaluation | None:
+    """The summary and seeds of an evaluation JSON (or its gzipped copy), None if neither exists."""
+    found = _read(path)
+    if found is None:
+        return None
+    key = hashlib.blake2b(found[0]).digest()
+    if key not in _SUMMARIES:
+        doc = _decode(*found)
+        _SUMMARIES[key] = _Evaluation(many_summary(doc["episodes"]), _seeds(doc))
+    return _SUMMARIES[key]
+
+
+def _rate(ev: _Evaluation | None) -> str:
+    if ev is None:
         return "-"
-    s = many_summary(doc["episodes"])
-    return f"{100 * s['success_rate']:.1f} %"
+    return f"{100 * ev.summary['success_rate']:.1f} %"
 
 
 def headline(results: Path = RESULTS) -> str:
@@ -63,20 +98,20 @@ def headline(results: Path = RESULTS) -> str:
     head = "| controller | " + " | ".join(TASK_TITLES[t] for t in TASKS) + " | benchmark |"
     lines = [head, "|---" * (len(TASKS) + 2) + "|"]
     for c in CONTROLLERS:
-        cells = [_rate(_load(results / "eval" / f"{c}_{t}.json")) for t in TASKS]
-        cells.append(_rate(_load(results / "robust" / f"{c}.json")))
+        cells = [_rate(_evaluation(results / "eval" / f"{c}_{t}.json")) for t in TASKS]
+        cells.append(_rate(_evaluation(results / "robust" / f"{c}.json")))
         lines.append(f"| {_name(c)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def _row(name: str, task: str, doc: dict) -> str:
-    s = many_summary(doc["episodes"])
+def _row(name: str, task: str, ev: _Evaluation) -> str:
+    s = ev.summary
     ci = s["success_rate_ci95"]
     worst = "-"
     if s["worst_window_position_error_m"] is not None:
         worst = f"{s['worst_window_position_error_m']:.4f}, {s['worst_window_yaw_error_deg']:.1f}"
     return (
-        f"| {name} | {task} | {_seeds(doc)} | {s['success']}/{s['total']} ({100 * s['success_rate']:.1f} %) "
+        f"| {name} | {task} | {ev.seeds} | {s['success']}/{s['total']} ({100 * s['success_rate']:.1f} %) "
         f"| {100 * ci[0]:.1f}-{100 * ci[1]:.1f} % | {cell(s['max_settle_time_s'], '.2f')} "
         f"| {cell(s['median_settle_time_s'], '.2f')} | {cell(s['p90_final_position_error_m'], '.3f')} | {worst} "
         f"| {cell(s['max_yaw_error_deg'], '.1f')} | {cell(s['mean_chatter'], '.4f')} |"
@@ -96,21 +131,20 @@ def evaluations(results: Path = RESULTS) -> str:
     lines = [_HEADER]
     for c in CONTROLLERS:
         for t in TASKS:
-            doc = _load(results / "eval" / f"{c}_{t}.json")
-            if doc is not None:
-                lines.append(_row(_name(c), TASK_TITLES[t], doc))
-        doc = _load(results / "robust" / f"{c}.json")
-        if doc is not None:
-            lines.append(_row(_name(c), "benchmark (`heli robust`)", doc))
+            ev = _evaluation(results / "eval" / f"{c}_{t}.json")
+            if ev is not None:
+                lines.append(_row(_name(c), TASK_TITLES[t], ev))
+        ev = _evaluation(results / "robust" / f"{c}.json")
+        if ev is not None:
+            lines.append(_row(_name(c), "benchmark (`heli robust`)", ev))
     return "\n".join(lines)
 
 
-def _rate_ci(doc: dict | None) -> str:
-    if doc is None:
+def _rate_ci(ev: _Evaluation | None) -> str:
+    if ev is None:
         return "-"
-    s = many_summary(doc["episodes"])
-    lo, hi = s["success_rate_ci95"]
-    return f"{100 * s['success_rate']:.1f} % ({100 * lo:.1f}-{100 * hi:.1f})"
+    lo, hi = ev.summary["success_rate_ci95"]
+    return f"{100 * ev.summary['success_rate']:.1f} % ({100 * lo:.1f}-{100 * hi:.1f})"
 
 
 def factors(results: Path = RESULTS) -> str:
@@ -120,7 +154,7 @@ def factors(results: Path = RESULTS) -> str:
     lines = ["| controller | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
     for c in CONTROLLERS:
         cells = [
-            _rate_ci(_load(results / "robust" / (f"{c}.json" if f == "all" else f"{c}_{f}.json")))
+            _rate_ci(_evaluation(results / "robust" / (f"{c}.json" if f == "all" else f"{c}_{f}.json")))
             for f in names
         ]
         if any(cell != "-" for cell in cells):
