@@ -64,12 +64,12 @@ def test_smoke_train_then_eval(tmp_path, run_heli):
 
 
 def test_interrupted_run_resumes_from_saved_counters(tmp_path, run_heli, heli_exe):
-    out = tmp_path / "run"
+    out, frames = tmp_path / "run", 1500  # the first checkpoint comes at 300 frames, the Ctrl-C 1 s after it
     args = [
         heli_exe,
         "train",
         "--frames",
-        "3000",
+        str(frames),
         "--eval-every",
         "300",
         "--out",
@@ -89,20 +89,20 @@ def test_interrupted_run_resumes_from_saved_counters(tmp_path, run_heli, heli_ex
     assert proc.returncode == 130, err[-2000:]
     assert "--resume" in err and "Traceback" not in err
     saved = torch.load(out / "checkpoint.pt", weights_only=True)["counters"]
-    assert 0 < saved["frames"] < 3000
+    assert 0 < saved["frames"] < frames
     iterations_before = (out / "returns.csv").read_text().splitlines()
     r = run_heli("train", "--resume", str(out))
     assert r.returncode == 0, r.stderr[-2000:]
     final = torch.load(out / "checkpoint.pt", weights_only=True)["counters"]
-    assert final["frames"] == 3000
-    assert final["iteration"] == saved["iteration"] + (3000 - saved["frames"]) // 100
+    assert final["frames"] == frames
+    assert final["iteration"] == saved["iteration"] + (frames - saved["frames"]) // 100
     assert final["updates"] > saved["updates"]
     rows = (out / "returns.csv").read_text().splitlines()
     assert rows[: len(iterations_before)] == iterations_before  # history kept, appended to
     resumed_iters = [int(r.split(",")[0]) for r in rows[len(iterations_before) :]]
     assert resumed_iters and min(resumed_iters) > saved["iteration"] - 1
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["frames"] == 3000
+    assert summary["frames"] == frames
 
 
 @pytest.mark.parametrize(
