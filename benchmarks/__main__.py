@@ -117,7 +117,11 @@ def build_parser() -> argparse.ArgumentParser:
         "one and two environment processes.",
     )  # fmt: skip
     repeats_flags(btrain)
-    btrain.add_argument("--compile", action="store_true", help="torch.compile the TorchRL update")
+    btrain.add_argument(
+        "--compile",
+        action="store_true",
+        help="the TorchRL loss compiled once per machine and loaded (heli train --compile)",
+    )
     btrain.add_argument("--preset", choices=config_choices("preset"), default="fast",
                         help="the heli train preset whose networks, batch and learning rate are measured "
                         "(default fast)")  # fmt: skip

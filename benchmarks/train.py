@@ -39,8 +39,7 @@ def bench_train(
     rb = sac.make_replay_buffer(cfg)
     rb.extend(env.rollout(2000, break_when_any_done=False).reshape(-1))
 
-    torchrl_update_step = sac.make_update(loss, optimizer, target_updater)
-    step = torch.compile(torchrl_update_step) if compile_update else torchrl_update_step
+    step = sac.make_update(loss, optimizer, target_updater, compiled=compile_update)
 
     def torchrl_update() -> int:
         step(rb.sample())

@@ -75,7 +75,12 @@ class TrainConfig:
         "torch intra-op threads (default 1, which never collapses on a busy machine; 0: one per core); "
         "inter-op threads are 1",
     )
-    compile: bool = _setting(False, "run", "torch.compile the SAC update")
+    compile: bool = _setting(
+        False,
+        "run",
+        "the SAC loss compiled by torch.compile once per machine, then loaded by each run in a few seconds "
+        "(kept in $HELI_MJ_CACHE, default ~/.cache/heli-mj; needs a C++ compiler, else the run trains eager)",
+    )
     init_from: str | None = _setting(
         None,
         "run",
@@ -435,9 +440,10 @@ PRESETS["minute"] = dict(
     frames=200_000,
     eval_every=2_048,
     stop_on_success=True,
+    compile=True,
 )
 """A hover in a minute (docs/training.md): CHEAP_UPDATES on 32 batched helicopters, the 27-start evaluation
-every 2,048 frames, stopping at the first 27/27."""
+every 2,048 frames, stopping at the first 27/27, the SAC loss compiled once per machine (learning.compiled)."""
 PRESETS["robust"] = dict(
     PRESETS["fast"],
     envs=16,

@@ -35,6 +35,7 @@ from torchrl.objectives.sac import SACLoss
 
 import heli_mj  # noqa: F401  (registers the domain with dm_control)
 from heli_mj.batched_env import PRIVILEGED_ENTRIES
+from learning.compiled import CompiledLoss
 from learning.config import TrainConfig, whole_collections
 from learning.policy import build_actor_net
 
@@ -226,11 +227,18 @@ def make_optimizer(cfg: TrainConfig, loss: SACLoss) -> torch.optim.Optimizer:
     return group_optimizers(*optimizers)
 
 
-def make_update(loss: SACLoss, optimizer: torch.optim.Optimizer, target_updater: SoftUpdate):
-    """One SAC gradient step on a sampled batch (actor, critics, temperature, then the target networks)."""
+def make_update(
+    loss: SACLoss, optimizer: torch.optim.Optimizer, target_updater: SoftUpdate, compiled: bool = False
+):
+    """One SAC gradient step on a sampled batch (actor, critics, temperature, then the target networks).
+
+    compiled: the loss's forward through `learning.compiled.CompiledLoss` (compiled once per machine, then
+    loaded), its backward, the optimiser and the target update eager.
+    """
+    objective = CompiledLoss(loss) if compiled else loss
 
     def update(batch: TensorDict) -> TensorDict:
-        loss_td = loss(batch)
+        loss_td = objective(batch)
         (loss_td["loss_actor"] + loss_td["loss_qvalue"] + loss_td["loss_alpha"]).backward()
         optimizer.step()
         optimizer.zero_grad(set_to_none=True)

@@ -205,9 +205,9 @@ def _build(cfg: TrainConfig, out: Path, resume: dict | None) -> _Run:
     actor, qvalue, actor_net = make_agent(cfg, env)
     loss, target_updater = make_loss(cfg, actor, qvalue)
     optimizer = make_optimizer(cfg, loss)
-    update = make_update(loss, optimizer, target_updater)
-    run = _Run(cfg, out, counters, env, policy_cfg, actor, actor_net, loss, optimizer,
-               torch.compile(update) if cfg.compile else update, make_replay_buffer(cfg))  # fmt: skip
+    update = make_update(loss, optimizer, target_updater, compiled=cfg.compile)
+    run = _Run(cfg, out, counters, env, policy_cfg, actor, actor_net, loss, optimizer, update,
+               make_replay_buffer(cfg))  # fmt: skip
     if resume is None and cfg.init_from is not None:
         _warm_start(loss, Path(cfg.init_from))
     if resume is not None:

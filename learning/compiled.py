@@ -1,0 +1,182 @@
+"""TorchRL's SAC loss compiled ahead of time, once per machine (`heli train --compile`).
+
+`torch.compile` traces `SACLoss`'s forward into one graph (it has no graph breaks) and Inductor writes it
+as C++ loops: at `minute`'s network size the update then runs about 1.7x as fast as eager. A plain
+`torch.compile` pays that trace in every process (15 s with a warm Inductor cache, 20-45 s without,
+longer than a `minute` run). Here the compiled function is saved with torch's ahead-of-time API
+(`aot_compile`, `save_compiled_function`) and later runs load it in about 4 s.
+
+The saved function checks no guards (TorchRL's loss holds objects whose guards torch cannot save), so two
+things stand in for them: the file's name is a digest of what the graph was traced from (the versions,
+the CPU's instruction set, the threads, the loss's modules, parameter and buffer shapes, the batch's keys
+and shapes), and before a run uses a compiled loss it is checked against the eager loss on the run's
+first batch, every loss term and every parameter's gradient (`agrees`); a file that fails is compiled
+again, and a compile that fails (no C++ compiler, say) leaves the run eager, with one line saying so.
+Random draws go through eager's operations (Inductor's `fallback_random`), so a compiled run draws the
+same exploration noise as an eager one and the check compares like with like; what differs is rounding
+(about 1e-7 of each term).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import sys
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+
+LOSS_TERMS = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")
+"""The terms of SACLoss's output a compiled loss returns: the three summed by the update, two logged."""
+
+FORMAT = 1
+"""Bumped when what a compiled file holds changes: a new format never loads an old file."""
+
+RTOL = 1e-4
+"""How far (relative to each tensor's largest magnitude) a compiled term or gradient may sit from eager's."""
+
+
+def cache_dir() -> Path:
+    """Where compiled losses are kept: $HELI_MJ_CACHE, else $XDG_CACHE_HOME/heli-mj, else ~/.cache/heli-mj;
+    the files go in its `compiled` folder."""
+    root = os.environ.get("HELI_MJ_CACHE")
+    if not root:
+        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "heli-mj"
+    return Path(root) / "compiled"
+
+
+def loss_terms(loss: torch.nn.Module, batch: TensorDict) -> tuple[torch.Tensor, ...]:
+    """SACLoss's LOSS_TERMS on a batch, eagerly: the function that is compiled."""
+    out = loss(batch)
+    return tuple(out[k] for k in LOSS_TERMS)
+
+
+def digest(loss: torch.nn.Module, batch: TensorDict) -> str:
+    """The compiled file's name: what the traced graph depends on and no guard checks."""
+    import tensordict
+    import torchrl
+
+    parts: list = [FORMAT, sys.version, torch.__version__, torchrl.__version__, tensordict.__version__]
+    parts += [platform.machine(), torch.backends.cpu.get_cpu_capability(), torch.get_num_threads()]
+    for module in (loss, loss.actor_network, loss.qvalue_network):  # (the networks are not submodules)
+        parts += [(n, type(m).__qualname__, m.extra_repr()) for n, m in module.named_modules()]
+    parts += [sorted(map(str, loss.in_keys)), sorted(map(str, loss.out_keys))]  # (TorchRL's order varies)
+    parts += [(n, tuple(p.shape), str(p.dtype), p.requires_grad) for n, p in loss.named_parameters()]
+    parts += [
+        (n, tuple(b.shape), str(b.dtype), b.tolist() if b.ndim == 0 else None)
+        for n, b in loss.named_buffers()
+    ]
+    parts += sorted((str(k), tuple(v.shape), str(v.dtype)) for k, v in batch.items(True, True))
+    return hashlib.blake2b(repr(parts).encode(), digest_size=16).hexdigest()
+
+
+def agrees(compiled: Callable, loss: torch.nn.Module, batch: TensorDict) -> bool:
+    """Whether `compiled(loss, batch)` gives eager's loss terms and gradients on `batch` (within RTOL), both
+    from the same random state. Leaves no gradient behind and the random state as it found it."""
+    params = [p for p in loss.parameters() if p.requires_grad]
+    state = torch.get_rng_state()
+    results = []
+    try:
+        for fn in (loss_terms, compiled):
+            torch.set_rng_state(state)
+            for p in params:
+                p.grad = None
+            terms = fn(loss, batch.clone())
+            sum(terms[:3]).backward()
+            results.append([t.detach() for t in terms] + [p.grad for p in params])
+    finally:
+        torch.set_rng_state(state)
+        for p in params:
+            p.grad = None
+    for a, b in zip(*results, strict=True):
+        if (a is None) != (b is None):
+            return False
+        if a is not None and not (a - b).abs().max() <= RTOL * max(a.abs().max().item(), 1e-12):
+            return False
+    return True
+
+
+def _compile(loss: torch.nn.Module, batch: TensorDict):
+    """`loss_terms` as one Inductor graph, compiled ahead of time (no guards; see the module's docstring)."""
+    with (
+        torch._dynamo.config.patch(enable_aot_compile=True),
+        torch._inductor.config.patch(fallback_random=True),
+        warnings.catch_warnings(),
+    ):
+        # tensordict reads a torch setting that torch now calls deprecated: not the user's concern
+        warnings.filterwarnings("ignore", "torch._dynamo.config.inline_inbuilt_nn_modules", FutureWarning)
+        options = {"guard_filter_fn": torch.compiler.skip_all_guards_unsafe}
+        return torch.compile(loss_terms, fullgraph=True, options=options).aot_compile(((loss, batch), {}))
+
+
+def _note(message: str) -> None:
+    print(f"heli train: {message}", file=sys.stderr, flush=True)
+
+
+class CompiledLoss:
+    """`loss(batch)` through the compiled graph, as a TensorDict of LOSS_TERMS.
+
+    The first call loads the compiled file for this loss and batch from `directory` (default `cache_dir()`),
+    or compiles and saves it, and checks it (`agrees`); a run whose compile fails trains eager
+    (`self.compiled` says which). Every later batch must have the first one's size.
+    """
+
+    def __init__(self, loss: torch.nn.Module, directory: Path | None = None,
+                 note: Callable[[str], None] = _note) -> None:  # fmt: skip
+        self.loss, self.directory, self.note = loss, directory, note
+        self.compiled: bool | None = None
+        self._fn: Callable | None = None
+        self._batch_size: torch.Size | None = None
+
+    def __call__(self, batch: TensorDict) -> TensorDict:
+        if self._fn is None:
+            self._batch_size = batch.batch_size
+            self._fn = self._prepare(batch)
+        elif batch.batch_size != self._batch_size:
+            raise ValueError(
+                f"the loss was compiled for batches of {list(self._batch_size)}, not {list(batch.batch_size)}"
+            )
+        return TensorDict(dict(zip(LOSS_TERMS, self._fn(self.loss, batch), strict=True)), batch_size=[])
+
+    def _prepare(self, batch: TensorDict) -> Callable:
+        self.loss.target_entropy  # noqa: B018  SACLoss registers this buffer on first use: before tracing
+        path = (self.directory or cache_dir()) / f"sac_loss-{digest(self.loss, batch)}.bin"
+        fn = None
+        if path.is_file():
+            try:
+                with path.open("rb") as f:
+                    fn = torch.compiler.load_compiled_function(f)
+            except Exception as e:  # a file torch cannot read is compiled again
+                self.note(f"could not load the compiled loss {path} ({_first_line(e)}); compiling it again")
+            if fn is not None and not agrees(fn, self.loss, batch):
+                self.note(f"the compiled loss {path} differs from the eager one; compiling it again")
+                fn = None
+        if fn is None:
+            self.note(f"compiling the SAC loss for this machine, once (about a minute): {path}")
+            try:
+                fn = _compile(self.loss, batch)
+            except Exception as e:  # no C++ compiler, an unsupported torch: train eager
+                return self._eager(f"torch.compile failed ({_first_line(e)})")
+            if not agrees(fn, self.loss, batch):
+                return self._eager("the compiled loss differs from the eager one")
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                fn.save_compiled_function(str(path))
+            except OSError as e:
+                self.note(f"could not save the compiled loss ({e}); the next run compiles it again")
+        self.compiled = True
+        return fn
+
+    def _eager(self, why: str) -> Callable:
+        self.note(f"{why}; training with the eager loss")
+        self.compiled = False
+        return loss_terms
+
+
+def _first_line(e: BaseException) -> str:
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__

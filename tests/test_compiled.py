@@ -1,0 +1,154 @@
+"""learning.compiled: the SAC loss compiled once per machine, checked against eager, loaded by later runs."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from learning import compiled, sac
+from learning.compiled import LOSS_TERMS, RTOL, CompiledLoss, agrees, digest, loss_terms
+from learning.config import preset_config
+
+HERE = Path(__file__).resolve().parent
+
+
+def minute_loss(batch_size: int = 256, hidden: tuple[int, int] = (64, 64)):
+    """`minute`'s SACLoss (its networks, one environment) and a replay batch of `batch_size` from a rollout."""
+    sac.set_threads(1)  # as heli train does: the file name depends on the threads
+    torch.manual_seed(0)
+    cfg = preset_config("minute", envs=1, nominal_envs=0, batch_size=batch_size, critic_hidden=hidden)
+    env = sac.make_environment(cfg, seed=0)
+    actor, qvalue, _ = sac.make_agent(cfg, env)
+    loss, _ = sac.make_loss(cfg, actor, qvalue)
+    replay = sac.make_replay_buffer(cfg)
+    replay.extend(env.rollout(300, break_when_any_done=False).reshape(-1))
+    return loss, replay.sample()
+
+
+@pytest.fixture(scope="module")
+def loss_and_batch():
+    return minute_loss()
+
+
+def _eager_terms(loss, batch, rng):
+    torch.set_rng_state(rng)
+    return loss_terms(loss, batch.clone())
+
+
+def test_a_compiled_loss_matches_eager_and_a_second_process_loads_it(tmp_path, loss_and_batch):
+    """The one real compile of the suite: terms within RTOL of eager from the same random state, the file
+    saved, and a fresh process (as the next `heli train --compile` is) loads it instead of compiling."""
+    loss, batch = loss_and_batch
+    notes: list[str] = []
+    rng = torch.get_rng_state()
+    objective = CompiledLoss(loss, tmp_path, notes.append)
+    got = objective(batch.clone())
+    assert objective.compiled is True and len(notes) == 1 and notes[0].startswith("compiling the SAC loss")
+    (saved,) = tmp_path.iterdir()
+    assert saved.name == f"sac_loss-{digest(loss, batch)}.bin"
+    for name, want in zip(LOSS_TERMS, _eager_terms(loss, batch, rng), strict=True):
+        assert abs(got[name] - want) <= RTOL * abs(want) + 1e-6, name
+    torch.set_rng_state(rng)
+    again = objective(batch.clone())  # the same random state: the same draws as the first call
+    assert all(again[k] == got[k] for k in LOSS_TERMS)
+
+    code = (f"import sys; sys.path.insert(0, {str(HERE)!r}); from pathlib import Path; "
+            "from test_compiled import minute_loss; from learning.compiled import CompiledLoss; "
+            f"loss, batch = minute_loss(); c = CompiledLoss(loss, Path({str(tmp_path)!r}), lambda m: print('note:', m)); "
+            "c(batch); print('compiled', c.compiled)")  # fmt: skip
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    lines = r.stdout.splitlines()  # (TorchRL logs a line of its own on stdout)
+    assert lines[-1] == "compiled True" and not any(line.startswith("note:") for line in lines), lines
+
+
+def test_agrees_catches_a_wrong_value_and_a_wrong_gradient_and_leaves_no_trace(loss_and_batch):
+    loss, batch = loss_and_batch
+    rng = torch.get_rng_state()
+    assert agrees(loss_terms, loss, batch)
+    assert all(p.grad is None for p in loss.parameters()) and torch.equal(torch.get_rng_state(), rng)
+
+    def scaled_value(loss, batch):
+        return tuple(t * (1 + 10 * RTOL) for t in loss_terms(loss, batch))
+
+    def scaled_gradient(loss, batch):  # the same values, every gradient 1.5 times eager's
+        return tuple(t + 0.5 * (t - t.detach()) for t in loss_terms(loss, batch))
+
+    assert not agrees(scaled_value, loss, batch)
+    assert not agrees(scaled_gradient, loss, batch)
+
+
+def test_the_file_name_follows_what_the_graph_was_traced_from(loss_and_batch):
+    loss, batch = loss_and_batch
+    loss.target_entropy  # noqa: B018  (registered on first use, as CompiledLoss does before its digest)
+    assert digest(loss, batch) == digest(loss, batch.clone())
+    smaller_batch = minute_loss(batch_size=128)
+    smaller_critic = minute_loss(hidden=(32, 32))
+    for other_loss, other_batch in (smaller_batch, smaller_critic):
+        other_loss.target_entropy  # noqa: B018
+        assert digest(other_loss, other_batch) != digest(loss, batch)
+
+
+@pytest.mark.parametrize(
+    "compile_to, note",
+    [
+        (RuntimeError("g++ not found\nthe rest of a compiler's log"), "torch.compile failed (g++ not found)"),
+        (lambda loss, batch: tuple(2 * t for t in loss_terms(loss, batch)), "the compiled loss differs from the eager one"),
+    ],
+)  # fmt: skip
+def test_a_failed_or_wrong_compile_trains_eager_and_says_so_in_one_line(
+    compile_to, note, tmp_path, monkeypatch, loss_and_batch
+):
+    loss, batch = loss_and_batch
+
+    def fake_compile(loss, batch):
+        if isinstance(compile_to, Exception):
+            raise compile_to
+        return compile_to
+
+    monkeypatch.setattr(compiled, "_compile", fake_compile)
+    notes: list[str] = []
+    objective = CompiledLoss(loss, tmp_path, notes.append)
+    rng = torch.get_rng_state()
+    got = objective(batch.clone())
+    assert objective.compiled is False and notes[1:] == [f"{note}; training with the eager loss"]
+    assert not any(tmp_path.iterdir())  # nothing saved
+    want = _eager_terms(loss, batch, rng)
+    assert all(torch.equal(got[k], w) for k, w in zip(LOSS_TERMS, want, strict=True))
+    with pytest.raises(ValueError, match=r"compiled for batches of \[256\], not \[8\]"):
+        objective(batch[:8])
+
+
+def test_a_file_torch_cannot_load_is_compiled_again(tmp_path, monkeypatch, loss_and_batch):
+    loss, batch = loss_and_batch
+    loss.target_entropy  # noqa: B018
+    path = tmp_path / f"sac_loss-{digest(loss, batch)}.bin"
+    path.write_bytes(b"half a file")
+
+    class Compiled:  # what _compile returns, without the minute of compiling
+        def __call__(self, loss, batch):
+            return loss_terms(loss, batch)
+
+        def save_compiled_function(self, where):
+            Path(where).write_bytes(b"compiled")
+
+    monkeypatch.setattr(compiled, "_compile", lambda loss, batch: Compiled())
+    notes: list[str] = []
+    objective = CompiledLoss(loss, tmp_path, notes.append)
+    objective(batch)
+    assert notes[0].startswith(f"could not load the compiled loss {path} (") and notes[0].endswith(
+        "compiling it again"
+    )
+    assert objective.compiled is True and path.read_bytes() == b"compiled"
+
+
+def test_the_cache_follows_the_environment(monkeypatch, tmp_path):
+    monkeypatch.setenv("HELI_MJ_CACHE", str(tmp_path / "mine"))
+    assert compiled.cache_dir() == tmp_path / "mine" / "compiled"
+    monkeypatch.delenv("HELI_MJ_CACHE")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert compiled.cache_dir() == tmp_path / "xdg" / "heli-mj" / "compiled"
