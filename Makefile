@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup postgres chromium xvfb demo test lint docs wheel-check bench results check-recording clean clean-runs
+.PHONY: setup postgres chromium xvfb cxx demo test lint docs wheel-check bench results check-recording clean clean-runs
 
 $(BIN)/heli: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -35,10 +35,14 @@ chromium:
 xvfb:
 	@$(call debian,command -v Xvfb,xvfb,the viewer window test)
 
+# A C++ compiler for the compiled SAC loss (learning/compiled.py: Inductor writes C++; tests/test_compiled.py).
+cxx:
+	@$(call debian,command -v g++,g++,the compiled-loss test)
+
 demo: setup
 	$(BIN)/heli demo
 
-test: setup postgres chromium xvfb
+test: setup postgres chromium xvfb cxx
 	$(BIN)/pytest
 
 lint: setup

@@ -58,7 +58,8 @@ def _solve(args: argparse.Namespace) -> int:
 
     try:
         doc = bench_solve(args.preset, args.seeds, args.out, frames=args.frames, busy=args.busy,
-                          eval_workers=args.eval_workers, progress=show_progress(args))  # fmt: skip
+                          eval_workers=args.eval_workers, compile_loss=args.compile,
+                          progress=show_progress(args))  # fmt: skip
     except ValueError as e:
         raise UserError(str(e)) from None
     return report(format_solve(doc), doc, args.json)
@@ -146,6 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
     bsolve.add_argument("--frames", type=positive_int, help="most frames per run (default the preset's)")
     bsolve.add_argument("--eval-workers", type=int, choices=(0, 1),
                         help="heli train's --eval-workers (default heli train's: 1, evaluations beside training)")  # fmt: skip
+    bsolve.add_argument("--compile", action=argparse.BooleanOptionalAction,
+                        help="heli train's --compile or --no-compile (default the preset's)")  # fmt: skip
     bsolve.add_argument("--busy", action="store_true",
                         help="run one CPU-bound process (a busy loop) beside each run, as another user's job would")  # fmt: skip
     binf = add(

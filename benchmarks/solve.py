@@ -90,6 +90,7 @@ def bench_solve(
     frames: int | None = None,
     busy: bool = False,
     eval_workers: int | None = None,
+    compile_loss: bool | None = None,
     progress: bool = True,
 ) -> dict:
     """Train `preset` once per seed, one run after another, and time each run to its milestones.
@@ -101,6 +102,7 @@ def bench_solve(
         frames: the most frames per run (default: the preset's).
         busy: run one CPU-bound process beside each run (busy_process).
         eval_workers: heli train's --eval-workers (None: its default).
+        compile_loss: heli train's --compile (True) or --no-compile (False); None: the preset's.
         progress: a progress bar over the seeds.
 
     Returns:
@@ -141,6 +143,8 @@ def bench_solve(
             cmd += ["--frames", str(frames)]
         if eval_workers is not None:
             cmd += ["--eval-workers", str(eval_workers)]
+        if compile_loss is not None:
+            cmd += ["--compile" if compile_loss else "--no-compile"]
         run.parent.mkdir(parents=True, exist_ok=True)
         with busy_process(busy):
             launch = time.time()
@@ -158,6 +162,7 @@ def bench_solve(
         "seeds": list(seeds),
         "busy": busy,
         "eval_workers": eval_workers,
+        "compile": compile_loss,
         "lqr_max_settle_s": lqr_settle,
         "good_settle_s": good_settle_s,
         "runs": rows,

@@ -1,7 +1,7 @@
 """TorchRL's SAC loss compiled ahead of time, once per machine (`heli train --compile`).
 
 `torch.compile` traces `SACLoss`'s forward into one graph (it has no graph breaks) and Inductor writes it
-as C++ loops: at `minute`'s network size the update then runs about 1.7x as fast as eager. A plain
+as C++ loops, with ReLU's backward rewritten so that no bool mask is stored (`_ReluMaskAsFloat`). A plain
 `torch.compile` pays that trace in every process (15 s with a warm Inductor cache, 20-45 s without,
 longer than a `minute` run). Here the compiled function is saved with torch's ahead-of-time API
 (`aot_compile`, `save_compiled_function`) and later runs load it in about 4 s.
@@ -29,11 +29,12 @@ from pathlib import Path
 
 import torch
 from tensordict import TensorDict
+from torch._inductor.custom_graph_pass import CustomGraphPass
 
 LOSS_TERMS = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")
 """The terms of SACLoss's output a compiled loss returns: the three summed by the update, two logged."""
 
-FORMAT = 1
+FORMAT = 2
 """Bumped when what a compiled file holds changes: a new format never loads an old file."""
 
 RTOL = 1e-4
@@ -100,11 +101,51 @@ def agrees(compiled: Callable, loss: torch.nn.Module, batch: TensorDict) -> bool
     return True
 
 
+class _ReluMaskAsFloat(CustomGraphPass):
+    """ReLU's backward `where(relu(x) <= 0, 0, g)` as `g * sign(relu(x))` in the joint graph (exact, since
+    relu(x) >= 0), so that what the backward keeps of each ReLU is a float tensor, not a bool mask.
+
+    Left alone, AOTAutograd saves the mask (the smaller tensor), and Inductor's C++ kernels store bool
+    tensors very slowly here (torch 2.13: `(x + b) <= 0` on a (2, 256, 64) tensor took 514 us compiled
+    against 41 us eager, where `torch.relu(x + b) * 2 + 1` took 39 us): at `minute`'s size the masks were
+    half of the compiled forward (3.9 ms a batch against 1.6 ms with this pass)."""
+
+    def __call__(self, graph: torch.fx.Graph) -> None:
+        aten = torch.ops.aten
+        for node in list(graph.nodes):
+            if node.target != aten.where.self:
+                continue
+            mask, zero, grad = node.args
+            if not (
+                isinstance(mask, torch.fx.Node)
+                and mask.target == aten.le.Scalar
+                and mask.args[1] == 0
+                and isinstance(mask.args[0], torch.fx.Node)
+                and mask.args[0].target == aten.relu.default
+                and isinstance(zero, torch.fx.Node)
+                and zero.target == aten.full.default
+                and zero.args[1] == 0.0
+            ):
+                continue
+            relu = mask.args[0]
+            with graph.inserting_before(node):
+                sign = graph.call_function(aten.sign.default, (relu,))
+                sign.meta["val"] = relu.meta["val"]
+                product = graph.call_function(aten.mul.Tensor, (grad, sign))
+                product.meta["val"] = node.meta["val"]
+            node.replace_all_uses_with(product)
+            graph.erase_node(node)
+        graph.eliminate_dead_code()
+
+    def uuid(self) -> str:
+        return f"heli-mj relu mask as float {FORMAT}"
+
+
 def _compile(loss: torch.nn.Module, batch: TensorDict):
     """`loss_terms` as one Inductor graph, compiled ahead of time (no guards; see the module's docstring)."""
     with (
         torch._dynamo.config.patch(enable_aot_compile=True),
-        torch._inductor.config.patch(fallback_random=True),
+        torch._inductor.config.patch(fallback_random=True, joint_custom_post_pass=_ReluMaskAsFloat()),
         warnings.catch_warnings(),
     ):
         # tensordict reads a torch setting that torch now calls deprecated: not the user's concern

@@ -10,6 +10,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 import subprocess
+import tempfile
 from collections.abc import Callable
 
 import numpy as np
@@ -19,6 +20,11 @@ from helpers import run_heli as _run_heli
 
 import aero
 from heli_mj import Physics
+
+# The compiled SAC loss (learning.compiled) is kept for the session, not in the user's ~/.cache: the first
+# `--preset minute` run of the suite compiles it, the later ones (subprocesses inherit this) load it.
+_COMPILED_CACHE = tempfile.TemporaryDirectory(prefix="heli-mj-test-cache-")
+os.environ["HELI_MJ_CACHE"] = _COMPILED_CACHE.name
 
 
 @pytest.fixture(scope="session")

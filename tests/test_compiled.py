@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -39,6 +41,9 @@ def _eager_terms(loss, batch, rng):
     return loss_terms(loss, batch.clone())
 
 
+@pytest.mark.skipif(
+    shutil.which(os.environ.get("CXX", "g++")) is None, reason="no C++ compiler (make test installs g++)"
+)
 def test_a_compiled_loss_matches_eager_and_a_second_process_loads_it(tmp_path, loss_and_batch):
     """The one real compile of the suite: terms within RTOL of eager from the same random state, the file
     saved, and a fresh process (as the next `heli train --compile` is) loads it instead of compiling."""
@@ -152,3 +157,21 @@ def test_the_cache_follows_the_environment(monkeypatch, tmp_path):
     monkeypatch.delenv("HELI_MJ_CACHE")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert compiled.cache_dir() == tmp_path / "xdg" / "heli-mj" / "compiled"
+
+
+def test_relu_s_backward_keeps_a_float_not_a_bool_mask():
+    """_ReluMaskAsFloat: where(relu(x) <= 0, 0, g) becomes g * sign(relu(x)), with the same values."""
+    from torch.fx.experimental.proxy_tensor import make_fx
+
+    def relu_backward(x, g):
+        return torch.where(torch.relu(x) <= 0, torch.full([], 0.0), g)
+
+    x = torch.tensor([-2.0, -0.0, 0.0, 1e-30, 0.5, 3.0])
+    g = torch.tensor([1.0, 2.0, -3.0, 4.0, -5.0, 6.0])
+    traced = make_fx(relu_backward, tracing_mode="fake")(x, g)
+    compiled._ReluMaskAsFloat()(traced.graph)
+    traced.recompile()
+    targets = {n.target for n in traced.graph.nodes}
+    aten = torch.ops.aten
+    assert aten.where.self not in targets and aten.le.Scalar not in targets and aten.sign.default in targets
+    assert torch.equal(traced(x, g), relu_backward(x, g))
