@@ -3,8 +3,8 @@
 `torch.compile` traces `SACLoss`'s forward into one graph (it has no graph breaks) and Inductor writes it
 as C++ loops, with ReLU's backward rewritten so that no bool mask is stored (`_ReluMaskAsFloat`). A plain
 `torch.compile` pays that trace in every process (15 s with a warm Inductor cache, 20-45 s without,
-longer than a `minute` run). Here the compiled function is saved with torch's ahead-of-time API
-(`aot_compile`, `save_compiled_function`) and later runs load it in about 4 s.
+most of a `minute` run). Here the compiled function is saved with torch's ahead-of-time API
+(`aot_compile`, `save_compiled_function`) and later runs load and check it in about 3 s.
 
 The saved function checks no guards (TorchRL's loss holds objects whose guards torch cannot save), so two
 things stand in for them: the file's name is a digest of what the graph was traced from (the versions,
@@ -197,7 +197,9 @@ class CompiledLoss:
                 self.note(f"the compiled loss {path} differs from the eager one; compiling it again")
                 fn = None
         if fn is None:
-            self.note(f"compiling the SAC loss for this machine, once (about a minute): {path}")
+            self.note(
+                f"compiling the SAC loss for this machine, once (tens of seconds; later runs load it): {path}"
+            )
             try:
                 fn = _compile(self.loss, batch)
             except Exception as e:  # no C++ compiler, an unsupported torch: train eager

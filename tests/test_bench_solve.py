@@ -62,6 +62,7 @@ def test_bench_solve_cli_runs_each_seed_as_a_whole_process(tmp_path):
         "2048",
         "--eval-workers",
         "0",
+        "--no-compile",
         "--out",
         str(out),
     )
@@ -74,7 +75,7 @@ def test_bench_solve_cli_runs_each_seed_as_a_whole_process(tmp_path):
         assert row["exit_status"] == 0 and row["whole_process_s"] > 0
         assert (out / f"minute_seed{row['seed']}" / "evals.jsonl").is_file()
         config = json.loads((out / f"minute_seed{row['seed']}" / "config.json").read_text())
-        assert config["eval_workers"] == 0  # --eval-workers reached heli train
+        assert config["eval_workers"] == 0 and config["compile"] is False  # both reached heli train
     assert set(doc["summary"]["first_27_s"]) == {"reached", "median", "q25", "q75", "max"}
     assert "to a good hover" in format_solve(doc) and "to a good hover" in r.stdout
     r = run_module(*args)  # the run folders exist now: refused in one line, nothing overwritten
