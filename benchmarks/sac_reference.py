@@ -1,6 +1,6 @@
 """A plain-PyTorch SAC update: the reference `python -m benchmarks train` measures TorchRL's update against.
 
-The same networks (learning.policy.build_actor_net, TorchRL's MLP critics), batch, Adam optimisers, automatic
+The same networks (learning.policy.build_actor_net, TorchRL's MLP critics), batch, fused Adam optimisers (learning.sac.adam), automatic
 temperature and Polyak targets as the update `heli train` runs (learning.sac.make_update), written as
 CleanRL-style PyTorch on a fixed random batch source.
 """
@@ -16,6 +16,7 @@ from torchrl.modules import MLP
 
 from learning.config import TrainConfig
 from learning.policy import build_actor_net
+from learning.sac import adam
 
 
 def plain_sac_update(obs_dim: int, act_dim: int, cfg: TrainConfig, batch_size: int) -> Callable[[], int]:
@@ -34,10 +35,12 @@ def plain_sac_update(obs_dim: int, act_dim: int, cfg: TrainConfig, batch_size: i
              activation_class=nn.ReLU) for _ in range(2)]
     )  # fmt: skip
     targets = [copy.deepcopy(c).requires_grad_(False) for c in critics]
+    target_params = [p for t in targets for p in t.parameters()]
+    critic_params = [p for c in critics for p in c.parameters()]
     log_alpha = torch.zeros((), requires_grad=True)
-    opt_actor = torch.optim.Adam(actor.parameters(), lr=cfg.lr)
-    opt_critic = torch.optim.Adam(critics.parameters(), lr=cfg.lr)
-    opt_alpha = torch.optim.Adam([log_alpha], lr=cfg.lr)
+    opt_actor = adam(actor.parameters(), cfg.lr)
+    opt_critic = adam(critics.parameters(), cfg.lr)
+    opt_alpha = adam([log_alpha], cfg.lr)
     target_entropy = -float(act_dim)
     g = torch.Generator().manual_seed(0)
     data = {
@@ -84,9 +87,7 @@ def plain_sac_update(obs_dim: int, act_dim: int, cfg: TrainConfig, batch_size: i
         alpha_loss.backward()
         opt_alpha.step()
         with torch.no_grad():
-            for c, t in zip(critics, targets, strict=True):
-                for p, tp in zip(c.parameters(), t.parameters(), strict=True):
-                    tp.lerp_(p, cfg.tau)
+            torch._foreach_lerp_(target_params, critic_params, cfg.tau)
         return 1
 
     return update

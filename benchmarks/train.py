@@ -41,8 +41,13 @@ def bench_train(
 
     step = sac.make_update(loss, optimizer, target_updater, compiled=compile_update)
 
-    def torchrl_update() -> int:
-        step(rb.sample())
+    num_updates = cfg.updates_per_collection
+    batches: list = []
+
+    def torchrl_update() -> int:  # one update phase's batches drawn at once, as heli train does
+        if not batches:
+            batches.extend(sac.sample_batches(rb, cfg, num_updates))
+        step(batches.pop())
         return 1
 
     obs_dim = env.observation_spec["observation"].shape[-1]

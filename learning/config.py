@@ -285,6 +285,11 @@ class TrainConfig:
         if self.target_entropy != "auto":
             check_float(self.target_entropy, flag("target_entropy"), -math.inf)
 
+    @property
+    def updates_per_collection(self) -> int:
+        """SAC updates after each collection of frames_per_batch frames (utd_ratio of them, at least one)."""
+        return max(1, round(self.frames_per_batch * self.utd_ratio))
+
     def to_json(self) -> dict:
         """The config as plain JSON values (layer sizes as lists)."""
         d = dataclasses.asdict(self)

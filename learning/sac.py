@@ -209,7 +209,27 @@ def make_loss(
         target_entropy=cfg.target_entropy,
     )
     loss.make_value_estimator(gamma=cfg.gamma)
-    return loss, SoftUpdate(loss, tau=cfg.tau)
+    return loss, ForeachSoftUpdate(loss, tau=cfg.tau)
+
+
+class ForeachSoftUpdate(SoftUpdate):
+    """TorchRL's SoftUpdate (target <- lerp(target, source, tau)) as one `torch._foreach_lerp_` over the
+    target parameters' tensors, not a lerp_ of each network's TensorDict (0.02 ms against 0.32 ms a step at
+    `minute`'s size here); the same operation on the same pairs, so the same values."""
+
+    _pairs: tuple[list[torch.Tensor], list[torch.Tensor]] | None = None
+
+    def step(self) -> None:
+        if not self.initialized:
+            raise RuntimeError("ForeachSoftUpdate must be initialized (init_()) before step()")
+        if self._pairs is None:  # the leaves of the TensorDicts SoftUpdate steps: the parameters themselves
+            keys = list(self._sources.keys(True, True))
+            targets = [self._targets.get(("target_" + k[0], *k[1:])) for k in keys]
+            self._pairs = targets, [self._sources.get(k) for k in keys]
+        targets, sources = self._pairs
+        if any(t.requires_grad for t in targets):
+            raise RuntimeError("the target parameter is part of a graph.")
+        torch._foreach_lerp_([t.data for t in targets], [p.data for p in sources], 1 - self.eps)
 
 
 def thesis_alpha(iteration: int) -> float:
@@ -217,13 +237,19 @@ def thesis_alpha(iteration: int) -> float:
     return 3.0 * math.exp(-0.009 * iteration)
 
 
+def adam(params, lr: float) -> torch.optim.Adam:
+    """torch's Adam with its fused kernel (one pass over all parameters: 0.18 ms a step at `minute`'s size
+    here, against 0.51 ms for the default foreach kernel); the plain-PyTorch reference update uses it too."""
+    return torch.optim.Adam(params, lr=lr, fused=True)
+
+
 def make_optimizer(cfg: TrainConfig, loss: SACLoss) -> torch.optim.Optimizer:
     """Adam for actor, critics and (when learned) the temperature, grouped as in TorchRL's SAC script."""
     actor_params = list(loss.actor_network_params.flatten_keys().values())
     critic_params = list(loss.qvalue_network_params.flatten_keys().values())
-    optimizers = [torch.optim.Adam(actor_params, lr=cfg.lr), torch.optim.Adam(critic_params, lr=cfg.lr)]
+    optimizers = [adam(actor_params, cfg.lr), adam(critic_params, cfg.lr)]
     if cfg.alpha_schedule != "thesis":
-        optimizers.append(torch.optim.Adam([loss.log_alpha], lr=cfg.lr))
+        optimizers.append(adam([loss.log_alpha], cfg.lr))
     return group_optimizers(*optimizers)
 
 
@@ -249,8 +275,20 @@ def make_update(
 
 
 def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
-    """A uniform replay buffer in memory."""
-    return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size)
+    """A uniform replay buffer in memory; its batches come from `sample_batches`."""
+    return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size))
+
+
+def sample_batches(
+    replay: TensorDictReplayBuffer, cfg: TrainConfig, count: int = 1
+) -> tuple[TensorDict, ...]:
+    """count batches of cfg.batch_size frames for one update phase, drawn by one `sample` call.
+
+    The buffer's sampler draws uniformly with replacement, so count batches of one call are distributed as
+    count calls' would be; the call's fixed cost (about 1 ms at `minute`'s size, most of it TorchRL's
+    indexing of the storage) is paid once, not per update.
+    """
+    return replay.sample(count * cfg.batch_size).reshape(count, cfg.batch_size).unbind(0)
 
 
 def make_collector(

@@ -42,6 +42,7 @@ from learning.sac import (
     make_update,
     observation_keys,
     observation_scale,
+    sample_batches,
     set_threads,
     thesis_alpha,
 )
@@ -261,8 +262,8 @@ def _learn(run: _Run, num_updates: int) -> dict:
             run.loss.log_alpha.fill_(np.log(thesis_alpha(run.counters["iteration"])))
     if len(run.replay_buffer) < run.cfg.init_random_frames:
         return {}
-    for _ in range(num_updates):
-        loss_td = run.update(run.replay_buffer.sample())
+    for batch in sample_batches(run.replay_buffer, run.cfg, num_updates):
+        loss_td = run.update(batch)
         run.counters["updates"] += 1
     return {f"train/{k}": loss_td[k].item() for k in ("loss_actor", "loss_qvalue", "alpha", "entropy")}
 
@@ -407,7 +408,7 @@ def _train_with(evaluations: Evaluations, cfg: TrainConfig, out_dir: str | Path,
     pbar = tqdm.tqdm(
         total=cfg.frames, initial=counters["frames"], desc=out.name, unit="frame", disable=not progress
     )
-    num_updates = max(1, round(cfg.frames_per_batch * cfg.utd_ratio))
+    num_updates = cfg.updates_per_collection
     next_eval = (counters["frames"] // cfg.eval_every + 1) * cfg.eval_every
     run.start_wall = time.perf_counter() - counters["wall_s"]
     last_return, last_eval = float("nan"), "-"
