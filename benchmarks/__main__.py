@@ -35,8 +35,11 @@ def _sim(args: argparse.Namespace) -> int:
     from benchmarks.sim import bench_batched, bench_eval, bench_sim
 
     doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time, progress=show_progress(args))
+    repeats, progress = min(args.repeats, 3), show_progress(args)
     doc.update(
-        bench_batched(repeats=min(args.repeats, 3), min_time_s=args.min_time, progress=show_progress(args))
+        bench_batched(
+            repeats=repeats, min_time_s=args.min_time, progress=progress, compiled_aero=args.compiled_aero
+        )
     )
     doc.update(bench_eval(repeats=min(args.repeats, 3), progress=show_progress(args)))
     return _report(doc, args)
@@ -106,10 +109,15 @@ def build_parser() -> argparse.ArgumentParser:
         description="Control steps per second of the RK45 reference (the thesis's way), physics steps per "
         "second of the MuJoCo host with aero and of a bare MuJoCo loop, the dm_control environment's control "
         "steps per second, and their ratios; the batched simulator's helicopter control steps per second at "
-        "N = 1, 64, 512; the batched and sequential 27-start evaluation times. Medians of interleaved repeats "
+        "N = 1, 64, 512, with the aero in numpy and compiled by torch; the batched and sequential 27-start "
+        "evaluation times. Medians of interleaved repeats "
         "on one core.",
     )  # fmt: skip
     repeats_flags(bsim)
+    bsim.add_argument("--compiled-aero", action=argparse.BooleanOptionalAction, default=True,
+                      help="also time the batched simulator and env with the aero compiled by torch "
+                      "(learning.compiled_aero; compiled once per machine, needs a C++ compiler; "
+                      "default on)")  # fmt: skip
     btrain = add(
         "train", _train,
         help="SAC update and collection speed",

@@ -115,6 +115,7 @@ def bench_batched(
     min_time_s: float = 0.5,
     pin_core: bool = True,
     progress: bool = False,
+    compiled_aero: bool = True,
 ) -> dict:
     """Helicopter control steps per second (N x batch steps per second) of the batched stack at each N,
     beside the single dm_control env and MuJoCo's own floor, interleaved in the same rounds.
@@ -125,7 +126,9 @@ def bench_batched(
     `mj_step` loop on the same N-helicopter model with no aero at all (the floor). `single_env_...` is the
     dm_control `hover` env, one helicopter. Every loop resets every 64 control steps. Medians over
     `repeats` rounds; with pin_core the process runs on one core (like bench_sim); progress shows
-    a bar (tqdm, stderr) over the rounds.
+    a bar (tqdm, stderr) over the rounds. With compiled_aero, `batched_sim_compiled_aero_...` and
+    `batched_env_compiled_aero_...` are the same two with `aero_kernel=learning.compiled_aero.compiled_aero` (compiled
+    on the benchmark's first run on a machine, outside the rounds).
 
     Returns:
         {key: {N: value}} for the batched keys, the single env's figure, the ratios
@@ -139,6 +142,16 @@ def bench_batched(
         "batched_env_control_steps_per_s": {n: _batched_env_stepper(n, torchrl=False) for n in ns},
         "batched_torchrl_env_control_steps_per_s": {n: _batched_env_stepper(n, torchrl=True) for n in ns},
     }
+    if compiled_aero:
+        steppers["batched_sim_compiled_aero_control_steps_per_s"] = {
+            n: _batched_sim_stepper(n, compiled_aero=True) for n in ns
+        }
+        steppers["batched_env_compiled_aero_control_steps_per_s"] = {
+            n: _batched_env_stepper(n, torchrl=False, compiled_aero=True) for n in ns
+        }
+    for per_n in steppers.values():  # warm up: the compiled aero compiles or loads on its first step
+        for fn in per_n.values():
+            fn()
     controls, _ = _batched_controls(1)
     single = _env_stepper(controls[:, 0])
     samples = {key: {n: [] for n in ns} for key in steppers}
@@ -150,26 +163,35 @@ def bench_batched(
                 samples[key][n].append(rate(fn, min_time_s))
     doc: dict = {key: {n: statistics.median(v) for n, v in per_n.items()} for key, per_n in samples.items()}
     doc["single_env_control_steps_per_s"] = statistics.median(single_samples)
-    doc["batched_env_over_single_env"] = {
-        n: v / doc["single_env_control_steps_per_s"]
-        for n, v in doc["batched_env_control_steps_per_s"].items()
-    }
+    for env in ("batched_env", "batched_env_compiled_aero") if compiled_aero else ("batched_env",):
+        doc[f"{env}_over_single_env"] = {
+            n: v / doc["single_env_control_steps_per_s"] for n, v in doc[f"{env}_control_steps_per_s"].items()
+        }
     n = max(ns)
     us = {key: 1e6 / doc[key][n] for key in steppers}
+    mujoco_us = us["bare_mujoco_batched_control_steps_per_s"]
     doc["cost_split_us_per_helicopter_step"] = {
         "n": n,
-        "mujoco": us["bare_mujoco_batched_control_steps_per_s"],
-        "aero": us["batched_sim_control_steps_per_s"] - us["bare_mujoco_batched_control_steps_per_s"],
+        "mujoco": mujoco_us,
+        "aero": us["batched_sim_control_steps_per_s"] - mujoco_us,
         "task_rules": us["batched_env_control_steps_per_s"] - us["batched_sim_control_steps_per_s"],
         "torchrl": us["batched_torchrl_env_control_steps_per_s"] - us["batched_env_control_steps_per_s"],
     }
     split = doc["cost_split_us_per_helicopter_step"]
-    doc["aero_over_mujoco_per_helicopter_step"] = split["aero"] / split["mujoco"]
+    doc["aero_over_mujoco_per_helicopter_step"] = split["aero"] / mujoco_us
+    if compiled_aero:
+        split["compiled_aero"] = us["batched_sim_compiled_aero_control_steps_per_s"] - mujoco_us
+        doc["compiled_aero_over_mujoco_per_helicopter_step"] = split["compiled_aero"] / mujoco_us
     doc.update(
         _floor(
             n, doc["bare_mujoco_batched_control_steps_per_s"][n], doc["batched_sim_control_steps_per_s"][n]
         )
     )
+    if compiled_aero:
+        floor_rate = doc["floor_control_steps_per_s"]
+        doc["batched_sim_compiled_aero_over_floor"] = (
+            doc["batched_sim_compiled_aero_control_steps_per_s"][n] / floor_rate
+        )
     return doc
 
 
@@ -217,6 +239,15 @@ def _batched_controls(n: int) -> tuple[np.ndarray, np.ndarray]:
     return u_trim + 0.01 * np.random.default_rng(0).uniform(-1, 1, (64, n, 4)), x0
 
 
+def _kernel(compiled_aero: bool):
+    """BatchedHelicopter's aero_kernel: torch's compile of the aero (learning.compiled_aero), or None (numpy)."""
+    if not compiled_aero:
+        return None
+    from learning.compiled_aero import compiled_aero as kernel
+
+    return kernel
+
+
 def _bare_batched_stepper(n: int) -> Callable[[], int]:
     """A function running bare mj_step on the n-helicopter model (no aero) for 64 control steps."""
     from heli_mj.batched import BatchedHelicopter
@@ -234,12 +265,12 @@ def _bare_batched_stepper(n: int) -> Callable[[], int]:
     return stepper
 
 
-def _batched_sim_stepper(n: int) -> Callable[[], int]:
+def _batched_sim_stepper(n: int, compiled_aero: bool = False) -> Callable[[], int]:
     """A function flying n batched helicopters 64 control steps; returns the helicopter control steps done."""
     from heli_mj.batched import BatchedHelicopter
 
     controls, x0 = _batched_controls(n)
-    heli = BatchedHelicopter(n)
+    heli = BatchedHelicopter(n, aero_kernel=_kernel(compiled_aero))
     substeps = round(CONTROL_TIMESTEP_S / heli.timestep)
 
     def stepper() -> int:
@@ -252,13 +283,13 @@ def _batched_sim_stepper(n: int) -> Callable[[], int]:
     return stepper
 
 
-def _batched_env_stepper(n: int, torchrl: bool) -> Callable[[], int]:
+def _batched_env_stepper(n: int, torchrl: bool, compiled_aero: bool = False) -> Callable[[], int]:
     """A function stepping the batched `hover` env of n envs 64 times (numpy or TorchRL); returns n * 64."""
     from heli_mj.batched_env import BatchedEnvironment
     from heli_mj.rules import ACTION_SPAN_RAD
 
     controls, _ = _batched_controls(n)
-    benv = BatchedEnvironment("hover", seeds=0, n=n)
+    benv = BatchedEnvironment("hover", seeds=0, n=n, aero_kernel=_kernel(compiled_aero))
     actions = np.clip((controls - benv.u_trim) / ACTION_SPAN_RAD, -1, 1)
     if not torchrl:
 

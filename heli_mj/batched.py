@@ -13,7 +13,7 @@ The tasks on top of it are `heli_mj.batched_env.BatchedEnvironment` (numpy) and
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -130,6 +130,24 @@ def _as_indices(index: Index, n: int) -> np.ndarray:
     return idx % n
 
 
+# -- the aero of one physics step ---------------------------------------------------------------------------
+
+
+def aero_step(xmat, qvel, flapping, wind_ned, controls, params: aero.HeliParams, timestep_s: float):
+    """The aero of N helicopters for one physics step, from MuJoCo's arrays: `joint_force` on their columns.
+
+    Args:
+        xmat: (N, 9) body rotations, as MuJoCo's xmat rows. qvel: (N, 6) free-joint velocities.
+        flapping, wind_ned, controls: (4, N), (3, N), (4, N), component-major as `BatchedHelicopter` keeps them.
+        params: aero parameters. timestep_s: the physics step [s].
+
+    Returns:
+        (the (N, 6) qfrc_applied rows [N, N m], the (4, N) flapping after one explicit Euler step [rad]).
+    """
+    force, flap_dot = joint_force(xmat.T, qvel.T, flapping, wind_ned, controls, params)
+    return np.stack(force, axis=1), flapping + timestep_s * np.stack(flap_dot)
+
+
 # -- the batched physics -------------------------------------------------------------------------------------
 
 
@@ -148,6 +166,11 @@ class BatchedHelicopter:
         params: aero parameters (default docs/MODEL.md's).
         xml_path: the single-helicopter MJCF (models/heli.xml).
         visual: full body copies with geoms (for rendering; slower), see `build_model`.
+        aero_kernel: where the aero may come from besides numpy: called with this host on its first physics
+            step and after each change of its parameters, it returns a function standing in for `aero_step`
+            (kernel(*self.aero_inputs()) -> (qfrc rows, flapping)) or None (numpy). The one there is:
+            `learning.compiled_aero.compiled_aero`, torch's compile of `aero_step` (about half numpy's time
+            at N = 512 here; torch stays above heli_mj, so it is passed in, not imported).
     """
 
     def __init__(
@@ -156,6 +179,7 @@ class BatchedHelicopter:
         params: aero.HeliParams | None = None,
         xml_path=HELI_XML,
         visual: bool = False,
+        aero_kernel: Callable[[BatchedHelicopter], Callable | None] | None = None,
     ):
         self.n = int(n)
         self.params = params if params is not None else aero.HeliParams()
@@ -190,6 +214,8 @@ class BatchedHelicopter:
         self._wind = np.zeros((3, self.n))  # NED wind [m/s]
         self._warning = np.zeros(self.n, dtype=bool)
         self._mj_warnings = 0
+        self.aero_kernel = aero_kernel
+        self._kernel: tuple[aero.HeliParams, Callable | None] | None = None  # (for these params, kernel)
         mujoco.mj_forward(self.model, self.data)
 
     # -- stepping -------------------------------------------------------------------------------------------
@@ -211,8 +237,17 @@ class BatchedHelicopter:
     def _apply_aero(self) -> None:
         """Write the aero wrench of every helicopter and advance their flapping by one Euler step.
 
-        `heli_mj.physics.joint_force`, the single host's arithmetic, on (N,) arrays.
+        `heli_mj.physics.joint_force`, the single host's arithmetic, on (N,) arrays: numpy's, or the
+        aero_kernel's stand-in for `aero_step`.
         """
+        if self.aero_kernel is not None:
+            kernel = self._current_kernel()
+            if kernel is not None:
+                qfrc, self._flap[:] = kernel(*self.aero_inputs())
+                self._qfrc[:] = qfrc
+                if not np.abs(self._qfrc).max() < _WRENCH_LIMIT:
+                    self._cut_off_bad_wrenches()
+                return
         xmat, qvel = self._xmat_rows, self._qvel_rows
         xmat[:] = self._xmat.T
         qvel[:] = self._qvel.T
@@ -223,6 +258,17 @@ class BatchedHelicopter:
         if not np.abs(qfrc).max() < _WRENCH_LIMIT:
             self._cut_off_bad_wrenches()
         self._flap += self.timestep * np.array(flap_dot)
+
+    def aero_inputs(self) -> tuple[np.ndarray, ...]:
+        """`aero_step`'s array inputs, live views of this host's state: xmat (N, 9), qvel (N, 6) as MuJoCo holds
+        them, flapping (4, N), wind_ned (3, N), controls (4, N)."""
+        return self._xmat, self._qvel, self._flap, self._wind, self._ctrl
+
+    def _current_kernel(self) -> Callable | None:
+        """aero_kernel's kernel for the current parameters (asked for on their first step), or None."""
+        if self._kernel is None or self._kernel[0] is not self.params:
+            self._kernel = (self.params, self.aero_kernel(self))
+        return self._kernel[1]
 
     def _cut_off_bad_wrenches(self) -> None:
         """Zero the wrench of helicopters whose wrench is non-finite or huge, and flag them."""

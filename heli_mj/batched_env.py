@@ -139,6 +139,7 @@ class BatchedEnvironment:
         start: fixed NED start offset (3,) or one per env (n, 3) [m]; default: the task's draw per reset.
         params: aero parameters of the nominal helicopter (default docs/MODEL.md's).
         airframes: one fixed airframe (HeliParams) per env, overriding the task's `airframe` option.
+        aero_kernel: where the physics' aero may come from besides numpy (`BatchedHelicopter`'s).
         **task_options: action_mode, wind, reward, actuators, sensors, airframe (as the dm_control task's
             task_kwargs).
 
@@ -156,13 +157,14 @@ class BatchedEnvironment:
         start: np.ndarray | None = None,
         params: aero.HeliParams | None = None,
         airframes: Sequence[aero.HeliParams] | None = None,
+        aero_kernel=None,
         **task_options,
     ):
         seed_list = seed_list_of(seeds, n)
         self.n = n = len(seed_list)
         self.definition = make_task(task, params=params, **task_options)
         self.task = task
-        self.physics = BatchedHelicopter(n, self.definition.params)
+        self.physics = BatchedHelicopter(n, self.definition.params, aero_kernel=aero_kernel)
         self.physics.servo = self.definition.servo
         if airframes is not None and len(airframes) != n:
             raise ValueError(f"{len(airframes)} airframes given for {n} envs")

@@ -4,7 +4,7 @@
 as C++ loops, with ReLU's backward rewritten so that no bool mask is stored (`_ReluMaskAsFloat`). A plain
 `torch.compile` pays that trace in every process (15 s with a warm Inductor cache, 20-45 s without,
 most of a `minute` run). Here the compiled function is saved with torch's ahead-of-time API
-(`aot_compile`, `save_compiled_function`) and later runs load and check it in about 3 s.
+(`aot_compile`, `save_compiled_function`; `learning.aot`) and later runs load and check it in about 3 s.
 
 The saved function checks no guards (TorchRL's loss holds objects whose guards torch cannot save), so two
 things stand in for them: the file's name is a digest of what the graph was traced from (the versions,
@@ -19,11 +19,7 @@ same exploration noise as an eager one and the check compares like with like; wh
 
 from __future__ import annotations
 
-import hashlib
-import os
-import platform
 import sys
-import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -31,23 +27,13 @@ import torch
 from tensordict import TensorDict
 from torch._inductor.custom_graph_pass import CustomGraphPass
 
+from learning import aot
+
 LOSS_TERMS = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")
 """The terms of SACLoss's output a compiled loss returns: the three summed by the update, two logged."""
 
-FORMAT = 2
-"""Bumped when what a compiled file holds changes: a new format never loads an old file."""
-
 RTOL = 1e-4
 """How far (relative to each tensor's largest magnitude) a compiled term or gradient may sit from eager's."""
-
-
-def cache_dir() -> Path:
-    """Where compiled losses are kept: $HELI_MJ_CACHE, else $XDG_CACHE_HOME/heli-mj, else ~/.cache/heli-mj;
-    the files go in its `compiled` folder."""
-    root = os.environ.get("HELI_MJ_CACHE")
-    if not root:
-        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "heli-mj"
-    return Path(root) / "compiled"
 
 
 def loss_terms(loss: torch.nn.Module, batch: TensorDict) -> tuple[torch.Tensor, ...]:
@@ -61,8 +47,7 @@ def digest(loss: torch.nn.Module, batch: TensorDict) -> str:
     import tensordict
     import torchrl
 
-    parts: list = [FORMAT, sys.version, torch.__version__, torchrl.__version__, tensordict.__version__]
-    parts += [platform.machine(), torch.backends.cpu.get_cpu_capability(), torch.get_num_threads()]
+    parts: list = [*aot.machine_key(), torchrl.__version__, tensordict.__version__]
     for module in (loss, loss.actor_network, loss.qvalue_network):  # (the networks are not submodules)
         parts += [(n, type(m).__qualname__, m.extra_repr()) for n, m in module.named_modules()]
     parts += [sorted(map(str, loss.in_keys)), sorted(map(str, loss.out_keys))]  # (TorchRL's order varies)
@@ -72,7 +57,7 @@ def digest(loss: torch.nn.Module, batch: TensorDict) -> str:
         for n, b in loss.named_buffers()
     ]
     parts += sorted((str(k), tuple(v.shape), str(v.dtype)) for k, v in batch.items(True, True))
-    return hashlib.blake2b(repr(parts).encode(), digest_size=16).hexdigest()
+    return aot.digest(parts)
 
 
 def agrees(compiled: Callable, loss: torch.nn.Module, batch: TensorDict) -> bool:
@@ -138,20 +123,7 @@ class _ReluMaskAsFloat(CustomGraphPass):
         graph.eliminate_dead_code()
 
     def uuid(self) -> str:
-        return f"heli-mj relu mask as float {FORMAT}"
-
-
-def _compile(loss: torch.nn.Module, batch: TensorDict):
-    """`loss_terms` as one Inductor graph, compiled ahead of time (no guards; see the module's docstring)."""
-    with (
-        torch._dynamo.config.patch(enable_aot_compile=True),
-        torch._inductor.config.patch(fallback_random=True, joint_custom_post_pass=_ReluMaskAsFloat()),
-        warnings.catch_warnings(),
-    ):
-        # tensordict reads a torch setting that torch now calls deprecated: not the user's concern
-        warnings.filterwarnings("ignore", "torch._dynamo.config.inline_inbuilt_nn_modules", FutureWarning)
-        options = {"guard_filter_fn": torch.compiler.skip_all_guards_unsafe}
-        return torch.compile(loss_terms, fullgraph=True, options=options).aot_compile(((loss, batch), {}))
+        return f"heli-mj relu mask as float {aot.FORMAT}"
 
 
 def _note(message: str) -> None:
@@ -185,41 +157,19 @@ class CompiledLoss:
 
     def _prepare(self, batch: TensorDict) -> Callable:
         self.loss.target_entropy  # noqa: B018  SACLoss registers this buffer on first use: before tracing
-        path = (self.directory or cache_dir()) / f"sac_loss-{digest(self.loss, batch)}.bin"
-        fn = None
-        if path.is_file():
-            try:
-                with path.open("rb") as f:
-                    fn = torch.compiler.load_compiled_function(f)
-            except Exception as e:  # a file torch cannot read is compiled again
-                self.note(f"could not load the compiled loss {path} ({_first_line(e)}); compiling it again")
-            if fn is not None and not agrees(fn, self.loss, batch):
-                self.note(f"the compiled loss {path} differs from the eager one; compiling it again")
-                fn = None
-        if fn is None:
-            self.note(
-                f"compiling the SAC loss for this machine, once (tens of seconds; later runs load it): {path}"
-            )
-            try:
-                fn = _compile(self.loss, batch)
-            except Exception as e:  # no C++ compiler, an unsupported torch: train eager
-                return self._eager(f"torch.compile failed ({_first_line(e)})")
-            if not agrees(fn, self.loss, batch):
-                return self._eager("the compiled loss differs from the eager one")
-            try:
-                path.parent.mkdir(parents=True, exist_ok=True)
-                fn.save_compiled_function(str(path))
-            except OSError as e:
-                self.note(f"could not save the compiled loss ({e}); the next run compiles it again")
-        self.compiled = True
-        return fn
-
-    def _eager(self, why: str) -> Callable:
-        self.note(f"{why}; training with the eager loss")
-        self.compiled = False
-        return loss_terms
-
-
-def _first_line(e: BaseException) -> str:
-    text = str(e).strip()
-    return text.splitlines()[0] if text else type(e).__name__
+        path = (self.directory or aot.cache_dir()) / f"sac_loss-{digest(self.loss, batch)}.bin"
+        fn = aot.load_or_compile(
+            path,
+            lambda: aot.compile_function(
+                loss_terms,
+                (self.loss, batch),
+                fallback_random=True,
+                joint_custom_post_pass=_ReluMaskAsFloat(),
+            ),
+            lambda fn: agrees(fn, self.loss, batch),
+            self.note,
+            "SAC loss",
+            "training with the eager loss",
+        )
+        self.compiled = fn is not None
+        return loss_terms if fn is None else fn

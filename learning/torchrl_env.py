@@ -46,7 +46,8 @@ class BatchedHelicopterEnv(EnvBase):
         reference: output the reference entries on a task whose set-point is still too (its set-point and
             zero velocity: heli_mj.rules.with_reference), so that groups of different tasks mix
             (MixedHelicopterEnv, TrainConfig.tasks).
-        **options: time_limit, start, params, action_mode, wind, reward (see `BatchedEnvironment`).
+        **options: time_limit, start, params, aero_kernel, action_mode, wind, reward (see
+            `BatchedEnvironment`).
 
     Unlike a dm_control env, stepping an env that is done without resetting it does not reset it: it flies
     on (TorchRL's collectors and `rollout` reset done envs before stepping them).

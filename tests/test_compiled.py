@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from learning import compiled, sac
+from learning import aot, compiled, sac
 from learning.compiled import LOSS_TERMS, RTOL, CompiledLoss, agrees, digest, loss_terms
 from learning.config import preset_config
 
@@ -101,8 +101,8 @@ def test_the_file_name_follows_what_the_graph_was_traced_from(loss_and_batch):
 @pytest.mark.parametrize(
     "compile_to, note",
     [
-        (RuntimeError("g++ not found\nthe rest of a compiler's log"), "torch.compile failed (g++ not found)"),
-        (lambda loss, batch: tuple(2 * t for t in loss_terms(loss, batch)), "the compiled loss differs from the eager one"),
+        (RuntimeError("g++ not found\nthe rest of a compiler's log"), "torch.compile of the SAC loss failed (g++ not found)"),
+        (lambda loss, batch: tuple(2 * t for t in loss_terms(loss, batch)), "the compiled SAC loss differs from the plain one"),
     ],
 )  # fmt: skip
 def test_a_failed_or_wrong_compile_trains_eager_and_says_so_in_one_line(
@@ -110,12 +110,12 @@ def test_a_failed_or_wrong_compile_trains_eager_and_says_so_in_one_line(
 ):
     loss, batch = loss_and_batch
 
-    def fake_compile(loss, batch):
+    def fake_compile(fn, args, **inductor):
         if isinstance(compile_to, Exception):
             raise compile_to
         return compile_to
 
-    monkeypatch.setattr(compiled, "_compile", fake_compile)
+    monkeypatch.setattr(aot, "compile_function", fake_compile)
     notes: list[str] = []
     objective = CompiledLoss(loss, tmp_path, notes.append)
     rng = torch.get_rng_state()
@@ -134,29 +134,30 @@ def test_a_file_torch_cannot_load_is_compiled_again(tmp_path, monkeypatch, loss_
     path = tmp_path / f"sac_loss-{digest(loss, batch)}.bin"
     path.write_bytes(b"half a file")
 
-    class Compiled:  # what _compile returns, without the minute of compiling
+    class Compiled:  # what aot.compile_function returns, without the minute of compiling
         def __call__(self, loss, batch):
             return loss_terms(loss, batch)
 
         def save_compiled_function(self, where):
             Path(where).write_bytes(b"compiled")
 
-    monkeypatch.setattr(compiled, "_compile", lambda loss, batch: Compiled())
+    monkeypatch.setattr(aot, "compile_function", lambda fn, args, **inductor: Compiled())
     notes: list[str] = []
     objective = CompiledLoss(loss, tmp_path, notes.append)
     objective(batch)
-    assert notes[0].startswith(f"could not load the compiled loss {path} (") and notes[0].endswith(
+    assert notes[0].startswith(f"could not load the compiled SAC loss {path} (") and notes[0].endswith(
         "compiling it again"
     )
     assert objective.compiled is True and path.read_bytes() == b"compiled"
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]  # written under a temporary name, renamed
 
 
 def test_the_cache_follows_the_environment(monkeypatch, tmp_path):
     monkeypatch.setenv("HELI_MJ_CACHE", str(tmp_path / "mine"))
-    assert compiled.cache_dir() == tmp_path / "mine" / "compiled"
+    assert aot.cache_dir() == tmp_path / "mine" / "compiled"
     monkeypatch.delenv("HELI_MJ_CACHE")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
-    assert compiled.cache_dir() == tmp_path / "xdg" / "heli-mj" / "compiled"
+    assert aot.cache_dir() == tmp_path / "xdg" / "heli-mj" / "compiled"
 
 
 def test_relu_s_backward_keeps_a_float_not_a_bool_mask():

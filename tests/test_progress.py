@@ -63,7 +63,7 @@ def test_bench_shows_its_rounds(capsys):
 
     doc = bench_sim(repeats=2, min_time_s=0.01, pin_core=False, progress=True)
     assert len(doc["samples"]["host_physics_steps_per_s"]) == 2
-    bench_batched(ns=(1,), repeats=1, min_time_s=0.01, pin_core=False, progress=True)
+    bench_batched(ns=(1,), repeats=1, min_time_s=0.01, pin_core=False, progress=True, compiled_aero=False)
     err = capsys.readouterr().err
     assert "bench sim:" in err and "0/2" in err and "bench batched:" in err
 

@@ -1,0 +1,175 @@
+"""Functions compiled ahead of time by torch once per machine, kept on disk and checked each time they load.
+
+`torch.compile(fullgraph=True).aot_compile` traces a function into one Inductor graph; torch's
+`save_compiled_function` / `torch.compiler.load_compiled_function` keep it in a file, so a later process loads
+it in a few seconds instead of tracing and compiling it again (tens of seconds). The saved functions check no
+guards (torch cannot save guards on every object the traced code reads), so two things stand in for them:
+
+- the file's name is a digest of what the graph was traced from: this module's FORMAT, the versions, the
+  machine (`machine_key`), and what the caller adds (shapes, constants, the source files it traces);
+- before a process uses a loaded or freshly compiled function, the caller's `check` compares it with the
+  plain Python function on the process's first input; a file that fails is compiled again, and a compile
+  that fails (no C++ compiler, say) or does not agree leaves the caller on its plain path, with one line
+  saying so (`note`).
+
+Files are written to a temporary name and renamed, so a process beside (an evaluation worker) never reads a
+half-written one. Users: `learning.compiled` (TorchRL's SAC loss) and `learning.compiled_aero` (the batched
+aero, a kernel for `heli_mj.batched.BatchedHelicopter`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import io
+import os
+import platform
+import re
+import sys
+import tempfile
+import warnings
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import torch
+
+FORMAT = 3
+"""Bumped when what a compiled file holds changes: a new format never loads an old file."""
+
+
+def cache_dir() -> Path:
+    """Where compiled functions are kept: $HELI_MJ_CACHE, else $XDG_CACHE_HOME/heli-mj, else ~/.cache/heli-mj;
+    the files go in its `compiled` folder."""
+    root = os.environ.get("HELI_MJ_CACHE")
+    if not root:
+        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "heli-mj"
+    return Path(root) / "compiled"
+
+
+def machine_key() -> list:
+    """What every compiled graph depends on besides its own inputs: the versions of Python and torch, the
+    machine's architecture, the instruction set torch compiles for, and torch's thread count."""
+    return [FORMAT, sys.version, torch.__version__, platform.machine(),
+            torch.backends.cpu.get_cpu_capability(), torch.get_num_threads()]  # fmt: skip
+
+
+def source_key(files: Iterable[Path]) -> str:
+    """A digest of these source files: a traced graph holds their arithmetic, and no guard would notice an
+    edit."""
+    h = hashlib.blake2b(digest_size=16)
+    for path in files:
+        h.update(Path(path).read_bytes())
+    return h.hexdigest()
+
+
+def digest(parts: list) -> str:
+    """The file name's digest of `parts` (their repr)."""
+    return hashlib.blake2b(repr(parts).encode(), digest_size=16).hexdigest()
+
+
+def compile_function(fn: Callable, args: tuple, kwargs: dict | None = None, **inductor) -> Callable:
+    """fn traced on (args, kwargs) into one graph with no guards and compiled ahead of time by Inductor;
+    `inductor` patches torch._inductor.config while it compiles."""
+    with (
+        torch._dynamo.config.patch(enable_aot_compile=True),
+        torch._inductor.config.patch(**inductor),
+        warnings.catch_warnings(),
+    ):
+        # tensordict reads a torch setting that torch now calls deprecated: not the user's concern
+        warnings.filterwarnings("ignore", "torch._dynamo.config.inline_inbuilt_nn_modules", FutureWarning)
+        options = {"guard_filter_fn": torch.compiler.skip_all_guards_unsafe}
+        return torch.compile(fn, fullgraph=True, options=options).aot_compile((args, kwargs or {}))
+
+
+def load_or_compile(
+    path: Path, compile: Callable[[], Callable], check: Callable[[Callable], bool], note: Callable[[str], None],
+    what: str, fallback: str,
+) -> Callable | None:  # fmt: skip
+    """The compiled function kept at `path` if it loads and passes `check`, else `compile()`'s if that passes
+    (then saved at `path`); None where the compile fails or does not pass, the caller's cue to run plain.
+
+    Args:
+        path: the file (`cache_dir() / f"{name}-{digest(...)}.bin"`).
+        compile: makes the function (`compile_function(...)`).
+        check: whether a function agrees with the plain one on this process's first input.
+        note: where the one-line messages go (stderr, with the caller's prefix).
+        what: what it is, for the messages ("SAC loss").
+        fallback: what the caller does instead, ending the message of a failure ("training with the eager
+            loss").
+    """
+    fn = None
+    if path.is_file():
+        try:
+            fn = _load(path)
+        except Exception as e:  # a file torch cannot read is compiled again
+            note(f"could not load the compiled {what} {path} ({first_line(e)}); compiling it again")
+        if fn is not None and not check(fn):
+            note(f"the compiled {what} {path} differs from the plain one; compiling it again")
+            fn = None
+    if fn is not None:
+        return fn
+    note(f"compiling the {what} for this machine, once (tens of seconds; later runs load it): {path}")
+    try:
+        fn = compile()
+    except Exception as e:  # no C++ compiler, an unsupported torch
+        note(f"torch.compile of the {what} failed ({first_line(e)}); {fallback}")
+        return None
+    if not check(fn):
+        note(f"the compiled {what} differs from the plain one; {fallback}")
+        return None
+    try:
+        _save(fn, path)
+    except OSError as e:
+        note(f"could not save the compiled {what} ({e}); the next run compiles it again")
+    return fn
+
+
+_MODULE_GLOBAL = re.compile(r"'(___module_([A-Za-z0-9_]+?)_\d+_c\d+)'")
+"""A module Dynamo installed as a global of the traced code (torch, for numpy code), named by the module and
+its id in the compiling process: `load_compiled_function` asks for it by that name."""
+
+
+def _load(path: Path) -> Callable:
+    """The compiled function in path. Where its code reads modules Dynamo installed as globals
+    (`___module_torch_<id>_c0` for traced numpy code), torch names them in its refusal and they are passed
+    in as `f_globals`."""
+    data = path.read_bytes()
+    try:
+        return torch.compiler.load_compiled_function(io.BytesIO(data))
+    except RuntimeError as e:
+        modules = _MODULE_GLOBAL.findall(str(e))
+        if not modules:
+            raise
+    f_globals = {name: importlib.import_module(module) for name, module in modules}
+    return torch.compiler.load_compiled_function(io.BytesIO(data), f_globals=f_globals)
+
+
+def _save(fn, path: Path) -> None:
+    """fn's compiled file at path, written under a temporary name in its folder and renamed into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        fn.save_compiled_function(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+@contextmanager
+def torch_threads(threads: int) -> Iterator[None]:
+    """torch at this many intra-op threads inside the block (Inductor writes the count into its kernels)."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def first_line(e: BaseException) -> str:
+    """The first line of an exception's message, or its type's name where it has none."""
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__
