@@ -36,12 +36,14 @@ def _sim(args: argparse.Namespace) -> int:
 
     doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time, progress=show_progress(args))
     repeats, progress = min(args.repeats, 3), show_progress(args)
-    doc.update(
-        bench_batched(
-            repeats=repeats, min_time_s=args.min_time, progress=progress, compiled_aero=args.compiled_aero
-        )
+    batched = bench_batched(
+        repeats=repeats, min_time_s=args.min_time, progress=progress, compiled_aero=args.compiled_aero
     )
-    doc.update(bench_eval(repeats=min(args.repeats, 3), progress=show_progress(args)))
+    for part in (batched, bench_eval(repeats=repeats, progress=progress)):
+        warnings = [w for w in (doc.pop("warning", None), part.pop("warning", None)) if w]
+        doc.update(part)
+        if warnings:  # each part's busy rounds named
+            doc["warning"] = "; ".join(warnings)
     return _report(doc, args)
 
 

@@ -163,6 +163,7 @@ def bench_batched(
                 samples[key][n].append(rate(fn, min_time_s))
     doc: dict = {key: {n: statistics.median(v) for n, v in per_n.items()} for key, per_n in samples.items()}
     doc["single_env_control_steps_per_s"] = statistics.median(single_samples)
+    doc.update(spread_report({f"{key}_{n}": v for key, per_n in samples.items() for n, v in per_n.items()}))
     for env in ("batched_env", "batched_env_compiled_aero") if compiled_aero else ("batched_env",):
         doc[f"{env}_over_single_env"] = {
             n: v / doc["single_env_control_steps_per_s"] for n, v in doc[f"{env}_control_steps_per_s"].items()
