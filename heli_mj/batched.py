@@ -240,24 +240,20 @@ class BatchedHelicopter:
         `heli_mj.physics.joint_force`, the single host's arithmetic, on (N,) arrays: numpy's, or the
         aero_kernel's stand-in for `aero_step`.
         """
-        if self.aero_kernel is not None:
-            kernel = self._current_kernel()
-            if kernel is not None:
-                qfrc, self._flap[:] = kernel(*self.aero_inputs())
-                self._qfrc[:] = qfrc
-                if not np.abs(self._qfrc).max() < _WRENCH_LIMIT:
-                    self._cut_off_bad_wrenches()
-                return
-        xmat, qvel = self._xmat_rows, self._qvel_rows
-        xmat[:] = self._xmat.T
-        qvel[:] = self._qvel.T
-        force, flap_dot = joint_force(xmat, qvel, self._flap, self._wind, self._ctrl, self.params)
-        qfrc = self._qfrc
-        for k in range(6):
-            qfrc[:, k] = force[k]
-        if not np.abs(qfrc).max() < _WRENCH_LIMIT:
+        kernel = self._current_kernel() if self.aero_kernel is not None else None
+        if kernel is not None:
+            qfrc, self._flap[:] = kernel(*self.aero_inputs())
+            self._qfrc[:] = qfrc
+        else:
+            xmat, qvel = self._xmat_rows, self._qvel_rows
+            xmat[:] = self._xmat.T
+            qvel[:] = self._qvel.T
+            force, flap_dot = joint_force(xmat, qvel, self._flap, self._wind, self._ctrl, self.params)
+            for k in range(6):
+                self._qfrc[:, k] = force[k]
+            self._flap += self.timestep * np.array(flap_dot)
+        if not np.abs(self._qfrc).max() < _WRENCH_LIMIT:
             self._cut_off_bad_wrenches()
-        self._flap += self.timestep * np.array(flap_dot)
 
     def aero_inputs(self) -> tuple[np.ndarray, ...]:
         """`aero_step`'s array inputs, live views of this host's state: xmat (N, 9), qvel (N, 6) as MuJoCo holds
