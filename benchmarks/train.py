@@ -46,7 +46,7 @@ def bench_train(
 
     def torchrl_update() -> int:  # one update phase's batches drawn at once, as heli train does
         if not batches:
-            batches.extend(sac.sample_batches(rb, cfg, num_updates))
+            batches.extend(sac.sample_batches(rb, cfg, num_updates))  # (a list: popped from the end)
         step(batches.pop())
         return 1
 

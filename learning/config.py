@@ -496,11 +496,18 @@ def preset_config(preset: str, **overrides) -> TrainConfig:
     return TrainConfig(preset=preset, **values)
 
 
+SAMPLE_FRAMES = 65_536
+"""The most frames one replay `sample` call draws (`learning.sac.sample_batches`): an update phase of `minute`
+or `flight` in one call, `paper`'s 1,000 batches of 2,048 in 32 calls, so that no phase holds more than about
+40 MB of samples at once."""
+
+
 def memory_needed_bytes(cfg: TrainConfig) -> int:
     """An upper bound of what a run of cfg holds in memory [bytes]: the replay buffer at full capacity
     (TorchRL's LazyTensorStorage allocates it at its first write; each frame keeps the observation and the
     next one, every entry a task has, the privileged input, the action and a few scalars, as float32) and
-    the networks (actor, two critics and their targets, gradients and Adam's two moments: 8 copies)."""
+    the networks (actor, two critics and their targets, gradients and Adam's two moments: 8 copies), and one
+    replay sample call's frames (SAMPLE_FRAMES at most)."""
     from heli_mj.batched_env import PRIVILEGED_SIZE
 
     observation = sum(OBSERVATION_SIZES.values()) + PRIVILEGED_SIZE
@@ -512,7 +519,7 @@ def memory_needed_bytes(cfg: TrainConfig) -> int:
 
     networks = mlp([observation, *cfg.actor_hidden, 2 * action])
     networks += 2 * mlp([observation + action, *cfg.critic_hidden, 1])
-    return cfg.buffer_size * frame + 8 * 4 * networks
+    return (cfg.buffer_size + SAMPLE_FRAMES) * frame + 8 * 4 * networks
 
 
 def available_memory_bytes() -> int | None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Iterator
 
 import torch
 from tensordict import TensorDict
@@ -35,6 +36,7 @@ from torchrl.objectives.sac import SACLoss
 
 import heli_mj  # noqa: F401  (registers the domain with dm_control)
 from heli_mj.batched_env import PRIVILEGED_ENTRIES
+from learning import config
 from learning.compiled import CompiledLoss
 from learning.config import TrainConfig, whole_collections
 from learning.policy import build_actor_net
@@ -279,16 +281,18 @@ def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
     return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size))
 
 
-def sample_batches(
-    replay: TensorDictReplayBuffer, cfg: TrainConfig, count: int = 1
-) -> tuple[TensorDict, ...]:
-    """count batches of cfg.batch_size frames for one update phase, drawn by one `sample` call.
+def sample_batches(replay: TensorDictReplayBuffer, cfg: TrainConfig, count: int = 1) -> Iterator[TensorDict]:
+    """count batches of cfg.batch_size frames for one update phase, drawn by as few `sample` calls as
+    config.SAMPLE_FRAMES allows.
 
-    The buffer's sampler draws uniformly with replacement, so count batches of one call are distributed as
-    count calls' would be; the call's fixed cost (about 1 ms at `minute`'s size, most of it TorchRL's
-    indexing of the storage) is paid once, not per update.
+    The buffer's sampler draws uniformly with replacement, so the batches of one call are distributed as
+    separate calls' would be; the call's fixed cost (about 1 ms at `minute`'s size, most of it TorchRL's
+    indexing of the storage) is paid once per call, not per update.
     """
-    return replay.sample(count * cfg.batch_size).reshape(count, cfg.batch_size).unbind(0)
+    per_call = max(1, config.SAMPLE_FRAMES // cfg.batch_size)
+    for start in range(0, count, per_call):
+        n = min(per_call, count - start)
+        yield from replay.sample(n * cfg.batch_size).reshape(n, cfg.batch_size).unbind(0)
 
 
 def make_collector(

@@ -28,7 +28,7 @@ def minute_loss(batch_size: int = 256, hidden: tuple[int, int] = (64, 64)):
     loss, _ = sac.make_loss(cfg, actor, qvalue)
     replay = sac.make_replay_buffer(cfg)
     replay.extend(env.rollout(300, break_when_any_done=False).reshape(-1))
-    return loss, sac.sample_batches(replay, cfg)[0]
+    return loss, next(sac.sample_batches(replay, cfg))
 
 
 @pytest.fixture(scope="module")

@@ -56,9 +56,22 @@ def test_sample_batches_draws_one_phase_at_once(minute):
     cfg, env, _, _ = minute
     replay = sac.make_replay_buffer(cfg)
     replay.extend(env.rollout(50, break_when_any_done=False).reshape(-1))
-    batches = sac.sample_batches(replay, cfg, 3)
+    batches = list(sac.sample_batches(replay, cfg, 3))
     assert len(batches) == 3
     assert all(b.batch_size == torch.Size([cfg.batch_size]) for b in batches)
     keys = set(replay[:1].keys(True, True))
     assert all(set(b.keys(True, True)) >= keys for b in batches)
     assert not torch.equal(batches[0]["observation"], batches[1]["observation"])
+
+
+def test_sample_batches_bounds_each_call(minute, monkeypatch):
+    """A phase of more than SAMPLE_FRAMES frames is drawn in several calls, each at most that many."""
+    cfg, env, _, _ = minute
+    replay = sac.make_replay_buffer(cfg)
+    replay.extend(env.rollout(50, break_when_any_done=False).reshape(-1))
+    monkeypatch.setattr(sac.config, "SAMPLE_FRAMES", 3 * cfg.batch_size)
+    calls = []
+    sample = replay.sample
+    monkeypatch.setattr(replay, "sample", lambda n: calls.append(n) or sample(n))
+    batches = list(sac.sample_batches(replay, cfg, 7))
+    assert len(batches) == 7 and calls == [3 * cfg.batch_size, 3 * cfg.batch_size, cfg.batch_size]
