@@ -243,15 +243,12 @@ class BatchedHelicopter:
         kernel = self._current_kernel() if self.aero_kernel is not None else None
         if kernel is not None:
             qfrc, self._flap[:] = kernel(*self.aero_inputs())
-            self._qfrc[:] = qfrc
-        else:
-            xmat, qvel = self._xmat_rows, self._qvel_rows
-            xmat[:] = self._xmat.T
-            qvel[:] = self._qvel.T
-            force, flap_dot = joint_force(xmat, qvel, self._flap, self._wind, self._ctrl, self.params)
-            for k in range(6):
-                self._qfrc[:, k] = force[k]
-            self._flap += self.timestep * np.array(flap_dot)
+        else:  # numpy on component-major copies (contiguous rows: faster), seen as MuJoCo's (N, k) layout
+            self._xmat_rows[:] = self._xmat.T
+            self._qvel_rows[:] = self._qvel.T
+            qfrc, self._flap[:] = aero_step(self._xmat_rows.T, self._qvel_rows.T, self._flap, self._wind,
+                                            self._ctrl, self.params, self.timestep)  # fmt: skip
+        self._qfrc[:] = qfrc
         if not np.abs(self._qfrc).max() < _WRENCH_LIMIT:
             self._cut_off_bad_wrenches()
 

@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 
 import aero
+import heli_mj.batched
+import heli_mj.physics
 from heli_mj.batched import BatchedHelicopter, aero_step
 from learning import aot
 
@@ -74,9 +76,8 @@ def agrees(kernel: Callable, args: tuple, want: tuple) -> bool:
 def aero_sources() -> list[Path]:
     """The files whose arithmetic a compiled aero holds (the aero package, the joint force, `aero_step`): an
     edit of one names another file."""
-    heli_mj_dir = Path(sys.modules[BatchedHelicopter.__module__].__file__).resolve().parent
     aero_dir = Path(aero.__file__).resolve().parent
-    return [*sorted(aero_dir.glob("*.py")), heli_mj_dir / "physics.py", heli_mj_dir / "batched.py"]
+    return [*sorted(aero_dir.glob("*.py")), Path(heli_mj.physics.__file__), Path(heli_mj.batched.__file__)]
 
 
 def _note(message: str) -> None:
