@@ -43,8 +43,10 @@ cxx:
 demo: setup
 	$(BIN)/heli demo
 
+# The suite on every core (pytest-xdist, at most 4 workers); a module's tests that share a module-scoped fixture
+# stay on one worker (tests/conftest.py). `.venv/bin/pytest` alone runs it in one process.
 test: setup postgres chromium xvfb cxx
-	$(BIN)/pytest
+	$(BIN)/pytest -n auto --maxprocesses 4 --dist loadgroup
 
 lint: setup
 	$(BIN)/ruff check .

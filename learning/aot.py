@@ -13,12 +13,14 @@ guards (torch cannot save guards on every object the traced code reads), so two 
   saying so (`note`).
 
 Files are written to a temporary name and renamed, so a process beside (an evaluation worker) never reads a
-half-written one. Users: `learning.compiled` (TorchRL's SAC loss) and `learning.compiled_aero` (the batched
+half-written one; a process that finds another compiling the same file waits for it and loads the result
+instead of compiling it a second time (two `heli train` runs started together, pytest's workers). Users: `learning.compiled` (TorchRL's SAC loss) and `learning.compiled_aero` (the batched
 aero, a kernel for `heli_mj.batched.BatchedHelicopter`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
 import io
@@ -98,31 +100,78 @@ def load_or_compile(
         fallback: what the caller does instead, ending the message of a failure ("training with the eager
             loss").
     """
-    fn = None
-    if path.is_file():
-        try:
-            fn = _load(path)
-        except Exception as e:  # a file torch cannot read is compiled again
-            note(f"could not load the compiled {what} {path} ({first_line(e)}); compiling it again")
-        if fn is not None and not check(fn):
-            note(f"the compiled {what} {path} differs from the plain one; compiling it again")
-            fn = None
+    fn = _load_checked(path, check, note, what)
     if fn is not None:
         return fn
-    note(f"compiling the {what} for this machine, once (tens of seconds; later runs load it): {path}")
+    with _compile_lock(path, note, what) as waited:
+        if waited:  # another process compiled it meanwhile
+            fn = _load_checked(path, check, note, what)
+            if fn is not None:
+                return fn
+        note(f"compiling the {what} for this machine, once (tens of seconds; later runs load it): {path}")
+        try:
+            fn = compile()
+        except Exception as e:  # no C++ compiler, an unsupported torch
+            note(f"torch.compile of the {what} failed ({first_line(e)}); {fallback}")
+            return None
+        if not check(fn):
+            note(f"the compiled {what} differs from the plain one; {fallback}")
+            return None
+        try:
+            _save(fn, path)
+        except OSError as e:
+            note(f"could not save the compiled {what} ({e}); the next run compiles it again")
+        return fn
+
+
+def _load_checked(path: Path, check: Callable[[Callable], bool], note: Callable[[str], None],
+                  what: str) -> Callable | None:  # fmt: skip
+    """The function in path if there is one, it loads and it passes check; else None (saying why)."""
+    if not path.is_file():
+        return None
     try:
-        fn = compile()
-    except Exception as e:  # no C++ compiler, an unsupported torch
-        note(f"torch.compile of the {what} failed ({first_line(e)}); {fallback}")
+        fn = _load(path)
+    except Exception as e:  # a file torch cannot read is compiled again
+        note(f"could not load the compiled {what} {path} ({first_line(e)}); compiling it again")
         return None
     if not check(fn):
-        note(f"the compiled {what} differs from the plain one; {fallback}")
+        note(f"the compiled {what} {path} differs from the plain one; compiling it again")
         return None
-    try:
-        _save(fn, path)
-    except OSError as e:
-        note(f"could not save the compiled {what} ({e}); the next run compiles it again")
     return fn
+
+
+@contextmanager
+def _compile_lock(path: Path, note: Callable[[str], None], what: str) -> Iterator[bool]:
+    """Held while path is compiled: an exclusive lock on `.NAME.lock` beside it. Where another process holds
+    it, says so and waits; yields whether it waited (the caller then looks for that process's file).
+
+    The lock file is removed once the compiled file is in place, and the folder too where it made it and
+    nothing was saved, so nothing is left behind. Where locks are unavailable (no fcntl, a folder that
+    cannot be written) it yields False and processes compile side by side, as they would without it."""
+    lock, created = path.parent / f".{path.name}.lock", not path.parent.exists()
+    try:
+        import fcntl
+
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    except (ImportError, OSError):
+        yield False
+        return
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            waited = False
+        except BlockingIOError:
+            note(f"another process is compiling the {what}; waiting for it: {path}")
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            waited = True
+        yield waited
+    finally:
+        with contextlib.suppress(OSError):
+            lock.unlink()  # before the unlock: a process arriving later finds the compiled file first
+            if created:  # a compile that saved nothing leaves no empty folder (only an empty one goes)
+                path.parent.rmdir()
+        os.close(fd)
 
 
 _MODULE_GLOBAL = re.compile(r"'(___module_([A-Za-z0-9_]+?)_\d+_c\d+)'")

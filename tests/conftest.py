@@ -22,9 +22,12 @@ import aero
 from heli_mj import Physics
 
 # The compiled SAC loss (learning.compiled) is kept for the session, not in the user's ~/.cache: the first
-# `--preset minute` run of the suite compiles it, the later ones (subprocesses inherit this) load it.
-_COMPILED_CACHE = tempfile.TemporaryDirectory(prefix="heli-mj-test-cache-")
-os.environ["HELI_MJ_CACHE"] = _COMPILED_CACHE.name
+# `--preset minute` run of the suite compiles it, the later ones (subprocesses inherit this) load it. Under
+# pytest-xdist (`make test`) the controller makes the folder and its workers inherit it, so that the workers
+# share one compile (learning.aot's lock makes the second wait for the first).
+if "PYTEST_XDIST_WORKER" not in os.environ:
+    _COMPILED_CACHE = tempfile.TemporaryDirectory(prefix="heli-mj-test-cache-")
+    os.environ["HELI_MJ_CACHE"] = _COMPILED_CACHE.name
 
 
 @pytest.fixture(scope="session")
@@ -59,3 +62,14 @@ def run_heli() -> Callable[..., subprocess.CompletedProcess]:
 def heli_exe() -> str:
     """The path of the `heli` console script."""
     return HELI
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Under pytest-xdist's `--dist loadgroup` (`make test`): the tests of a module that share a module-scoped
+    fixture (a training run, a database server, a subprocess flying beside them) go to one worker, so that
+    the fixture is built once; every other test goes wherever a worker is free."""
+    for item in items:
+        fixtures = getattr(item, "_fixtureinfo", None)
+        defs = fixtures.name2fixturedefs.values() if fixtures is not None else ()
+        if any(d[-1].scope == "module" for d in defs):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))

@@ -83,12 +83,13 @@ def test_recording_displays_in_headless_chromium(recording, tmp_path):
     if problem is not None:
         pytest.skip(problem)
     out = tmp_path / "three.png"
-    result = browser_check.check_recording(recording, out, at_time_s=0.6, timeout_s=300)
+    # a quarter of the default page: SwiftShader draws every frame on the CPU (55 s against 95 s here)
+    result = browser_check.check_recording(recording, out, at_time_s=0.6, timeout_s=300, size=(800, 450))
     assert result.ok, result.summary()
     assert out.is_file() and result.empty_screenshot.is_file() and result.load_s > 0
     shot = browser_check._png_pixels(out.read_bytes())
     empty = browser_check._png_pixels(result.empty_screenshot.read_bytes())
-    assert shot.shape == empty.shape == (900, 1600, 3)
+    assert shot.shape == empty.shape == (450, 800, 3)
     # the empty state really is empty: its 3-D view is (nearly) one colour, the recording's is not
     assert browser_check.compare(empty, empty)[1] < result.pixel_std
 

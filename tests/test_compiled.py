@@ -6,6 +6,8 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -150,6 +152,45 @@ def test_a_file_torch_cannot_load_is_compiled_again(tmp_path, monkeypatch, loss_
     )
     assert objective.compiled is True and path.read_bytes() == b"compiled"
     assert [p.name for p in tmp_path.iterdir()] == [path.name]  # written under a temporary name, renamed
+
+
+def test_a_second_process_waits_for_the_first_ones_compile_and_loads_it(tmp_path, monkeypatch):
+    """Two callers of one file at once (two `heli train` runs, pytest's workers): one compiles, the other
+    waits on the lock and loads its file; no lock file is left behind. (Threads: each opens the lock file
+    itself, so their flock locks conflict as two processes' would.)"""
+
+    class Compiled:
+        def save_compiled_function(self, where):
+            Path(where).write_text("compiled")
+
+    compiling, compiles = threading.Event(), []
+
+    def compile_slowly():
+        compiles.append(1)
+        compiling.set()
+        time.sleep(1.0)  # the second caller arrives meanwhile
+        return Compiled()
+
+    monkeypatch.setattr(aot, "_load", lambda path: f"loaded {path.read_text()}")
+    path, results, notes = tmp_path / "f.bin", {}, {"first": [], "second": []}
+
+    def call(name):
+        results[name] = aot.load_or_compile(
+            path, compile_slowly, lambda fn: True, notes[name].append, "thing", "plain"
+        )
+
+    first = threading.Thread(target=call, args=("first",))
+    first.start()
+    assert compiling.wait(30)
+    call("second")
+    first.join(30)
+    assert (
+        len(compiles) == 1
+        and isinstance(results["first"], Compiled)
+        and results["second"] == "loaded compiled"
+    )
+    assert notes["second"] == [f"another process is compiling the thing; waiting for it: {path}"]
+    assert [p.name for p in tmp_path.iterdir()] == ["f.bin"]
 
 
 def test_the_cache_follows_the_environment(monkeypatch, tmp_path):
