@@ -137,7 +137,7 @@ def bench_batched(
     if pin_core and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     steppers = {
-        "bare_mujoco_batched_control_steps_per_s": {n: _bare_batched_stepper(n) for n in ns},
+        "bare_mujoco_batched_control_steps_per_s": {n: bare_batched_stepper(n) for n in ns},
         "batched_sim_control_steps_per_s": {n: _batched_sim_stepper(n) for n in ns},
         "batched_env_control_steps_per_s": {n: _batched_env_stepper(n, torchrl=False) for n in ns},
         "batched_torchrl_env_control_steps_per_s": {n: _batched_env_stepper(n, torchrl=True) for n in ns},
@@ -183,34 +183,31 @@ def bench_batched(
     if compiled_aero:
         split["compiled_aero"] = us["batched_sim_compiled_aero_control_steps_per_s"] - mujoco_us
         doc["compiled_aero_over_mujoco_per_helicopter_step"] = split["compiled_aero"] / mujoco_us
-    doc.update(
-        _floor(
-            n, doc["bare_mujoco_batched_control_steps_per_s"][n], doc["batched_sim_control_steps_per_s"][n]
-        )
-    )
+    doc.update(batched_floor(n, doc["bare_mujoco_batched_control_steps_per_s"][n]))
+    floor_rate = doc["floor_control_steps_per_s"]
+    doc["batched_sim_over_floor"] = doc["batched_sim_control_steps_per_s"][n] / floor_rate
     if compiled_aero:
-        floor_rate = doc["floor_control_steps_per_s"]
         doc["batched_sim_compiled_aero_over_floor"] = (
             doc["batched_sim_compiled_aero_control_steps_per_s"][n] / floor_rate
         )
     return doc
 
 
-def _floor(n: int, bare_rate: float, sim_rate: float) -> dict:
-    """The floor of n helicopters' control steps per second (benchmarks.floor) and the simulator's ratio to it."""
+def batched_floor(n: int, bare_rate: float, peaks: dict | None = None) -> dict:
+    """The floor of n helicopters' control steps per second (benchmarks.floor), from MuJoCo's own rate of the
+    n-body model (`bare_rate`, helicopter control steps per second: `bare_batched_stepper`) and this core's
+    peaks (measured here unless given)."""
     from benchmarks.floor import aero_operations, batched_step_floor_s, cpu_peaks
 
     substeps = round(CONTROL_TIMESTEP_S / heli_mj.batched.BatchedHelicopter(1).timestep)
-    peaks = cpu_peaks()
+    peaks = peaks or cpu_peaks()
     operations = aero_operations()
     floor = batched_step_floor_s(n, n / bare_rate / substeps, peaks, operations)
-    floor_rate = n / (floor["floor_s"] * substeps)
     return {
         "cpu_peaks": peaks,
         "aero_operations_per_physics_step": operations,
         "floor_us_per_physics_step": {k: 1e6 * v for k, v in floor.items()},
-        "floor_control_steps_per_s": floor_rate,
-        "batched_sim_over_floor": sim_rate / floor_rate,
+        "floor_control_steps_per_s": n / (floor["floor_s"] * substeps),
     }
 
 
@@ -249,7 +246,7 @@ def _kernel(compiled_aero: bool):
     return kernel
 
 
-def _bare_batched_stepper(n: int) -> Callable[[], int]:
+def bare_batched_stepper(n: int) -> Callable[[], int]:
     """A function running bare mj_step on the n-helicopter model (no aero) for 64 control steps."""
     from heli_mj.batched import BatchedHelicopter
 

@@ -2,10 +2,11 @@
 
 Each seed is one whole `heli train --preset P --seed S --stop-on-success --stop-settle G` process (start-up,
 evaluations and checkpoints included), where G is GOOD_SETTLE_RATIO x LQR's max settle time: the run goes on
-past its first 27/27 until an evaluation is a good hover. From the run's evals.jsonl: the frames and the
+past its first 27/27 until an evaluation is a good hover. From the run's evals.jsonl: the frames, updates and
 whole-process seconds to the first 27/27 and to the first good hover, with the median, interquartile range
-and max over the seeds. Run it with nothing else on the machine: a second CPU-bound process slows a torch run
-many times over.
+and max over the seeds, and each time as a ratio to its floor: the seconds this CPU would need for the same
+updates and the same helicopter steps at its peak rates (`training_floor`, benchmarks.floor). Run it with
+nothing else on the machine: a second CPU-bound process slows a torch run many times over.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ MILESTONES = ("first_27", "good")
 def _milestones(evals_path: Path, launch_unix_s: float, good_settle_s: float) -> dict:
     """Frames and whole-process seconds at the first 27/27 row and the first good row of evals.jsonl (None
     where never reached)."""
-    out = {f"{m}_{k}": None for m in MILESTONES for k in ("frames", "s", "max_settle_s")}
+    out = {f"{m}_{k}": None for m in MILESTONES for k in ("frames", "updates", "s", "max_settle_s")}
     rows = [json.loads(line) for line in evals_path.read_text().splitlines() if line.strip()]
     for row in rows:
         s = row["summary"]
@@ -41,6 +42,7 @@ def _milestones(evals_path: Path, launch_unix_s: float, good_settle_s: float) ->
         for m in MILESTONES:
             if reached[m] and out[f"{m}_frames"] is None:
                 out[f"{m}_frames"] = int(row["frames"])
+                out[f"{m}_updates"] = row.get("updates")  # (rows of before 2026-12-22 lack it)
                 out[f"{m}_s"] = float(row["unix_time_s"] - launch_unix_s)
                 out[f"{m}_max_settle_s"] = float(s["max_settle_time_s"])
     return out
@@ -64,6 +66,52 @@ def _stats(values: list[float | None]) -> dict:
         k: _quantile(ordered, q) for k, q in (("q25", 0.25), ("median", 0.5), ("q75", 0.75), ("max", 1.0))
     }
     return {"reached": sum(v is not None for v in values), **quantiles}
+
+
+def training_floor(preset: str, min_time_s: float = 1.0) -> dict:
+    """The fastest this CPU could do what a run of `preset` does (benchmarks.floor), per unit: one SAC update
+    (the FLOPs of its matrix products at the core's float32 GEMM peak) and one control step of the preset's
+    cfg.envs helicopters (MuJoCo's own measured step of the cfg.envs-body model plus one fused aero pass, per
+    physics step). Start-up, evaluations and the libraries' bookkeeping have no floor: they are what a run's
+    ratio to it measures. The critics' privileged input, where a preset has one, is not counted (a lower
+    floor)."""
+    from benchmarks.floor import cpu_peaks, sac_update_flops
+    from benchmarks.sim import bare_batched_stepper, batched_floor
+    from benchmarks.timing import rate
+    from learning import sac
+    from learning.config import preset_config
+
+    cfg = preset_config(preset)
+    env = sac.make_environment(cfg, seed=0)
+    obs_dim, act_dim = env.observation_spec["observation"].shape[-1], env.action_spec_unbatched.shape[-1]
+    env.close()
+    flops = sac_update_flops(obs_dim, act_dim, cfg.actor_hidden, cfg.critic_hidden, cfg.batch_size)
+    peaks = cpu_peaks()
+    sim = batched_floor(cfg.envs, rate(bare_batched_stepper(cfg.envs), min_time_s), peaks)
+    return {
+        "envs": cfg.envs,
+        "update_mflop": flops / 1e6,
+        "update_floor_s": flops / peaks["fp32_gemm_flop_per_s"],
+        "control_step_floor_s": cfg.envs / sim["floor_control_steps_per_s"],
+        "cpu_peaks": peaks,
+    }
+
+
+def floor_s(floor: dict, frames: int, updates: int) -> float:
+    """The floor of a run's first `frames` frames and `updates` updates [s] (floor: `training_floor`'s)."""
+    return updates * floor["update_floor_s"] + frames / floor["envs"] * floor["control_step_floor_s"]
+
+
+def _over_floor(row: dict, floor: dict) -> dict:
+    """Each milestone's floor seconds and the run's speed as a fraction of it (floor s / measured s; None
+    where the milestone was not reached or its row has no update count)."""
+    out = {}
+    for m in MILESTONES:
+        frames, updates, seconds = row.get(f"{m}_frames"), row.get(f"{m}_updates"), row.get(f"{m}_s")
+        known = frames is not None and updates is not None and seconds
+        out[f"{m}_floor_s"] = floor_s(floor, frames, updates) if known else None
+        out[f"{m}_over_floor"] = out[f"{m}_floor_s"] / seconds if known else None
+    return out
 
 
 BUSY_LOOP = "while True: pass"
@@ -106,9 +154,9 @@ def bench_solve(
         progress: a progress bar over the seeds.
 
     Returns:
-        {"preset", "seeds", "good_settle_s", "lqr_max_settle_s", "runs": [per seed: seed, whole-process
-        seconds, frames and seconds to each milestone, exit status], "summary": {key: median, q25, q75, max,
-        reached}}.
+        {"preset", "seeds", "good_settle_s", "lqr_max_settle_s", "floor" (training_floor), "runs": [per seed:
+        seed, whole-process seconds, frames, updates, seconds, floor seconds and ratio to the floor at each
+        milestone, exit status], "summary": {key: median, q25, q75, max, reached}}.
 
     Raises:
         ValueError: a run folder that exists already.
@@ -118,6 +166,7 @@ def bench_solve(
     taken = [str(r) for r in runs if r.exists()]
     if taken:
         raise ValueError(f"run folder {taken[0]} exists already; give another --out")
+    floor = training_floor(preset)  # before the runs (and any busy process): the CPU's own rates
     lqr_settle = evaluate("lqr", "hover", progress=False)[0]["summary"]["max_settle_time_s"]
     good_settle_s = GOOD_SETTLE_RATIO * lqr_settle
     rows = []
@@ -153,10 +202,11 @@ def bench_solve(
         evals = run / "evals.jsonl"
         row = {"seed": seed, "exit_status": done.returncode, "whole_process_s": whole_s}
         row.update(_milestones(evals, launch, good_settle_s) if evals.is_file() else {})
+        row.update(_over_floor(row, floor))
         if done.returncode != 0:
             row["error"] = (done.stderr.strip().splitlines() or ["(no output)"])[-1]
         rows.append(row)
-    keys = [f"{m}_{k}" for m in MILESTONES for k in ("frames", "s")] + ["whole_process_s"]
+    keys = [f"{m}_{k}" for m in MILESTONES for k in ("frames", "s", "over_floor")] + ["whole_process_s"]
     return {
         "preset": preset,
         "seeds": list(seeds),
@@ -165,6 +215,7 @@ def bench_solve(
         "compile": compile_loss,
         "lqr_max_settle_s": lqr_settle,
         "good_settle_s": good_settle_s,
+        "floor": floor,
         "runs": rows,
         "summary": {k: _stats([r.get(k) for r in rows]) for k in keys},
     }
@@ -185,11 +236,18 @@ def format_solve(doc: dict) -> str:
             f"{r['whole_process_s']:>9.1f}"
             + (f"  exit {r['exit_status']}: {r['error']}" if r.get("error") else "")
         )
-    for key, label in (("first_27_s", "to the first 27/27"), ("good_s", "to a good hover")):
-        st = doc["summary"][key]
+    for m, label in (("first_27", "to the first 27/27"), ("good", "to a good hover")):
+        st, ratio = doc["summary"][f"{m}_s"], doc["summary"][f"{m}_over_floor"]
         lines.append(
             f"{label}: median {cell(st['median'], '.1f')} s (IQR {cell(st['q25'], '.1f')}-{cell(st['q75'], '.1f')}), "
             f"max {cell(st['max'], '.1f')} s, reached by {st['reached']}/{len(doc['runs'])} seeds ('-': a seed "
-            "that did not get there within its frames)"
+            f"that did not get there within its frames); at {cell(ratio['median'], '.3f')} of its floor (median, "
+            f"IQR {cell(ratio['q25'], '.3f')}-{cell(ratio['q75'], '.3f')})"
         )
+    f = doc["floor"]
+    lines.append(
+        f"floor: {1e3 * f['update_floor_s']:.3f} ms an update ({f['update_mflop']:.1f} MFLOP at "
+        f"{f['cpu_peaks']['fp32_gemm_flop_per_s'] / 1e9:.0f} GFLOP/s), {1e3 * f['control_step_floor_s']:.3f} ms a "
+        f"control step of {f['envs']} helicopters (benchmarks.floor)"
+    )
     return "\n".join(lines)

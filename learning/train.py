@@ -285,10 +285,11 @@ def _log_episodes(run: _Run, batch) -> dict:
 
 @dataclass
 class _Pending:
-    """An evaluation started and not yet recorded: the frames and actor weights it evaluates, its document
-    to come."""
+    """An evaluation started and not yet recorded: the frames, updates and actor weights it evaluates, its
+    document to come."""
 
     frames: int
+    updates: int
     weights: dict
     doc: Future
 
@@ -296,19 +297,22 @@ class _Pending:
 def _start_evaluation(run: _Run, evaluations: Evaluations) -> _Pending:
     """Start the 27-start evaluation of the current policy (learning.evaluator)."""
     weights = {k: v.detach().clone() for k, v in run.actor_net.state_dict().items()}
-    return _Pending(run.counters["frames"], weights, evaluations.start(weights, run.policy_cfg, run.cfg))
+    doc = evaluations.start(weights, run.policy_cfg, run.cfg)
+    return _Pending(run.counters["frames"], run.counters["updates"], weights, doc)
 
 
 def _record_evaluation(run: _Run, pending: _Pending) -> dict:
     """An evaluation's result (waited for): appended to evals.jsonl, its weights kept as the best when it
     beats the best so far, the first 27/27 noted, then a checkpoint, then policy_best.pt (so that
     policy_best.pt, the checkpoint's best and summary.json agree after a kill at any point). The row's
-    frames are those of the weights it flew; its wall_s and unix_time_s are when its result was in.
+    frames and updates are those of the weights it flew; its wall_s and unix_time_s are when its result
+    was in.
     Returns its summary."""
     doc = pending.doc.result()
     run.counters["wall_s"] = time.perf_counter() - run.start_wall
     frames, wall_s, s = pending.frames, run.counters["wall_s"], doc["summary"]
-    row = {"frames": frames, "wall_s": wall_s, "unix_time_s": time.time(), "summary": s}
+    row = {"frames": frames, "updates": pending.updates, "wall_s": wall_s, "unix_time_s": time.time(),
+           "summary": s}  # fmt: skip
     if "per_task" in doc:  # --tasks: each task's summary too
         row["per_task"] = doc["per_task"]
     with (run.out / "evals.jsonl").open("a") as f:

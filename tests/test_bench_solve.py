@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import pytest
 from helpers import run_module
 
-from benchmarks.solve import _milestones, format_solve
+from benchmarks.solve import _milestones, _over_floor, floor_s, format_solve
 from learning.config import preset_config
 from learning.train import _stops
 
@@ -22,7 +22,7 @@ def _evals(path, rows):
 
 
 def _row(frames, success, settle, t):
-    return {"frames": frames, "wall_s": t - 1, "unix_time_s": 1000.0 + t,
+    return {"frames": frames, "updates": frames // 16, "wall_s": t - 1, "unix_time_s": 1000.0 + t,
             "summary": {"success": success, "total": 27, "max_settle_time_s": settle}}  # fmt: skip
 
 
@@ -32,8 +32,22 @@ def test_milestones_are_the_first_27_and_the_first_good_hover(tmp_path):
     m = _milestones(evals, 1000.0, good_settle_s=2.88)
     assert (m["first_27_frames"], m["first_27_s"]) == (4096, 20.0)
     assert (m["good_frames"], m["good_s"], m["good_max_settle_s"]) == (8192, 40.0, 2.5)
+    assert (m["first_27_updates"], m["good_updates"]) == (256, 512)
     never = _milestones(_evals(tmp_path / "n.jsonl", [_row(2048, 26, 1.0, 5)]), 1000.0, 2.88)
     assert never["first_27_frames"] is None and never["good_s"] is None
+
+
+def test_a_milestone_over_its_floor_is_the_floor_seconds_of_its_updates_and_steps_over_the_measured():
+    floor = {"envs": 32, "update_floor_s": 1e-4, "control_step_floor_s": 2e-5}
+    # 4,096 frames of 32 helicopters are 128 control steps: 256 updates x 0.1 ms + 128 x 0.02 ms = 28.16 ms
+    assert floor_s(floor, 4096, 256) == pytest.approx(0.02816)
+    row = {"first_27_frames": 4096, "first_27_updates": 256, "first_27_s": 20.0,
+           "good_frames": None, "good_updates": None, "good_s": None}  # fmt: skip
+    ratios = _over_floor(row, floor)
+    assert ratios["first_27_over_floor"] == pytest.approx(0.02816 / 20.0)
+    assert ratios["good_floor_s"] is None and ratios["good_over_floor"] is None  # never reached
+    old_row = {**row, "first_27_updates": None}  # an evals.jsonl of before its rows counted updates
+    assert _over_floor(old_row, floor)["first_27_over_floor"] is None
 
 
 @pytest.mark.parametrize(
@@ -77,6 +91,13 @@ def test_bench_solve_cli_runs_each_seed_as_a_whole_process(tmp_path):
         config = json.loads((out / f"minute_seed{row['seed']}" / "config.json").read_text())
         assert config["eval_workers"] == 0 and config["compile"] is False  # both reached heli train
     assert set(doc["summary"]["first_27_s"]) == {"reached", "median", "q25", "q75", "max"}
+    floor = doc["floor"]  # measured on this CPU: a fraction of a millisecond an update and a step
+    assert (
+        floor["envs"] == 32
+        and 0 < floor["update_floor_s"] < 1e-3
+        and 0 < floor["control_step_floor_s"] < 1e-3
+    )
+    assert "first_27_over_floor" in doc["summary"] and "of its floor" in r.stdout
     assert "to a good hover" in format_solve(doc) and "to a good hover" in r.stdout
     r = run_module(*args)  # the run folders exist now: refused in one line, nothing overwritten
     assert r.returncode == 2 and "exists already" in r.stderr and "Traceback" not in r.stderr

@@ -42,6 +42,7 @@ def test_smoke_train_then_eval(tmp_path, run_heli):
     assert summary["frames"] == 600 and summary["updates"] > 0
     evals = [json.loads(line) for line in (out / "evals.jsonl").read_text().splitlines()]
     assert [e["frames"] for e in evals] == [300, 600]
+    assert 0 < evals[0]["updates"] < evals[1]["updates"] == summary["updates"]  # the weights' updates
     assert all(e["summary"]["total"] == 27 for e in evals)
     # The checkpoint loads without executing code, and the policy is a heli eval controller.
     state = torch.load(out / "checkpoint.pt", weights_only=True)
@@ -58,7 +59,9 @@ def test_smoke_train_then_eval(tmp_path, run_heli):
     r = run_heli("train", "--frames", "550", "--eval-every", "300", "--out", str(inline), *TINY)
     assert r.returncode == 0, r.stderr[-2000:]
     rows = [json.loads(line) for line in (inline / "evals.jsonl").read_text().splitlines()]
-    assert [(e["frames"], e["summary"]) for e in rows] == [(e["frames"], e["summary"]) for e in evals]
+    assert [(e["frames"], e["updates"], e["summary"]) for e in rows] == [
+        (e["frames"], e["updates"], e["summary"]) for e in evals
+    ]
     ours, theirs = (torch.load(d / "policy_best.pt", weights_only=True)["actor"] for d in (out, inline))
     assert all(torch.equal(ours[k], theirs[k]) for k in ours)
 
