@@ -132,7 +132,11 @@ def bench_batched(
 
     Returns:
         {key: {N: value}} for the batched keys, the single env's figure, the ratios
-        `batched_env_over_single_env` {N: ratio}, and `cost_split_us_per_helicopter_step` at the largest N.
+        `batched_env_over_single_env` {N: ratio}, and `cost_split_us_per_helicopter_step` at the largest N
+        (each part the difference of two loops' times: the aero is the simulator's time less the floor
+        loop's). At the largest N, `aero_over_rest_of_flown_step` (and `compiled_aero_...`) time the same
+        share inside the simulator's own steps: the aero call against the rest of those steps, MuJoCo on the
+        flown states included (median and range over the rounds).
     """
     if pin_core and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
@@ -155,12 +159,16 @@ def bench_batched(
     controls, _ = _batched_controls(1)
     single = _env_stepper(controls[:, 0])
     samples = {key: {n: [] for n in ns} for key in steppers}
+    aero_fractions: dict[str, list[float]] = {}  # per simulator key at the largest N, per round
     single_samples: list[float] = []
     for _ in tqdm(range(repeats), desc="bench batched", unit="round", disable=not progress, leave=False):
         single_samples.append(rate(single, min_time_s))
         for key, per_n in steppers.items():
             for n, fn in per_n.items():
-                samples[key][n].append(rate(fn, min_time_s))
+                value, fraction = _measure(fn, min_time_s)
+                samples[key][n].append(value)
+                if fraction is not None and n == max(ns):
+                    aero_fractions.setdefault(key, []).append(fraction)
     doc: dict = {key: {n: statistics.median(v) for n, v in per_n.items()} for key, per_n in samples.items()}
     doc["single_env_control_steps_per_s"] = statistics.median(single_samples)
     doc.update(spread_report({f"{key}_{n}": v for key, per_n in samples.items() for n, v in per_n.items()}))
@@ -183,6 +191,7 @@ def bench_batched(
     if compiled_aero:
         split["compiled_aero"] = us["batched_sim_compiled_aero_control_steps_per_s"] - mujoco_us
         doc["compiled_aero_over_mujoco_per_helicopter_step"] = split["compiled_aero"] / mujoco_us
+    doc.update(_flown_shares(aero_fractions))
     doc.update(batched_floor(n, doc["bare_mujoco_batched_control_steps_per_s"][n]))
     floor_rate = doc["floor_control_steps_per_s"]
     doc["batched_sim_over_floor"] = doc["batched_sim_control_steps_per_s"][n] / floor_rate
@@ -190,6 +199,29 @@ def bench_batched(
         doc["batched_sim_compiled_aero_over_floor"] = (
             doc["batched_sim_compiled_aero_control_steps_per_s"][n] / floor_rate
         )
+    return doc
+
+
+def _measure(fn: Callable[[], int], min_time_s: float) -> tuple[float, float | None]:
+    """fn's rate, and where fn keeps an aero split (`_batched_sim_stepper`'s), the share of its time spent in
+    the aero call."""
+    split = getattr(fn, "split", None)
+    if split is not None:
+        split.update(aero_s=0.0, step_s=0.0)
+    value = rate(fn, min_time_s)
+    return value, None if split is None else split["aero_s"] / split["step_s"]
+
+
+def _flown_shares(aero_fractions: dict[str, list[float]]) -> dict:
+    """The aero's share timed inside the simulator's flown steps: the aero call over the rest of the same steps
+    (MuJoCo on the flown states, which costs it more than the floor loop's fall from rest, and the loop), the
+    median and range over the rounds, per simulator key."""
+    doc = {}
+    for key, fractions in aero_fractions.items():
+        name = "compiled_aero" if "compiled_aero" in key else "aero"
+        doc[f"{name}_over_rest_of_flown_step"] = statistics.median(f / (1.0 - f) for f in fractions)
+        doc[f"{name}_over_rest_of_flown_step_range"] = [min(fractions) / (1 - min(fractions)),
+                                                        max(fractions) / (1 - max(fractions))]  # fmt: skip
     return doc
 
 
@@ -270,14 +302,28 @@ def _batched_sim_stepper(n: int, compiled_aero: bool = False) -> Callable[[], in
     controls, x0 = _batched_controls(n)
     heli = BatchedHelicopter(n, aero_kernel=_kernel(compiled_aero))
     substeps = round(CONTROL_TIMESTEP_S / heli.timestep)
+    split = {"aero_s": 0.0, "step_s": 0.0}  # seconds in the aero call, and in the whole calls of stepper
+    apply_aero = heli._apply_aero
+
+    def timed_aero() -> (
+        None
+    ):  # the instance's own attribute: BatchedHelicopter.step calls it each physics step
+        start = time.perf_counter()
+        apply_aero()
+        split["aero_s"] += time.perf_counter() - start
+
+    heli._apply_aero = timed_aero
 
     def stepper() -> int:
+        start = time.perf_counter()
         heli.set_state(None, x0)
         for k in range(64):
             heli.set_controls(controls[k])
             heli.step(substeps)
+        split["step_s"] += time.perf_counter() - start
         return 64 * n
 
+    stepper.split = split  # type: ignore[attr-defined]  (bench_batched reads the aero's share from it)
     return stepper
 
 

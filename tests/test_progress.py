@@ -63,7 +63,11 @@ def test_bench_shows_its_rounds(capsys):
 
     doc = bench_sim(repeats=2, min_time_s=0.01, pin_core=False, progress=True)
     assert len(doc["samples"]["host_physics_steps_per_s"]) == 2
-    bench_batched(ns=(1,), repeats=1, min_time_s=0.01, pin_core=False, progress=True, compiled_aero=False)
+    batched = bench_batched(
+        ns=(1,), repeats=1, min_time_s=0.01, pin_core=False, progress=True, compiled_aero=False
+    )
+    # the aero's share timed inside the simulator's own steps: a part of them, so above 0 and finite
+    assert 0 < batched["aero_over_rest_of_flown_step"] < 100
     err = capsys.readouterr().err
     assert "bench sim:" in err and "0/2" in err and "bench batched:" in err
 
