@@ -305,9 +305,8 @@ def _batched_sim_stepper(n: int, compiled_aero: bool = False) -> Callable[[], in
     split = {"aero_s": 0.0, "step_s": 0.0}  # seconds in the aero call, and in the whole calls of stepper
     apply_aero = heli._apply_aero
 
-    def timed_aero() -> (
-        None
-    ):  # the instance's own attribute: BatchedHelicopter.step calls it each physics step
+    # An attribute of this instance: BatchedHelicopter.step calls self._apply_aero each physics step.
+    def timed_aero() -> None:
         start = time.perf_counter()
         apply_aero()
         split["aero_s"] += time.perf_counter() - start
