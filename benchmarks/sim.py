@@ -219,9 +219,9 @@ def _flown_shares(aero_fractions: dict[str, list[float]]) -> dict:
     doc = {}
     for key, fractions in aero_fractions.items():
         name = "compiled_aero" if "compiled_aero" in key else "aero"
-        doc[f"{name}_over_rest_of_flown_step"] = statistics.median(f / (1.0 - f) for f in fractions)
-        doc[f"{name}_over_rest_of_flown_step_range"] = [min(fractions) / (1 - min(fractions)),
-                                                        max(fractions) / (1 - max(fractions))]  # fmt: skip
+        ratios = [f / (1.0 - f) for f in fractions]
+        doc[f"{name}_over_rest_of_flown_step"] = statistics.median(ratios)
+        doc[f"{name}_over_rest_of_flown_step_range"] = [min(ratios), max(ratios)]
     return doc
 
 
