@@ -35,8 +35,8 @@ chromium:
 xvfb:
 	@$(call debian,command -v Xvfb,xvfb,the viewer window test)
 
-# A C++ compiler for torch's compiles (Inductor writes C++): the SAC loss and the batched aero (learning/compiled.py,
-# learning/compiled_aero.py; tests/test_compiled.py, tests/test_compiled_aero.py).
+# A C++ compiler for torch's compiles (Inductor writes C++): the SAC loss and the batched aero (agents/sac/compiled.py,
+# agents/sac/compiled_aero.py; tests/test_compiled.py, tests/test_compiled_aero.py).
 cxx:
 	@$(call debian,command -v g++,g++,the compiled-loss test)
 

@@ -10,7 +10,6 @@ batch; `heli_mj.flight.fly(env, controller.act)` flies one dm_control environmen
 from __future__ import annotations
 
 import functools
-import importlib.metadata
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -212,15 +211,6 @@ def discrete_lqr(
     return gain, float(max(abs(np.linalg.eigvals(ad - bd @ gain))))
 
 
-def flatten_observation(observation: dict, keys: list[str], scale: np.ndarray) -> np.ndarray:
-    """Concatenate the observation's entries in `keys` order (along the last axis, so one observation or a
-    batch along leading axes) and divide by `scale`; a still task's reference entries, which it does not
-    emit, are its set-point's (rules.with_reference)."""
-    if any(k not in observation for k in keys):
-        observation = rules.with_reference(observation)
-    return np.concatenate([np.asarray(observation[k], dtype=float) for k in keys], axis=-1) / scale
-
-
 def sac_policy_file(spec: str):
     """The policy file a "sac:PATH" spec names: PATH, or a shipped policy by name (agents.policies)."""
     from agents.policies import policy_file
@@ -228,24 +218,17 @@ def sac_policy_file(spec: str):
     return policy_file(spec.removeprefix("sac:"))
 
 
-POLICY_LOADERS = "heli_mj.policy_loaders"
-"""The entry-point group naming the loader of each policy file kind (pyproject.toml: `sac` ->
-learning.policy:load_policy, `onnx` -> agents.onnx_policy:load_onnx_policy). This torch-free package opens a
-torch policy file through it without importing the learning package above it (docs/DESIGN.md)."""
+def load_policy_file(kind: str, path) -> Callable:
+    """A policy file of this kind ("sac": a TorchRL SAC policy, "onnx": `heli export`'s) opened as a callable.
+    The SAC loader lives in agents.sac (torch) and is imported here, on first use only, so that flying the
+    torch-free controllers never loads torch (tests/test_layout.py)."""
+    if kind == "sac":
+        from agents.sac.policy import load_policy
 
+        return load_policy(path)
+    from agents.onnx_policy import load_onnx_policy
 
-def policy_loader(kind: str) -> Callable:
-    """The loader of policy files of this kind ("sac", "onnx"), from the installed package's entry points.
-
-    Raises:
-        ControllerError: no loader of this kind is installed.
-    """
-    found = importlib.metadata.entry_points(group=POLICY_LOADERS, name=kind)
-    if not found:
-        raise ControllerError(
-            f"no {kind}: policy loader is installed (pyproject.toml's {POLICY_LOADERS}; pip install -e .)"
-        )
-    return next(iter(found)).load()
+    return load_onnx_policy(path)
 
 
 @dataclass(frozen=True)
@@ -274,9 +257,9 @@ def open_controller(spec: str) -> OpenedController:
     if spec == "lqr_oracle":
         return OpenedController(spec, _oracle, {})
     if spec.startswith("sac:"):
-        policy = policy_loader("sac")(sac_policy_file(spec))
+        policy = load_policy_file("sac", sac_policy_file(spec))
     elif spec.startswith("onnx:"):
-        policy = policy_loader("onnx")(spec.removeprefix("onnx:"))
+        policy = load_policy_file("onnx", spec.removeprefix("onnx:"))
     else:
         raise ControllerError(f"unknown controller {spec!r}; choose {controller_choices()}")
     mode = policy.action_mode if policy.action_mode in rules.ACTION_MODES else None

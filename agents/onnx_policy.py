@@ -1,6 +1,6 @@
 """An exported SAC policy flown through onnxruntime: the controller behind `onnx:PATH`.
 
-An ONNX policy file (written by `heli export`, learning/export.py) holds one graph:
+An ONNX policy file (written by `heli export`, agents/sac/export.py) holds one graph:
     input  "observation" (N, obs_dim) float32: the raw flat observation, its entries concatenated in the
            order of the metadata's observation_keys, in SI units (m, m/s, rad/s, rad) as the environment
            gives them; the graph divides by the policy's observation scale itself;
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.controllers import flatten_observation
 from agents.errors import CheckpointError
+from agents.observation import flatten_observation
 
 ONNX_FORMAT = "heli-mj-onnx/1"
 INPUT_NAME = "observation"
@@ -40,7 +40,7 @@ METADATA_KEYS = {
 class OnnxPolicy:
     """A deterministic SAC actor in onnxruntime for a `helicopter` environment: observation in, action out.
 
-    The same interface as learning.policy.SACPolicy."""
+    The same interface as agents.sac.policy.SACPolicy."""
 
     session: object  # onnxruntime.InferenceSession
     keys: list[str]

@@ -85,7 +85,7 @@ def _inference(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The benchmarks' parser: a subcommand each."""
-    from learning.config import choices as config_choices
+    from agents.sac.config import choices as config_choices
 
     parser = Parser(prog="python -m benchmarks", description=__doc__.split("\n\n")[0].replace("\n", " "))
     sub = parser.add_subparsers(dest="command", required=True, metavar="{sim,train,solve,inference}")
@@ -118,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     repeats_flags(bsim)
     bsim.add_argument("--compiled-aero", action=argparse.BooleanOptionalAction, default=True,
                       help="also time the batched simulator and env with the aero compiled by torch "
-                      "(learning.compiled_aero; compiled once per machine, needs a C++ compiler; "
+                      "(agents.sac.compiled_aero; compiled once per machine, needs a C++ compiler; "
                       "default on)")  # fmt: skip
     btrain = add(
         "train", _train,

@@ -10,9 +10,9 @@ import numpy as np
 import torch
 
 from agents.onnx_policy import INPUT_NAME, OUTPUT_NAME, load_onnx_policy
+from agents.sac.export import DeterministicActor, sample_observations
+from agents.sac.policy import load_policy
 from benchmarks.timing import rate
-from learning.export import DeterministicActor, sample_observations
-from learning.policy import load_policy
 
 
 def bench_inference(policy_path: str | Path, onnx_path: str | Path, rounds: int = 7,

@@ -1,7 +1,7 @@
 """A plain-PyTorch SAC update: the reference `python -m benchmarks train` measures TorchRL's update against.
 
-The same networks (learning.policy.build_actor_net, TorchRL's MLP critics), batch, fused Adam optimisers (learning.sac.adam), automatic
-temperature and Polyak targets as the update `heli train` runs (learning.sac.make_update), written as
+The same networks (agents.sac.policy.build_actor_net, TorchRL's MLP critics), batch, fused Adam optimisers (agents.sac.sac.adam), automatic
+temperature and Polyak targets as the update `heli train` runs (agents.sac.sac.make_update), written as
 CleanRL-style PyTorch on a fixed random batch source.
 """
 
@@ -14,9 +14,9 @@ import torch
 from torch import nn
 from torchrl.modules import MLP
 
-from learning.config import TrainConfig
-from learning.policy import build_actor_net
-from learning.sac import adam
+from agents.sac.config import TrainConfig
+from agents.sac.policy import build_actor_net
+from agents.sac.sac import adam
 
 
 def plain_sac_update(obs_dim: int, act_dim: int, cfg: TrainConfig, batch_size: int) -> Callable[[], int]:

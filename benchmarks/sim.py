@@ -127,7 +127,7 @@ def bench_batched(
     dm_control `hover` env, one helicopter. Every loop resets every 64 control steps. Medians over
     `repeats` rounds; with pin_core the process runs on one core (like bench_sim); progress shows
     a bar (tqdm, stderr) over the rounds. With compiled_aero, `batched_sim_compiled_aero_...` and
-    `batched_env_compiled_aero_...` are the same two with `aero_kernel=learning.compiled_aero.compiled_aero` (compiled
+    `batched_env_compiled_aero_...` are the same two with `aero_kernel=agents.sac.compiled_aero.compiled_aero` (compiled
     on the benchmark's first run on a machine, outside the rounds).
 
     Returns:
@@ -270,10 +270,10 @@ def _batched_controls(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _kernel(compiled_aero: bool):
-    """BatchedHelicopter's aero_kernel: torch's compile of the aero (learning.compiled_aero), or None (numpy)."""
+    """BatchedHelicopter's aero_kernel: torch's compile of the aero (agents.sac.compiled_aero), or None (numpy)."""
     if not compiled_aero:
         return None
-    from learning.compiled_aero import compiled_aero as kernel
+    from agents.sac.compiled_aero import compiled_aero as kernel
 
     return kernel
 
@@ -345,7 +345,7 @@ def _batched_env_stepper(n: int, torchrl: bool, compiled_aero: bool = False) -> 
         return stepper
     import torch
 
-    from learning.torchrl_env import BatchedHelicopterEnv
+    from agents.sac.torchrl_env import BatchedHelicopterEnv
 
     env = BatchedHelicopterEnv("hover", seeds=0, n=n)
     torch_actions = torch.from_numpy(actions)

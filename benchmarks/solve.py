@@ -75,11 +75,11 @@ def training_floor(preset: str, min_time_s: float = 1.0) -> dict:
     physics step). Start-up, evaluations and the libraries' bookkeeping have no floor: they are what a run's
     ratio to it measures. The critics' privileged input, where a preset has one, is not counted (a lower
     floor)."""
+    from agents.sac import sac
+    from agents.sac.config import preset_config
     from benchmarks.floor import cpu_peaks, sac_update_flops
     from benchmarks.sim import bare_batched_stepper, batched_floor
     from benchmarks.timing import rate
-    from learning import sac
-    from learning.config import preset_config
 
     cfg = preset_config(preset)
     env = sac.make_environment(cfg, seed=0)

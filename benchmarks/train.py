@@ -8,11 +8,11 @@ import time
 import torch
 from tqdm import tqdm
 
+from agents.sac import sac
+from agents.sac.config import preset_config
 from benchmarks.floor import cpu_peaks, sac_update_flops
 from benchmarks.sac_reference import plain_sac_update
 from benchmarks.timing import rate, spread_report
-from learning import sac
-from learning.config import preset_config
 
 
 def bench_train(

@@ -9,8 +9,8 @@ import argparse
 from pathlib import Path
 
 from agents.evaluate import evaluate
-from learning.config import preset_config
-from learning.train import train
+from agents.sac.config import preset_config
+from agents.sac.train import train
 
 
 def main(argv: list[str] | None = None) -> dict:

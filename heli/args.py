@@ -218,7 +218,7 @@ def flight_args(p: argparse.ArgumentParser, start_help: str) -> None:
 
 
 def argparse_type(parse):
-    """An argparse type from one of learning.config's value parsers (its ValueError as argparse's one line);
+    """An argparse type from one of agents.sac.config's value parsers (its ValueError as argparse's one line);
     int and float stay themselves, so argparse names them in its own message."""
     if parse in (int, float, str):
         return parse
@@ -234,10 +234,10 @@ def argparse_type(parse):
 
 
 def add_config_flags(p: argparse.ArgumentParser, own: tuple[str, ...] = ()) -> None:
-    """One flag per TrainConfig field (learning/config.py declares each with its help and group), in an
+    """One flag per TrainConfig field (agents/sac/config.py declares each with its help and group), in an
     argument group per config group, but for the fields in `own` (the parser declares those itself). Every
     flag defaults to None: a flag left out takes the preset's value."""
-    from learning.config import GROUPS, choices, flag, setting_type, settings, value_parser
+    from agents.sac.config import GROUPS, choices, flag, setting_type, settings, value_parser
 
     groups = {
         name: p.add_argument_group(

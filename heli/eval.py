@@ -19,8 +19,8 @@ from heli.args import (
 
 def add_parser(add) -> None:
     """Declare `heli eval` with add(name, **kwargs), the parent parser's subparser factory."""
+    from agents.sac.config import parse_json_object
     from heli_mj.rules import ACTION_MODES
-    from learning.config import parse_json_object
 
     ev = add(
         "eval",

@@ -1,4 +1,4 @@
-"""`heli export`: a SAC policy file to ONNX (learning.export)."""
+"""`heli export`: a SAC policy file to ONNX (agents.sac.export)."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ def add_parser(add) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from agents.controllers import sac_policy_file
-    from learning.export import export_onnx
+    from agents.sac.export import export_onnx
 
     if not args.controller.startswith("sac:"):
         raise UserError(

@@ -30,7 +30,7 @@ def add_parser(add) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from learning.logs import read_returns
+    from agents.sac.logs import read_returns
     from viz.figures import plot_controls, plot_states, plot_training_curve
 
     out = Path(args.out)

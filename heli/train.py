@@ -1,4 +1,4 @@
-"""`heli train`: TorchRL SAC on the helicopter domain (learning.train), new or resumed."""
+"""`heli train`: TorchRL SAC on the helicopter domain (agents.sac.train), new or resumed."""
 
 from __future__ import annotations
 
@@ -42,8 +42,8 @@ def _resumed_run(args: argparse.Namespace):
     """(config, checkpoint state, run folder) of --resume DIR, --frames and --threads applied."""
     from pathlib import Path
 
-    from learning.config import flag, settings
-    from learning.train import load_run
+    from agents.sac.config import flag, settings
+    from agents.sac.train import load_run
 
     given = [
         flag(f.name)
@@ -78,7 +78,7 @@ def _new_run(args: argparse.Namespace):
     from pathlib import Path
 
     from agents.checks import check_output_dir
-    from learning.config import TrainConfig, check_memory, check_task, preset_config, settings
+    from agents.sac.config import TrainConfig, check_memory, check_task, preset_config, settings
 
     overrides = {f.name: getattr(args, f.name) for f in settings() if f.name != "preset"}
     try:
@@ -93,9 +93,9 @@ def _new_run(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    from agents.sac.config import whole_collections
+    from agents.sac.train import train
     from heli_mj.files import write_failure
-    from learning.config import whole_collections
-    from learning.train import train
 
     cfg, state, out = _resumed_run(args) if args.resume else _new_run(args)
     if cfg.logger == "tensorboard" and importlib.util.find_spec("tensorboard") is None:
@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     if collected != cfg.frames:  # said before it starts: the collector takes whole batches
         print(f"heli train: --frames {cfg.frames:,} rounds up to {collected:,}, whole collections of "
               f"{cfg.frames_per_batch:,} frames (--frames-per-batch)", file=sys.stderr)  # fmt: skip
-    from learning.io import FolderInUse
+    from agents.sac.io import FolderInUse
 
     def interrupted() -> int:
         saved = (

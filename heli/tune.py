@@ -1,4 +1,4 @@
-"""`heli tune`: an Optuna search of SAC's hyperparameters (learning.tune)."""
+"""`heli tune`: an Optuna search of SAC's hyperparameters (agents.sac.tune)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from heli.args import (
 
 def add_parser(add) -> None:
     """Declare `heli tune` with add(name, **kwargs), the parent parser's subparser factory."""
-    from learning.config import choices as config_choices
+    from agents.sac.config import choices as config_choices
 
     tu = add(
         "tune",
@@ -72,8 +72,8 @@ def study_name(text: str) -> str:
 def run(args: argparse.Namespace) -> int:
     from agents.checks import check_output_dir
     from agents.errors import StorageError
-    from learning.config import check_memory, check_task, preset_config, settings
-    from learning.tune import make_storage, shown_url, tune
+    from agents.sac.config import check_memory, check_task, preset_config, settings
+    from agents.sac.tune import make_storage, shown_url, tune
 
     fixed = {
         f.name: getattr(args, f.name)

@@ -7,7 +7,7 @@ single host (`Physics._apply_aero`), so that a batched helicopter and a single o
 free bodies come one after another, so MuJoCo's qpos, qvel and qfrc_applied are (N, 7), (N, 6), (N, 6).
 
 The tasks on top of it are `heli_mj.batched_env.BatchedEnvironment` (numpy) and
-`learning.torchrl_env.BatchedHelicopterEnv` (TorchRL).
+`agents.sac.torchrl_env.BatchedHelicopterEnv` (TorchRL).
 """
 
 from __future__ import annotations
@@ -169,7 +169,7 @@ class BatchedHelicopter:
         aero_kernel: where the aero may come from besides numpy: called with this host on its first physics
             step and after each change of its parameters, it returns a function standing in for `aero_step`
             (kernel(*self.aero_inputs()) -> (qfrc rows, flapping)) or None (numpy). The one there is:
-            `learning.compiled_aero.compiled_aero`, torch's compile of `aero_step` (about half numpy's time
+            `agents.sac.compiled_aero.compiled_aero`, torch's compile of `aero_step` (about half numpy's time
             at N = 512 here; torch stays above heli_mj, so it is passed in, not imported).
     """
 

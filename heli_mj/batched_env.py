@@ -4,7 +4,7 @@
 `np.random.RandomState(seeds[i])` exactly what `heli_mj.load(task, task_kwargs={"random": seeds[i], ...})`
 draws, in the same order, and applies the same rules (`heli_mj.rules`) to the same states, so env i
 behaves as that single environment does (tests/test_batched.py checks this step for step).
-`learning.torchrl_env.BatchedHelicopterEnv` wraps it as a TorchRL environment.
+`agents.sac.torchrl_env.BatchedHelicopterEnv` wraps it as a TorchRL environment.
 """
 
 from __future__ import annotations

@@ -21,10 +21,10 @@ from helpers import run_heli as _run_heli
 import aero
 from heli_mj import Physics
 
-# The compiled SAC loss (learning.compiled) is kept for the session, not in the user's ~/.cache: the first
+# The compiled SAC loss (agents.sac.compiled) is kept for the session, not in the user's ~/.cache: the first
 # `--preset minute` run of the suite compiles it, the later ones (subprocesses inherit this) load it. Under
 # pytest-xdist (`make test`) the controller makes the folder and its workers inherit it, so that the workers
-# share one compile (learning.aot's lock makes the second wait for the first).
+# share one compile (agents.sac.aot's lock makes the second wait for the first).
 if "PYTEST_XDIST_WORKER" not in os.environ:
     _COMPILED_CACHE = tempfile.TemporaryDirectory(prefix="heli-mj-test-cache-")
     os.environ["HELI_MJ_CACHE"] = _COMPILED_CACHE.name

@@ -15,8 +15,8 @@ from pathlib import Path
 import optuna
 import pytest
 
+from agents.sac.tune import make_storage
 from heli.cli import main, run_command
-from learning.tune import make_storage
 
 HELI = str(Path(sys.executable).with_name("heli"))
 """The `heli` console script of the interpreter running the tests."""

@@ -12,12 +12,12 @@ from torchrl.envs.utils import check_env_specs
 import aero
 import heli_mj
 from aero.state import FLAPPING, POSITION_NED, RIGID_BODY
+from agents.sac.torchrl_env import BatchedHelicopterEnv
 from heli_mj import Physics, rules
 from heli_mj.batched import BatchedHelicopter
 from heli_mj.batched_env import BatchedEnvironment
 from heli_mj.tasks import TASKS
 from heli_mj.wind import WIND_MODELS
-from learning.torchrl_env import BatchedHelicopterEnv
 
 SEEDS = [0, 1]
 TIME_LIMIT_S = 0.9  # 30 control steps: several truncations within the run
@@ -281,7 +281,7 @@ def test_mixed_env_is_its_groups_side_by_side() -> None:
     """MixedHelicopterEnv (`heli train --nominal-envs`): groups with other models as one env; each group's envs
     fly as they would alone (same seeds, same actions, same observations), partial resets reach the right
     group, and TorchRL's checker accepts it."""
-    from learning.torchrl_env import MixedHelicopterEnv
+    from agents.sac.torchrl_env import MixedHelicopterEnv
 
     options = {"actuators": "servo", "sensors": "typical", "wind": "gusty"}
     mixed = MixedHelicopterEnv(

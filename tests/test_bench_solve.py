@@ -11,9 +11,9 @@ from types import SimpleNamespace
 import pytest
 from helpers import run_module
 
+from agents.sac.config import preset_config
+from agents.sac.train import _stops
 from benchmarks.solve import _milestones, _over_floor, floor_s, format_solve
-from learning.config import preset_config
-from learning.train import _stops
 
 
 def _evals(path, rows):

@@ -1,4 +1,4 @@
-"""learning.compiled: the SAC loss compiled once per machine, checked against eager, loaded by later runs."""
+"""agents.sac.compiled: the SAC loss compiled once per machine, checked against eager, loaded by later runs."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from learning import aot, compiled, sac
-from learning.compiled import LOSS_TERMS, RTOL, CompiledLoss, agrees, digest, loss_terms
-from learning.config import preset_config
+from agents.sac import aot, compiled, sac
+from agents.sac.compiled import LOSS_TERMS, RTOL, CompiledLoss, agrees, digest, loss_terms
+from agents.sac.config import preset_config
 
 HERE = Path(__file__).resolve().parent
 
@@ -64,7 +64,7 @@ def test_a_compiled_loss_matches_eager_and_a_second_process_loads_it(tmp_path, l
     assert all(again[k] == got[k] for k in LOSS_TERMS)
 
     code = (f"import sys; sys.path.insert(0, {str(HERE)!r}); from pathlib import Path; "
-            "from test_compiled import minute_loss; from learning.compiled import CompiledLoss; "
+            "from test_compiled import minute_loss; from agents.sac.compiled import CompiledLoss; "
             f"loss, batch = minute_loss(); c = CompiledLoss(loss, Path({str(tmp_path)!r}), lambda m: print('note:', m)); "
             "c(batch); print('compiled', c.compiled)")  # fmt: skip
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)

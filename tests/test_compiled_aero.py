@@ -1,4 +1,4 @@
-"""learning.compiled_aero, BatchedHelicopter's aero compiled by torch: it flies numpy's trajectories, is
+"""agents.sac.compiled_aero, BatchedHelicopter's aero compiled by torch: it flies numpy's trajectories, is
 compiled once and loaded by a second process, and leaves the host on numpy where it cannot be used."""
 
 from __future__ import annotations
@@ -13,11 +13,11 @@ import pytest
 
 import aero
 from aero.state import FLAPPING, RIGID_BODY
+from agents.sac import aot
+from agents.sac import compiled_aero as ca
+from agents.sac.compiled_aero import AERO_RTOL, compiled_aero
 from heli_mj.airframe import DEFAULT_SPREAD, draw_airframe
 from heli_mj.batched import BatchedHelicopter, aero_step
-from learning import aot
-from learning import compiled_aero as ca
-from learning.compiled_aero import AERO_RTOL, compiled_aero
 
 N = 5
 HAS_CXX = shutil.which(os.environ.get("CXX", "g++")) is not None

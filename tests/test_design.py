@@ -7,9 +7,9 @@ from pathlib import Path
 
 import benchmarks.__main__ as benchmarks_main
 from agents.names import CONTROLLERS
+from agents.sac.config import PRESETS
 from heli.cli import build_parser
 from heli_mj.tasks import TASK_OPTIONS
-from learning.config import PRESETS
 
 DESIGN = (Path(__file__).resolve().parents[1] / "docs/DESIGN.md").read_text()
 

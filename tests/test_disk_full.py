@@ -14,7 +14,7 @@ import torch
 from helpers import TRAIN_TINY as TINY
 from helpers import fill, one_line_error, run_heli, small_disk
 
-from learning.replay import check_replay
+from agents.sac.replay import check_replay
 
 pytestmark = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("mount") is None, reason="needs root")
 

@@ -14,8 +14,8 @@ from aero.state import POSITION_NED
 from agents.controllers import LQRController, make_controller
 from agents.errors import CheckpointError
 from agents.evaluate import evaluate, format_table
+from agents.sac.policy import build_actor_net, save_policy
 from heli_mj.flight import AERO_FIELDS, fly
-from learning.policy import build_actor_net, save_policy
 
 
 @pytest.fixture(scope="module")
@@ -208,7 +208,7 @@ def test_a_gains_policy_flies_in_the_mode_its_file_names(tmp_path):
     """`heli eval` / `heli robust` take the action mode from the policy file (.pt and its ONNX export)."""
     from agents.controllers import open_controller
     from agents.robust import robust
-    from learning.export import export_onnx
+    from agents.sac.export import export_onnx
 
     env = heli_mj.load("hover")
     path = tmp_path / "g.pt"

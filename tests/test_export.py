@@ -16,10 +16,10 @@ from agents.controllers import make_controller
 from agents.errors import CheckpointError
 from agents.evaluate import evaluate
 from agents.onnx_policy import ONNX_FORMAT, OnnxPolicy, load_onnx_policy
+from agents.sac.export import export_onnx, observation_sizes, sample_observations
+from agents.sac.policy import load_policy
 from benchmarks.inference import bench_inference
 from heli.cli import main
-from learning.export import export_onnx, observation_sizes, sample_observations
-from learning.policy import load_policy
 
 SHIPPED = Path(__file__).resolve().parents[1] / "policies" / "hover_sac.pt"
 HELI = str(Path(sys.executable).with_name("heli"))

@@ -1,5 +1,5 @@
 """One process per run folder: a second `heli train` on a folder in use is refused in one line, and the lock
-of a process that died is taken over (learning.io.folder_lock)."""
+of a process that died is taken over (agents.sac.io.folder_lock)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ import sys
 import pytest
 from helpers import TRAIN_TINY, heli
 
-from learning.io import LOCK_NAME, FolderInUse, folder_lock
+from agents.sac.io import LOCK_NAME, FolderInUse, folder_lock
 
-HOLD = "import sys, time; from learning.io import folder_lock\nwith folder_lock(sys.argv[1]):\n print('held', flush=True); time.sleep(300)"
+HOLD = "import sys, time; from agents.sac.io import folder_lock\nwith folder_lock(sys.argv[1]):\n print('held', flush=True); time.sleep(300)"
 
 
 def test_a_second_train_on_a_folder_in_use_is_refused_and_a_dead_holders_lock_is_taken_over(tmp_path, capsys):

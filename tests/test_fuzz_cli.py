@@ -30,8 +30,8 @@ def _reached(*args, **kwargs):
 
 
 WORK = [  # the functions that do each subcommand's work, imported by the CLI when it runs
-    "agents.evaluate.evaluate", "agents.robust.robust", "learning.export.export_onnx", "learning.train.train",
-    "learning.tune.tune", "learning.tune.make_storage", "tools.browser_check.check_recording", "viz.viewer.view",
+    "agents.evaluate.evaluate", "agents.robust.robust", "agents.sac.export.export_onnx", "agents.sac.train.train",
+    "agents.sac.tune.tune", "agents.sac.tune.make_storage", "tools.browser_check.check_recording", "viz.viewer.view",
     "viz.figures.plot_training_curve", "benchmarks.sim.bench_sim", "benchmarks.train.bench_train",
     "benchmarks.solve.bench_solve", "agents.report.write", "agents.report.stale", "heli.demo.demo", "benchmarks.inference.bench_inference",
 ]  # fmt: skip

@@ -1,4 +1,4 @@
-"""A journal study survives a torn record: a worker killed or a disk filled mid-append (learning/journal.py)."""
+"""A journal study survives a torn record: a worker killed or a disk filled mid-append (agents/sac/journal.py)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ from optuna.storages import JournalStorage
 from optuna.storages.journal import JournalFileBackend
 
 from agents.errors import StorageError, cause_of
-from learning.journal import check_journal
-from learning.tune import make_storage
+from agents.sac.journal import check_journal
+from agents.sac.tune import make_storage
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 

@@ -40,10 +40,25 @@ def test_eval_lqr_and_record_load_no_torch(tmp_path) -> None:
 
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("aero", "heli_mj", "viz", "agents", "learning", "heli", "benchmarks", "tools")
-"""The first-party packages, lowest layer first (docs/DESIGN.md's layout table)."""
+PACKAGES = ("aero", "heli_mj", "viz", "agents", "agents.sac", "heli", "benchmarks", "tools")
+"""The first-party packages, lowest layer first (docs/DESIGN.md's layout table; `agents/sac/` is a row of its
+own: `agents` imports no torch, `agents.sac` does)."""
+TORCH_LAYER = "agents.sac"
 LEARNING_LIBRARIES = {"torch", "tensordict", "torchrl", "optuna", "onnx"}
-"""What the torch line keeps out of every package below `learning`."""
+"""What the torch line keeps out of every package below `agents.sac`."""
+LAZY_UPWARD = {("agents", "agents.sac")}
+"""The one import that points up the table: `agents` opens a SAC policy file through `agents.sac.policy`,
+imported inside the function that loads it (agents.controllers.load_policy_file), never at a module's top."""
+
+
+def folder(package: str) -> Path:
+    return ROOT / Path(*package.split("."))
+
+
+def package_of(module: str) -> str | None:
+    """The first-party package (the longest of PACKAGES) a dotted module name belongs to, or None."""
+    owners = [p for p in PACKAGES if module == p or module.startswith(p + ".")]
+    return max(owners, key=len) if owners else None
 
 
 def allowed_imports() -> dict[str, tuple[set[str], dict[str, set[str]]]]:
@@ -51,31 +66,50 @@ def allowed_imports() -> dict[str, tuple[set[str], dict[str, set[str]]]]:
     may import besides: `(gym.py: gymnasium)`)."""
     table = {}
     for line in (ROOT / "docs/DESIGN.md").read_text().splitlines():
-        m = re.match(r"^\| `(\w+)/` \|.*\| ([^|]*) \|$", line)
-        if m and m.group(1) in PACKAGES:
+        m = re.match(r"^\| `([\w/]+)/` \|.*\| ([^|]*) \|$", line)
+        name = m.group(1).replace("/", ".") if m else None
+        if name in PACKAGES:
             cell = m.group(2)
             extra = {
                 f: {n.strip() for n in names.split(",")}
                 for f, names in re.findall(r"\((\S+\.py): ([^)]*)\)", cell)
             }
             common = {n.strip() for n in re.sub(r"\([^)]*\)", "", cell).split(",") if n.strip()}
-            table[m.group(1)] = (common, extra)
+            table[name] = (common, extra)
     assert set(table) == set(PACKAGES), f"docs/DESIGN.md's table lacks {set(PACKAGES) - set(table)}"
     return table
 
 
-def imported_modules(path: Path) -> set[str]:
-    """Every module a file imports, at its top or inside a function (absolute imports; `from a import b`
-    gives a.b where that is a module of ours, else a)."""
+def _names(node: ast.AST) -> set[str]:
+    """The modules one import statement names (absolute imports; `from a import b` gives a.b where that is
+    a module of ours, else a)."""
+    if isinstance(node, ast.Import):
+        return {a.name for a in node.names}
     found = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            found |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            for a in node.names:
-                sub = f"{node.module}.{a.name}"
-                is_module = (ROOT / Path(*sub.split("."))).with_suffix(".py").is_file()
-                found.add(sub if is_module else node.module)
+    if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+        for a in node.names:
+            sub = f"{node.module}.{a.name}"
+            is_module = (ROOT / Path(*sub.split("."))).with_suffix(".py").is_file()
+            found.add(sub if is_module else node.module)
+    return found
+
+
+def imported_modules(path: Path) -> set[str]:
+    """Every module a file imports, at its top or inside a function."""
+    return set().union(*(_names(node) for node in ast.walk(ast.parse(path.read_text()))))
+
+
+def top_level_imports(path: Path) -> set[str]:
+    """The modules a file imports when it is imported: every import outside a function body."""
+    found: set[str] = set()
+
+    def visit(node: ast.AST) -> None:
+        for child in ast.iter_child_nodes(node):
+            if not isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda):
+                found.update(_names(child))
+                visit(child)
+
+    visit(ast.parse(path.read_text()))
     return found
 
 
@@ -86,14 +120,14 @@ def module_name(path: Path) -> str:
 
 def test_every_import_follows_the_layering_table() -> None:
     """A module imports the standard library, its own package and what its package's row of docs/DESIGN.md
-    names, nothing else: so `viz` never imports `agents`, and no learning library sits below `agents`."""
+    names, nothing else: so `viz` never imports `agents`, and no learning library sits below `agents.sac`."""
     table = allowed_imports()
     wrong = []
     for package in PACKAGES:
         common, extra = table[package]
-        for path in sorted((ROOT / package).glob("*.py")):
-            may = common | extra.get(path.name, set()) | {package}
-            assert PACKAGES.index(package) >= PACKAGES.index("learning") or not may & LEARNING_LIBRARIES, (
+        for path in sorted(folder(package).glob("*.py")):
+            may = common | extra.get(path.name, set()) | {package.split(".")[0]}
+            assert PACKAGES.index(package) >= PACKAGES.index(TORCH_LAYER) or not may & LEARNING_LIBRARIES, (
                 f"docs/DESIGN.md lets {package}/{path.name} import {may & LEARNING_LIBRARIES}"
             )
             for name in imported_modules(path):
@@ -107,16 +141,33 @@ def test_every_import_follows_the_layering_table() -> None:
 
 def test_no_package_imports_one_above_it() -> None:
     """The packages are layers: each imports only those before it in PACKAGES (docs/DESIGN.md's table, lowest
-    first), so no circle can run between packages; agents, below learning, opens a torch policy through an
-    entry point (agents.controllers.policy_loader), not an import."""
+    first), so no circle can run between packages. The one exception, LAZY_UPWARD, is an import inside a
+    function: `agents` loads a SAC policy file from `agents.sac` without importing torch at its top."""
     wrong = []
     for package in PACKAGES:
         below = set(PACKAGES[: PACKAGES.index(package) + 1])
-        for path in sorted((ROOT / package).glob("*.py")):
+        for path in sorted(folder(package).glob("*.py")):
+            eager = top_level_imports(path)
             for name in imported_modules(path):
-                if name.split(".")[0] in set(PACKAGES) - below:
-                    wrong.append(f"{package}/{path.name} imports {name}")
+                owner = package_of(name)
+                if owner is None or owner in below:
+                    continue
+                if (package, owner) in LAZY_UPWARD and name not in eager:
+                    continue
+                wrong.append(f"{package}/{path.name} imports {name}")
     assert wrong == []
+    # and the check sees the exception's abuse: agents.sac imported at a module's top
+    assert "agents.sac.policy" in top_level_imports_of_text("from agents.sac.policy import load_policy\n")
+    assert "agents.sac.policy" not in top_level_imports_of_text(
+        "def f():\n    from agents.sac.policy import load_policy\n"
+    )
+
+
+def top_level_imports_of_text(text: str) -> set[str]:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "m.py"
+        path.write_text(text)
+        return top_level_imports(path)
 
 
 def imported_modules_of_text(text: str) -> set[str]:
@@ -129,7 +180,7 @@ def imported_modules_of_text(text: str) -> set[str]:
 def test_no_import_circle_among_our_modules() -> None:
     """No first-party module reaches itself through imports (top-level or inside functions): the circle
     controllers -> policy -> controllers was broken by moving task_definition into heli_mj.tasks."""
-    modules = {module_name(p): p for pkg in PACKAGES for p in (ROOT / pkg).glob("*.py")}
+    modules = {module_name(p): p for pkg in PACKAGES for p in folder(pkg).glob("*.py")}
     graph = {m: {i for i in imported_modules(p) if i in modules and i != m} for m, p in modules.items()}
     circles = []
     state: dict[str, int] = {}  # 1: on the path, 2: done

@@ -13,7 +13,7 @@ from helpers import heli
 import heli_mj
 from agents.controllers import make_controller
 from agents.errors import CheckpointError
-from learning.policy import POLICY_FORMAT, build_actor_net, save_policy
+from agents.sac.policy import POLICY_FORMAT, build_actor_net, save_policy
 
 
 def _good(env) -> tuple[torch.nn.Module, dict]:

@@ -73,9 +73,9 @@ def test_bench_shows_its_rounds(capsys):
 
 
 def test_training_evaluations_show_progress(monkeypatch):
-    from learning import evaluator
-    from learning.config import preset_config
-    from learning.policy import build_actor_net
+    from agents.sac import evaluator
+    from agents.sac.config import preset_config
+    from agents.sac.policy import build_actor_net
 
     seen = []
     monkeypatch.setattr(evaluator, "evaluate", lambda *a, **k: (seen.append(k["progress"]), ({}, []))[1])

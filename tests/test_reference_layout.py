@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import heli_mj
-from agents.controllers import flatten_observation, make_controller
+from agents.controllers import make_controller
+from agents.observation import flatten_observation
 from heli_mj import rules
 from heli_mj.batched_env import BatchedEnvironment
 
@@ -47,8 +48,8 @@ def test_a_policy_that_reads_the_reference_fits_and_flies_every_task():
 
 
 def test_train_tasks_are_checked_and_split_the_nominal_helicopters():
-    from learning.config import preset_config
-    from learning.sac import make_environment
+    from agents.sac.config import preset_config
+    from agents.sac.sac import make_environment
 
     with pytest.raises(ValueError, match="unknown task 'hoover'"):
         preset_config("flight", tasks=("hover", "hoover"))
@@ -89,7 +90,7 @@ def test_the_shipped_flight_controller_is_what_its_preset_and_seed_make():
     import json
     from pathlib import Path
 
-    from learning.config import preset_config
+    from agents.sac.config import preset_config
 
     policies = Path(__file__).resolve().parents[1] / "policies"
     recorded = json.loads((policies / "heli_sac_config.json").read_text())

@@ -12,7 +12,7 @@ import torch
 from helpers import TRAIN_TINY as TINY
 from helpers import heli, one_line_error, run_heli
 
-from learning.logs import RETURNS_HEADER
+from agents.sac.logs import RETURNS_HEADER
 
 FRAMES_PER_BATCH = 100  # TINY's
 
@@ -107,10 +107,10 @@ def test_resume_cuts_every_log_back_to_the_checkpoint(run):
 
 
 def test_resumed_buffer_holds_the_checkpoint_frames(run):
-    from learning.config import TrainConfig
-    from learning.replay import load_replay
-    from learning.sac import make_replay_buffer
-    from learning.train import load_run
+    from agents.sac.config import TrainConfig
+    from agents.sac.replay import load_replay
+    from agents.sac.sac import make_replay_buffer
+    from agents.sac.train import load_run
 
     cfg, state = load_run(run)
     buffer = make_replay_buffer(TrainConfig.from_json(state["config"]))

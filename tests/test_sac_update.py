@@ -1,10 +1,10 @@
-"""The pieces of the SAC update that replace TorchRL's slower defaults keep its values (learning.sac)."""
+"""The pieces of the SAC update that replace TorchRL's slower defaults keep its values (agents.sac.sac)."""
 
 import pytest
 import torch
 
-from learning import sac
-from learning.config import preset_config
+from agents.sac import sac
+from agents.sac.config import preset_config
 
 
 @pytest.fixture(scope="module")

@@ -14,9 +14,9 @@ import pytest
 import torch
 from helpers import TRAIN_TINY, heli
 
-from learning.config import PRESETS, preset_config
-from learning.logs import RETURNS_HEADER
-from learning.sac import thesis_alpha
+from agents.sac.config import PRESETS, preset_config
+from agents.sac.logs import RETURNS_HEADER
+from agents.sac.sac import thesis_alpha
 
 TINY = TRAIN_TINY
 
@@ -216,7 +216,7 @@ def test_bench_spread_report_warns_when_rounds_disagree():
 
 def test_training_defaults_to_one_torch_thread():
     assert preset_config("fast").threads == 1
-    code = "import torch; from learning.sac import set_threads; set_threads(1); print(torch.get_num_threads(), torch.get_num_interop_threads())"
+    code = "import torch; from agents.sac.sac import set_threads; set_threads(1); print(torch.get_num_threads(), torch.get_num_interop_threads())"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["1", "1"]
 
@@ -290,12 +290,12 @@ def test_a_run_in_which_no_episode_ends_finishes_without_a_curve(tmp_path, run_h
 
 
 def test_ctrl_c_before_the_first_checkpoint_says_there_is_nothing_to_resume(capsys, monkeypatch, tmp_path):
-    import learning.train
+    import agents.sac.train
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(learning.train, "_build", interrupted)
+    monkeypatch.setattr(agents.sac.train, "_build", interrupted)
     rc, lines, _ = heli(capsys, "train", "--frames", "200", "--out", str(tmp_path / "run"), *TINY)
     assert rc == 130 and lines == ["heli train: interrupted; before its first checkpoint: nothing to resume"]
     assert not (tmp_path / "run").exists()  # and no empty run folder is left
@@ -304,7 +304,7 @@ def test_ctrl_c_before_the_first_checkpoint_says_there_is_nothing_to_resume(caps
 def test_a_second_ctrl_c_that_torchrl_wraps_is_one_line(capsys, monkeypatch, tmp_path):
     """A second Ctrl-C lands inside TorchRL's update, which raises its own RuntimeError from it (a 90-line
     traceback, exit 1): it is an interruption like the first."""
-    import learning.train
+    import agents.sac.train
 
     def torchrl_update(*args, **kwargs):
         try:
@@ -312,17 +312,19 @@ def test_a_second_ctrl_c_that_torchrl_wraps_is_one_line(capsys, monkeypatch, tmp
         except KeyboardInterrupt as e:
             raise RuntimeError("error in the compiled update") from e
 
-    monkeypatch.setattr(learning.train, "train", torchrl_update)
+    monkeypatch.setattr(agents.sac.train, "train", torchrl_update)
     rc, lines, _ = heli(capsys, "train", "--frames", "200", "--out", str(tmp_path / "run"), *TINY)
     assert rc == 130 and lines == ["heli train: interrupted; before its first checkpoint: nothing to resume"]
-    monkeypatch.setattr(learning.train, "train", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("a bug")))
+    monkeypatch.setattr(
+        agents.sac.train, "train", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("a bug"))
+    )
     with pytest.raises(RuntimeError, match="a bug"):  # any other RuntimeError is not taken for one
         heli(capsys, "train", "--frames", "200", "--out", str(tmp_path / "run"), *TINY)
 
 
 def test_the_evaluation_worker_ends_with_a_killed_training_process():
     """A training process killed outright (no clean-up) takes its evaluation worker with it."""
-    code = ("import os, signal; from learning.evaluator import Evaluations; e = Evaluations(1); "
+    code = ("import os, signal; from agents.sac.evaluator import Evaluations; e = Evaluations(1); "
             "print(e._pool.submit(os.getpid).result(), flush=True); os.kill(os.getpid(), signal.SIGKILL)")  # fmt: skip
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == -signal.SIGKILL, r.stderr[-2000:]

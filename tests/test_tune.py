@@ -10,8 +10,8 @@ from pathlib import Path
 import optuna
 from helpers import TUNE_TINY
 
+from agents.sac.tune import make_storage, objective_values
 from heli import cli
-from learning.tune import make_storage, objective_values
 
 TINY = TUNE_TINY
 
@@ -41,11 +41,11 @@ def test_two_workers_share_one_study(tmp_path, heli_exe):
 
 
 def test_eval_every_defaults_to_the_presets(tmp_path, monkeypatch):
-    import learning.tune
+    import agents.sac.tune
     from heli import cli
 
     bases = []
-    monkeypatch.setattr(learning.tune, "tune", lambda *a, **k: bases.append(a[4]) or optuna.create_study())
+    monkeypatch.setattr(agents.sac.tune, "tune", lambda *a, **k: bases.append(a[4]) or optuna.create_study())
     storage = f"sqlite:///{tmp_path / 'x.db'}"
     assert cli.main(["tune", "--frames", "20000", "--storage", storage, "--out", str(tmp_path)]) == 0
     assert cli.main(["tune", "--frames", "20000", "--eval-every", "2500", "--storage", storage]) == 0
@@ -67,7 +67,7 @@ def test_tune_takes_heli_trains_flags_as_fixed_settings(monkeypatch, tmp_path):
         seen.update(fixed=fixed, seed=seed, base=base)
         return types.SimpleNamespace(trials=[], best_trials=[])
 
-    monkeypatch.setattr("learning.tune.tune", fake_tune)
+    monkeypatch.setattr("agents.sac.tune.tune", fake_tune)
     storage = f"journal:{tmp_path / 'j.log'}"
     argv = ["tune", "--storage", storage, "--out", str(tmp_path / "t"), "--actor-hidden", "8,8", "--lr", "0.001",
             "--reward", "shaped", "--no-stop-on-success", "--sampler-seed", "4", "--frames", "9000"]  # fmt: skip

@@ -24,7 +24,7 @@ import pytest
 from helpers import ENV, open_storage_together, tune_args
 from optuna.trial import TrialState
 
-from learning.tune import make_storage
+from agents.sac.tune import make_storage
 
 
 def server_binaries() -> Path | None:

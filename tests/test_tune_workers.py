@@ -12,7 +12,7 @@ import pytest
 from helpers import ENV, open_storage_together, tune_args
 from optuna.trial import TrialState
 
-from learning.tune import make_storage
+from agents.sac.tune import make_storage
 
 
 def test_workers_open_a_fresh_sqlite_database_together(tmp_path):

@@ -150,7 +150,7 @@ def test_atomic_file_keeps_the_old_content_when_the_write_fails(tmp_path):
 
 
 def _returns(run: Path, tail: str) -> None:
-    from learning.logs import RETURNS_HEADER
+    from agents.sac.logs import RETURNS_HEADER
 
     run.mkdir()
     rows = "".join(f"{i},{100 * i},1,{10.0 * i},0.0,{10.0 * i},{10.0 * i}\n" for i in range(1, 5))

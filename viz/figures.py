@@ -29,7 +29,7 @@ def plot_training_curve(rows: Sequence[Mapping[str, float]], out_png: str | Path
     """Episode return during training: mean and +-1 std per group of iterations (thesis figure 4.5).
 
     Args:
-        rows: a run's returns.csv rows as learning.logs.read_returns parses them (frames, episodes,
+        rows: a run's returns.csv rows as agents.sac.logs.read_returns parses them (frames, episodes,
             mean_return, std_return, ...), one per collection iteration that finished episodes.
         out_png: where to write the PNG.
         window: rows pooled into each plotted point (with short collections an iteration finishes at most

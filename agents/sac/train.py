@@ -25,13 +25,12 @@ import tqdm
 from torchrl.record.loggers import get_logger
 
 from agents.errors import CheckpointError
-from heli_mj.files import write_atomic, write_json
-from learning.evaluator import Evaluations
-from learning.io import folder_lock, remove_temporaries
-from learning.logs import RETURNS_HEADER, cut_back, read_returns, returns_row
-from learning.policy import read_checkpoint, save_policy
-from learning.replay import check_replay, load_replay, prune_replay, replay_name, save_replay
-from learning.sac import (
+from agents.sac.evaluator import Evaluations
+from agents.sac.io import folder_lock, remove_temporaries
+from agents.sac.logs import RETURNS_HEADER, cut_back, read_returns, returns_row
+from agents.sac.policy import read_checkpoint, save_policy
+from agents.sac.replay import check_replay, load_replay, prune_replay, replay_name, save_replay
+from agents.sac.sac import (
     TrainConfig,
     make_agent,
     make_collector,
@@ -46,6 +45,7 @@ from learning.sac import (
     set_threads,
     thesis_alpha,
 )
+from heli_mj.files import write_atomic, write_json
 
 TRAIN_FORMAT = "heli-mj-train/2"
 """Checkpoint format; 2 records the replay file (name, size, SHA-256) it goes with."""
@@ -238,7 +238,7 @@ def _prepare_folder(run: _Run, resumed: bool) -> None:
 
 
 def _save(run: _Run) -> None:
-    """policy_last.pt, then the checkpoint with its replay file (learning.replay)."""
+    """policy_last.pt, then the checkpoint with its replay file (agents.sac.replay)."""
     save_policy(run.out / "policy_last.pt", run.actor_net, run.policy_cfg)
     state = {
         "format": TRAIN_FORMAT,
@@ -295,7 +295,7 @@ class _Pending:
 
 
 def _start_evaluation(run: _Run, evaluations: Evaluations) -> _Pending:
-    """Start the 27-start evaluation of the current policy (learning.evaluator)."""
+    """Start the 27-start evaluation of the current policy (agents.sac.evaluator)."""
     weights = {k: v.detach().clone() for k, v in run.actor_net.state_dict().items()}
     doc = evaluations.start(weights, run.policy_cfg, run.cfg)
     return _Pending(run.counters["frames"], run.counters["updates"], weights, doc)
@@ -374,7 +374,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     and, every eval_every frames, evaluates from the 27 starts and checkpoints.
     Ctrl-C (SIGINT) finishes the current iteration, saves a checkpoint and raises KeyboardInterrupt.
     TorchRL's INFO log lines (its storage's initialisation) are held back while it runs; its warnings pass.
-    The run folder is locked while it runs (`learning.io.folder_lock`): a second process on it is refused.
+    The run folder is locked while it runs (`agents.sac.io.folder_lock`): a second process on it is refused.
 
     Raises:
         FolderInUse: another process is training in out_dir.

@@ -2,7 +2,7 @@
 
 `torch.compile` traces the numpy code of `heli_mj.batched.aero_step` (which is `heli_mj.physics.joint_force`
 and the `aero` package, the single host's arithmetic: the equations keep one source) into one Inductor C++
-kernel, and `learning.aot` keeps it on disk: the first process on a machine compiles it (about 10 s for
+kernel, and `agents.sac.aot` keeps it on disk: the first process on a machine compiles it (about 10 s for
 each N and airframe), later ones load it. A loaded or freshly compiled kernel is checked against numpy on
 the host's state before it flies (every output within AERO_RTOL); one that is not, or a compile that fails
 (no C++ compiler), leaves the host on numpy, with one line on stderr.
@@ -23,8 +23,8 @@ import numpy as np
 import aero
 import heli_mj.batched
 import heli_mj.physics
+from agents.sac import aot
 from heli_mj.batched import BatchedHelicopter, aero_step
-from learning import aot
 
 AERO_RTOL = 1e-9
 """How far (relative to each output's largest magnitude) the compiled aero may sit from numpy's."""

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from agents.controllers import flatten_observation
 from agents.errors import CheckpointError
+from agents.observation import flatten_observation
 from heli_mj.files import write_atomic
 
 POLICY_FORMAT = "heli-mj-policy/1"

@@ -1,6 +1,6 @@
 """The replay buffer on disk: one regular file per checkpoint, as large as what the buffer holds.
 
-The buffer itself is TorchRL's LazyTensorStorage in memory (learning.sac.make_replay_buffer). A checkpoint
+The buffer itself is TorchRL's LazyTensorStorage in memory (agents.sac.sac.make_replay_buffer). A checkpoint
 writes only its filled rows, with TorchRL's writer state (the round-robin cursor), to
 `replay/replay_FRAMES.pt` (torch.save of plain tensors, read back with weights_only=True), written
 atomically through heli_mj.files.atomic_file: so the file grows with what is stored (about 240 bytes per
@@ -18,9 +18,9 @@ from tensordict import TensorDict
 from torchrl.data import ReplayBuffer
 
 from agents.errors import CheckpointError
+from agents.sac.io import sha256_file
+from agents.sac.policy import read_checkpoint
 from heli_mj.files import atomic_file
-from learning.io import sha256_file
-from learning.policy import read_checkpoint
 
 REPLAY_FORMAT = "heli-mj-replay/1"
 REPLAY_DIR = "replay"

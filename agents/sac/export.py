@@ -18,9 +18,9 @@ import torch
 
 from agents.errors import CheckpointError
 from agents.onnx_policy import INPUT_NAME, ONNX_FORMAT, OUTPUT_NAME, load_onnx_policy
+from agents.sac.policy import SACPolicy, load_policy, read_checkpoint
 from heli_mj import rules
 from heli_mj.files import write_atomic
-from learning.policy import SACPolicy, load_policy, read_checkpoint
 
 VERIFY_OBSERVATIONS = 1000
 """Random observations on which an export is checked against torch before it is written."""
@@ -50,7 +50,7 @@ def observation_sizes(keys: list[str]) -> list[int]:
 
 def sample_observations(policy: SACPolicy, n: int, seed: int = 0) -> dict[str, np.ndarray]:
     """n random observation dicts (entries (n, k)) around realistic magnitudes: each element normal with
-    the policy's observation scale as sigma (its typical magnitude in flight, learning.sac.OBS_SCALE)."""
+    the policy's observation scale as sigma (its typical magnitude in flight, agents.sac.sac.OBS_SCALE)."""
     rng = np.random.default_rng(seed)
     sigma = np.asarray(policy.scale, dtype=float)
     flat = rng.standard_normal((n, sigma.size)) * sigma

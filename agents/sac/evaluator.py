@@ -22,8 +22,8 @@ import torch
 
 from agents.evaluate import evaluate
 from agents.metrics import summarize
-from learning.config import TrainConfig
-from learning.policy import SACPolicy, build_actor_net
+from agents.sac.config import TrainConfig
+from agents.sac.policy import SACPolicy, build_actor_net
 
 
 def evaluate_actor(

@@ -2,7 +2,7 @@
 
 The builders follow sota-implementations/sac/utils.py: `make_environment`, `make_agent`, `make_loss`,
 `make_collector`, `make_replay_buffer`, `make_optimizer`. Their configuration, `TrainConfig`, and its presets
-are in learning/config.py (no torch there).
+are in agents/sac/config.py (no torch there).
 """
 
 from __future__ import annotations
@@ -35,11 +35,11 @@ from torchrl.objectives import SoftUpdate, group_optimizers
 from torchrl.objectives.sac import SACLoss
 
 import heli_mj  # noqa: F401  (registers the domain with dm_control)
+from agents.sac import config
+from agents.sac.compiled import CompiledLoss
+from agents.sac.config import TrainConfig, whole_collections
+from agents.sac.policy import build_actor_net
 from heli_mj.batched_env import PRIVILEGED_ENTRIES
-from learning import config
-from learning.compiled import CompiledLoss
-from learning.config import TrainConfig, whole_collections
-from learning.policy import build_actor_net
 
 # Scale each observation entry is divided by before it reaches the networks (its unit in brackets):
 # position error [m], body velocity [m/s], rates [rad/s], Euler angles [rad], flapping [rad], controls [rad],
@@ -95,7 +95,7 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
     in one `BatchedHelicopterEnv` of batch size [envs], env i seeded seed + i): one scaled float
     "observation" vector."""
     if cfg.envs > 1:
-        from learning.torchrl_env import BatchedHelicopterEnv, MixedHelicopterEnv
+        from agents.sac.torchrl_env import BatchedHelicopterEnv, MixedHelicopterEnv
 
         common = dict(privileged=cfg.privileged_critic, action_mode=cfg.action_mode, reward=cfg.reward,
                       reference=bool(cfg.tasks))  # fmt: skip
@@ -260,7 +260,7 @@ def make_update(
 ):
     """One SAC gradient step on a sampled batch (actor, critics, temperature, then the target networks).
 
-    compiled: the loss's forward through `learning.compiled.CompiledLoss` (compiled once per machine, then
+    compiled: the loss's forward through `agents.sac.compiled.CompiledLoss` (compiled once per machine, then
     loaded), its backward, the optimiser and the target update eager.
     """
     objective = CompiledLoss(loss) if compiled else loss
@@ -303,7 +303,7 @@ def make_collector(
     With cfg.workers > 1, TorchRL's MultiSyncCollector steps that many environment processes (seeded
     seed, seed + 1, ...) and gathers their frames into each batch; the policy weights are sent to the
     workers after every update phase (`update_policy_weights_`). Both frame counts are rounded up to whole collections here, as TorchRL
-    would round them (`learning.config.whole_collections`; `heli train` says so before it starts).
+    would round them (`agents.sac.config.whole_collections`; `heli train` says so before it starts).
     """
     frames = whole_collections(frames, cfg.frames_per_batch)
     random_frames = whole_collections(random_frames, cfg.frames_per_batch)

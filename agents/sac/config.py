@@ -448,7 +448,7 @@ PRESETS["minute"] = dict(
     compile=True,
 )
 """A hover in a minute (docs/training.md): CHEAP_UPDATES on 32 batched helicopters, the 27-start evaluation
-every 2,048 frames, stopping at the first 27/27, the SAC loss compiled once per machine (learning.compiled)."""
+every 2,048 frames, stopping at the first 27/27, the SAC loss compiled once per machine (agents.sac.compiled)."""
 PRESETS["robust"] = dict(
     PRESETS["fast"],
     envs=16,
@@ -497,7 +497,7 @@ def preset_config(preset: str, **overrides) -> TrainConfig:
 
 
 SAMPLE_FRAMES = 65_536
-"""The most frames one replay `sample` call draws (`learning.sac.sample_batches`): an update phase of `minute`
+"""The most frames one replay `sample` call draws (`agents.sac.sac.sample_batches`): an update phase of `minute`
 or `flight` in one call, `paper`'s 1,000 batches of 2,048 in 32 calls, so that no phase holds more than about
 40 MB of samples at once."""
 

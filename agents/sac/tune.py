@@ -21,8 +21,8 @@ import sqlalchemy.exc
 
 from agents.checks import check_output_file
 from agents.errors import StorageError, cause_of
-from learning.config import TrainConfig
-from learning.train import train
+from agents.sac.config import TrainConfig
+from agents.sac.train import train
 
 NO_SETTLE_PENALTY_S = 10.0
 """The settle-time objective of a trial that never settled everywhere [s] (longer than any episode)."""
@@ -94,7 +94,7 @@ def make_storage(url: str, heartbeat_s: int = 60) -> optuna.storages.BaseStorage
     trial silent for STALE_HEARTBEATS heartbeats (its worker was killed) is failed and retried up to
     STALE_RETRIES times. A journal file has no heartbeat in Optuna: a dead worker's trial stays RUNNING. A
     journal is checked and repaired before it is opened, and every append cuts a torn tail first
-    (learning/journal.py): a killed worker or a full disk loses no finished trial.
+    (agents/sac/journal.py): a killed worker or a full disk loses no finished trial.
 
     Raises:
         StorageError: a path that cannot be made, a missing driver, an unreachable or broken database, a
@@ -108,7 +108,7 @@ def make_storage(url: str, heartbeat_s: int = 60) -> optuna.storages.BaseStorage
             except (ValueError, OSError) as e:
                 raise StorageError(str(e) if isinstance(e, ValueError) else f"--storage {url}: {e}") from None
     if url.startswith("journal:"):
-        from learning.journal import RepairingJournalFileBackend, check_journal
+        from agents.sac.journal import RepairingJournalFileBackend, check_journal
 
         path = url.removeprefix("journal:")
         try:

@@ -15,7 +15,7 @@ guards (torch cannot save guards on every object the traced code reads), so two 
 Files are written to a temporary name and renamed, so a process beside (an evaluation worker) never reads a
 half-written one; a process that finds another compiling the same file waits for it and loads the result
 instead of compiling it a second time (two `heli train` runs started together, pytest's workers). Users:
-`learning.compiled` (TorchRL's SAC loss) and `learning.compiled_aero` (the batched aero, a kernel for
+`agents.sac.compiled` (TorchRL's SAC loss) and `agents.sac.compiled_aero` (the batched aero, a kernel for
 `heli_mj.batched.BatchedHelicopter`).
 """
 

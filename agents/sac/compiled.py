@@ -4,7 +4,7 @@
 as C++ loops, with ReLU's backward rewritten so that no bool mask is stored (`_ReluMaskAsFloat`). A plain
 `torch.compile` pays that trace in every process (15 s with a warm Inductor cache, 20-45 s without,
 most of a `minute` run). Here the compiled function is saved with torch's ahead-of-time API
-(`aot_compile`, `save_compiled_function`; `learning.aot`) and later runs load and check it in about 3 s.
+(`aot_compile`, `save_compiled_function`; `agents.sac.aot`) and later runs load and check it in about 3 s.
 
 The saved function checks no guards (TorchRL's loss holds objects whose guards torch cannot save), so two
 things stand in for them: the file's name is a digest of what the graph was traced from (the versions,
@@ -27,7 +27,7 @@ import torch
 from tensordict import TensorDict
 from torch._inductor.custom_graph_pass import CustomGraphPass
 
-from learning import aot
+from agents.sac import aot
 
 LOSS_TERMS = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")
 """The terms of SACLoss's output a compiled loss returns: the three summed by the update, two logged."""
