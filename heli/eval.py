@@ -19,7 +19,7 @@ from heli.args import (
 
 def add_parser(add) -> None:
     """Declare `heli eval` with add(name, **kwargs), the parent parser's subparser factory."""
-    from agents.sac.config import parse_json_object
+    from agents.sac.parse import parse_json_object
     from heli_mj.rules import ACTION_MODES
 
     ev = add(

@@ -78,7 +78,8 @@ def _new_run(args: argparse.Namespace):
     from pathlib import Path
 
     from agents.checks import check_output_dir
-    from agents.sac.config import TrainConfig, check_memory, check_task, preset_config, settings
+    from agents.sac.config import TrainConfig, preset_config, settings
+    from agents.sac.preflight import check_memory, check_task
 
     overrides = {f.name: getattr(args, f.name) for f in settings() if f.name != "preset"}
     try:

@@ -72,7 +72,8 @@ def study_name(text: str) -> str:
 def run(args: argparse.Namespace) -> int:
     from agents.checks import check_output_dir
     from agents.errors import StorageError
-    from agents.sac.config import check_memory, check_task, preset_config, settings
+    from agents.sac.config import preset_config, settings
+    from agents.sac.preflight import check_memory, check_task
     from agents.sac.tune import make_storage, shown_url, tune
 
     fixed = {

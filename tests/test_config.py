@@ -86,7 +86,8 @@ def test_bad_target_entropy_names_the_flag():
 def test_the_defaults_are_fast_and_every_preset_is_its_differences():
     """TrainConfig's field defaults are the `fast` preset (they held the thesis reward and lr 3e-4, a
     configuration no preset yields), and no preset repeats a default."""
-    from agents.sac.config import PRESETS, TrainConfig, preset_config
+    from agents.sac.config import TrainConfig, preset_config
+    from agents.sac.presets import PRESETS
 
     assert dataclasses.asdict(TrainConfig()) == dataclasses.asdict(preset_config("fast"))
     assert PRESETS["fast"] == {}

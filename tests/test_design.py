@@ -7,7 +7,7 @@ from pathlib import Path
 
 import benchmarks.__main__ as benchmarks_main
 from agents.names import CONTROLLERS
-from agents.sac.config import PRESETS
+from agents.sac.presets import PRESETS
 from heli.cli import build_parser
 from heli_mj.tasks import TASK_OPTIONS
 

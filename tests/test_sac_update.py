@@ -69,7 +69,7 @@ def test_sample_batches_bounds_each_call(minute, monkeypatch):
     cfg, env, _, _ = minute
     replay = sac.make_replay_buffer(cfg)
     replay.extend(env.rollout(50, break_when_any_done=False).reshape(-1))
-    monkeypatch.setattr(sac.config, "SAMPLE_FRAMES", 3 * cfg.batch_size)
+    monkeypatch.setattr(sac.preflight, "SAMPLE_FRAMES", 3 * cfg.batch_size)
     calls = []
     sample = replay.sample
     monkeypatch.setattr(replay, "sample", lambda n: calls.append(n) or sample(n))

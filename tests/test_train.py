@@ -14,8 +14,9 @@ import pytest
 import torch
 from helpers import TRAIN_TINY, heli
 
-from agents.sac.config import PRESETS, preset_config
+from agents.sac.config import preset_config
 from agents.sac.logs import RETURNS_HEADER
+from agents.sac.presets import PRESETS
 from agents.sac.sac import thesis_alpha
 
 TINY = TRAIN_TINY

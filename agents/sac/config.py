@@ -1,4 +1,4 @@
-"""The training configuration: `TrainConfig`, one declaration per setting, and its presets.
+"""The training configuration: `TrainConfig`, one declaration per setting (the presets are agents.sac.presets).
 
 Each field carries its help text and its group (TorchRL's SAC config groups: env, collector, replay, optim,
 network, logger, and run for what concerns the whole run) in `dataclasses.field(metadata=...)`; `heli train`
@@ -10,18 +10,23 @@ without loading it.
 from __future__ import annotations
 
 import dataclasses
-import itertools
-import json
 import math
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass
 
 from agents.checks import check_float, check_int, check_seed
+from agents.sac.parse import (
+    parse_auto_or_float,
+    parse_bool,
+    parse_int_list,
+    parse_json_object,
+    parse_task_list,
+)
+from agents.sac.presets import PRESETS
 from heli_mj import TASKS
 from heli_mj.batched import MAX_HELICOPTERS
-from heli_mj.rules import ACTION_MODES, ACTION_SIZES, OBSERVATION_SIZES, REWARDS
-from heli_mj.tasks import BENCHMARK_TASK_OPTIONS
+from heli_mj.rules import ACTION_MODES, REWARDS
 
 GROUPS = {
     "run": "the run as a whole",
@@ -316,51 +321,6 @@ def flag(name: str) -> str:
     return "--" + name.replace("_", "-")
 
 
-def parse_int_list(text: str) -> tuple[int, ...]:
-    """Comma-separated positive integers (layer sizes) like 128,128."""
-    try:
-        values = tuple(int(v) for v in text.split(","))
-    except ValueError:
-        raise ValueError(f"expected comma-separated integers like 128,128, got {text!r}") from None
-    if not values or min(values) <= 0:
-        raise ValueError(f"layer sizes must be positive, got {text!r}")
-    return values
-
-
-def parse_task_list(text: str) -> tuple[str, ...]:
-    """Comma-separated task names like hover,track (checked against the tasks by TrainConfig)."""
-    values = tuple(v.strip() for v in text.split(",") if v.strip())
-    if not values:
-        raise ValueError(f"expected comma-separated task names like hover,track, got {text!r}")
-    return values
-
-
-def parse_auto_or_float(text: str) -> str | float:
-    """ "auto" or a number."""
-    if text == "auto":
-        return text
-    try:
-        return float(text)
-    except ValueError:
-        raise ValueError(f"expected auto or a number, got {text!r}") from None
-
-
-def parse_json_object(text: str) -> dict:
-    """A JSON object, e.g. {"actuators": "servo"}."""
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ValueError(f"expected a JSON object, got {text!r} ({e.msg})") from None
-    if not isinstance(value, dict):
-        raise ValueError(f"expected a JSON object, got {text!r}")
-    return value
-
-
-def parse_bool(text: str) -> bool:
-    """1, true or yes (any case) for True; anything else False."""
-    return text.lower() in ("1", "true", "yes")
-
-
 _PARSERS: dict[object, Callable[[str], object]] = {
     int: int,
     float: float,
@@ -398,90 +358,6 @@ def choices(name: str) -> tuple[str, ...] | None:
     return CHOICES.get(name, TASK_CHOICES.get(name))
 
 
-PRESETS = {
-    # The thesis's table 4.1 and section 4.1.1 (its reward, scaled for learning; random first frames; the
-    # policy as built). Its networks (128 x 128, 256 x 256), gamma 0.99, tau 5e-3 and
-    # log-std clamps -20 and 1 are fast's too.
-    "paper": dict(
-        action_mode="gains",
-        reward="thesis",
-        reward_scale=0.05,
-        init_random_frames=5_000,
-        init_log_std=None,
-        eval_every=10_000,
-        batch_size=2048,
-        lr=3e-3,
-        alpha_schedule="thesis",
-        alpha_init=3.0,
-        frames=1_000_000,
-        utd_ratio=1.0,
-        frames_per_batch=1000,
-    ),
-    # Tuned for a 2-core CPU (docs/training.md): TrainConfig's defaults. The dm_control-style tolerance
-    # reward (1 inside 2 cm and 2 deg, long tails outside), a quiet first policy (mean at trim, log-std -1.5),
-    # a small initial temperature, lr 1e-3, half an update per frame.
-    "fast": dict(),
-}
-PRESETS["quick"] = dict(PRESETS["fast"], envs=4, frames_per_batch=256, eval_every=4_096, stop_on_success=True)
-"""`fast` collecting from 4 batched helicopters, a cheap batched evaluation every 4,096 frames, stopping at the
-first 27/27: the first step toward a hover in a minute (docs/training.md), which `minute` reaches."""
-CHEAP_UPDATES = dict(
-    utd_ratio=1 / 16,
-    actor_hidden=(64, 64),
-    critic_hidden=(64, 64),
-    lr=2e-3,
-    gamma=0.97,
-    tau=0.02,
-    target_entropy=2.0,
-)
-"""`minute`'s learner, which `flight` shares: one update per 16 frames (the frames are cheap, the updates are
-not), 64x64 networks, a shorter horizon (gamma 0.97), faster targets (tau 0.02) and a target entropy of +2
-(a wide policy does not learn to chatter: docs/history.md)."""
-PRESETS["minute"] = dict(
-    PRESETS["fast"],
-    **CHEAP_UPDATES,
-    envs=32,
-    frames_per_batch=2048,
-    frames=200_000,
-    eval_every=2_048,
-    stop_on_success=True,
-    compile=True,
-)
-"""A hover in a minute (docs/training.md): CHEAP_UPDATES on 32 batched helicopters, the 27-start evaluation
-every 2,048 frames, stopping at the first 27/27, the SAC loss compiled once per machine (agents.sac.compiled)."""
-PRESETS["robust"] = dict(
-    PRESETS["fast"],
-    envs=16,
-    nominal_envs=8,
-    frames_per_batch=256,
-    task_options=BENCHMARK_TASK_OPTIONS,  # the benchmark's models (heli robust), drawn per episode
-    observe_integral=True,
-    observe_history=True,
-    privileged_critic=True,
-    frames=150_000,
-    eval_every=8_192,
-)
-"""`fast` on 16 batched helicopters, 8 with the benchmark's models and 8 nominal (so the policy does not lean
-on the servos' filter), the networks seeing the error integral and the command history, the critics also the
-hidden state (docs/history.md: what each of these fixed)."""
-PRESETS["flight"] = dict(
-    PRESETS["robust"],
-    tasks=("hover", "hover_wind", "recover", "track"),
-    envs=64,
-    nominal_envs=40,
-    frames_per_batch=4096,
-    **CHEAP_UPDATES,
-    frames=600_000,
-    eval_every=40_960,
-)
-"""One policy for every task (issue 23, `policies/heli_sac.pt`): `robust`'s observations and models with
-`minute`'s learner (CHEAP_UPDATES), on 64 batched helicopters: 24 flying `hover` with the benchmark's models and 10
-nominal ones on each of hover, hover_wind, recover and track, every task observing the reference. The target
-entropy is +2 (not auto's -4): a policy kept wide has no reason to saturate, so it does not learn the
-bang-bang, chattering flight that lower targets give (docs/training.md). Each evaluation flies the four
-tasks' 27 starts (108 episodes)."""
-
-
 def whole_collections(frames: int, frames_per_batch: int) -> int:
     """frames rounded up to whole collections of frames_per_batch: what a collector collects for it (TorchRL
     collects whole batches), for the run's frames and its random-action frames alike."""
@@ -494,65 +370,3 @@ def preset_config(preset: str, **overrides) -> TrainConfig:
         raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     values = {**PRESETS[preset], **{k: v for k, v in overrides.items() if v is not None}}
     return TrainConfig(preset=preset, **values)
-
-
-SAMPLE_FRAMES = 65_536
-"""The most frames one replay `sample` call draws (`agents.sac.sac.sample_batches`): an update phase of `minute`
-or `flight` in one call, `paper`'s 1,000 batches of 2,048 in 32 calls, so that no phase holds more than about
-40 MB of samples at once."""
-
-
-def memory_needed_bytes(cfg: TrainConfig) -> int:
-    """An upper bound of what a run of cfg holds in memory [bytes]: the replay buffer at full capacity
-    (TorchRL's LazyTensorStorage allocates it at its first write; each frame keeps the observation and the
-    next one, every entry a task has, the privileged input, the action and a few scalars, as float32) and
-    the networks (actor, two critics and their targets, gradients and Adam's two moments: 8 copies), and one
-    replay sample call's frames (SAMPLE_FRAMES at most)."""
-    from heli_mj.batched_env import PRIVILEGED_SIZE
-
-    observation = sum(OBSERVATION_SIZES.values()) + PRIVILEGED_SIZE
-    action = ACTION_SIZES[cfg.action_mode] if cfg.action_mode in ACTION_SIZES else max(ACTION_SIZES.values())
-    frame = 4 * (2 * observation + action + 8)
-
-    def mlp(sizes: list[int]) -> int:
-        return sum((a + 1) * b for a, b in itertools.pairwise(sizes))
-
-    networks = mlp([observation, *cfg.actor_hidden, 2 * action])
-    networks += 2 * mlp([observation + action, *cfg.critic_hidden, 1])
-    return (cfg.buffer_size + SAMPLE_FRAMES) * frame + 8 * 4 * networks
-
-
-def available_memory_bytes() -> int | None:
-    """The memory this machine has available now [bytes] (Linux's MemAvailable), or None where unknown."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    return None
-
-
-def check_memory(cfg: TrainConfig) -> None:
-    """Refuse a config whose replay buffer and networks would not fit in this machine's available memory,
-    before anything is built or written (an allocation of terabytes otherwise fails deep inside torch)."""
-    needed, available = memory_needed_bytes(cfg), available_memory_bytes()
-    if available is not None and needed > available:
-        raise ValueError(
-            f"--buffer-size {cfg.buffer_size:,} with layers {cfg.actor_hidden} / {cfg.critic_hidden} needs about "
-            f"{needed / 2**30:,.1f} GiB of memory; this machine has {available / 2**30:,.1f} GiB available"
-        )
-
-
-def check_task(cfg: TrainConfig) -> None:
-    """Build cfg's task once, so the task constructor rejects a bad action_mode, reward or task option
-    (ValueError) before anything is written or trained."""
-    import heli_mj
-
-    try:
-        heli_mj.load(
-            cfg.task, task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward, **cfg.task_options}
-        )
-    except TypeError as e:  # a task option the task constructor does not take
-        raise ValueError(f"{flag('task_options')}: {e}") from None

@@ -2,7 +2,7 @@
 
 The builders follow sota-implementations/sac/utils.py: `make_environment`, `make_agent`, `make_loss`,
 `make_collector`, `make_replay_buffer`, `make_optimizer`. Their configuration, `TrainConfig`, and its presets
-are in agents/sac/config.py (no torch there).
+are in agents/sac/config.py and presets.py (no torch there).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from torchrl.objectives import SoftUpdate, group_optimizers
 from torchrl.objectives.sac import SACLoss
 
 import heli_mj  # noqa: F401  (registers the domain with dm_control)
-from agents.sac import config
+from agents.sac import preflight
 from agents.sac.compiled import CompiledLoss
 from agents.sac.config import TrainConfig, whole_collections
 from agents.sac.policy import build_actor_net
@@ -283,13 +283,13 @@ def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
 
 def sample_batches(replay: TensorDictReplayBuffer, cfg: TrainConfig, count: int = 1) -> Iterator[TensorDict]:
     """count batches of cfg.batch_size frames for one update phase, drawn by as few `sample` calls as
-    config.SAMPLE_FRAMES allows.
+    preflight.SAMPLE_FRAMES allows.
 
     The buffer's sampler draws uniformly with replacement, so the batches of one call are distributed as
     separate calls' would be; the call's fixed cost (about 1 ms at `minute`'s size, most of it TorchRL's
     indexing of the storage) is paid once per call, not per update.
     """
-    per_call = max(1, config.SAMPLE_FRAMES // cfg.batch_size)
+    per_call = max(1, preflight.SAMPLE_FRAMES // cfg.batch_size)
     for start in range(0, count, per_call):
         n = min(per_call, count - start)
         yield from replay.sample(n * cfg.batch_size).reshape(n, cfg.batch_size).unbind(0)
