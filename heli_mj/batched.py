@@ -30,6 +30,7 @@ from heli_mj.physics import (
     check_cg_at_origin,
     joint_force,
     named_id,
+    set_free_body_inertia,
     setpoint_world,
 )
 
@@ -287,14 +288,14 @@ class BatchedHelicopter:
         inertia on the MuJoCo bodies, as `Physics.set_airframe` does for one."""
         idx = _as_indices(index, self.n)
         nominal = self._nominal_params
-        for i, params in zip(idx, airframes, strict=True):
+        mass, inertia = np.empty(len(idx)), np.empty((len(idx), 3))
+        for k, (i, params) in enumerate(zip(idx, airframes, strict=True)):
             self._airframes[i] = params if params is not None else nominal
-            body = self._first_body + i
             if params is None:
-                self.model.body_mass[body], self.model.body_inertia[body] = self._nominal_body
+                mass[k], inertia[k] = self._nominal_body
             else:
-                self.model.body_mass[body] = params.mass_kg
-                self.model.body_inertia[body] = params.inertia_diag_kgm2
+                mass[k], inertia[k] = params.mass_kg, params.inertia_diag_kgm2
+        set_free_body_inertia(self.model, self._first_body + idx, mass, inertia)
         self.params = stack_airframes(self._airframes)
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray, index: Index = None) -> None:

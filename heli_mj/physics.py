@@ -68,6 +68,32 @@ def check_cg_at_origin(model: mujoco.MjModel, body_id: int) -> None:
         )
 
 
+def set_free_body_inertia(model, body_ids: np.ndarray, mass_kg: np.ndarray, inertia_kgm2: np.ndarray) -> None:
+    """Write mass (k,) [kg] and principal inertia (k, 3) [kg m^2] of free bodies whose CG is their frame's
+    origin (check_cg_at_origin), and the constants MuJoCo derives from them at compile time.
+
+    MuJoCo's dynamics read those derived constants (dof_M0, body_subtreemass, the inverse weights), so a
+    mass or inertia written at run time alone changes nothing; `mj_setConst` derives them again but costs
+    seconds for the batched model's thousands of bodies. For a free body they are plain: its dofs' M0 is
+    (m, m, m, I1, I2, I3), its subtree's mass its own, its inverse weights 1/m and the mean of 1/I
+    (tests/test_host.py checks this against mj_setConst).
+    """
+    ids = np.asarray(body_ids, dtype=int)
+    mass = np.asarray(mass_kg, dtype=float).reshape(len(ids))
+    inertia = np.asarray(inertia_kgm2, dtype=float).reshape(len(ids), 3)
+    model.body_mass[ids] = mass
+    model.body_inertia[ids] = inertia
+    dofs = model.body_dofadr[ids][:, None] + np.arange(6)
+    model.dof_M0[dofs] = np.concatenate([np.repeat(mass[:, None], 3, axis=1), inertia], axis=1)
+    rotational = np.mean(1.0 / inertia, axis=1)
+    model.body_invweight0[ids] = np.stack([1.0 / mass, rotational], axis=1)
+    model.dof_invweight0[dofs] = np.concatenate(
+        [np.repeat(1.0 / mass[:, None], 3, axis=1), np.repeat(rotational[:, None], 3, axis=1)], axis=1
+    )
+    model.body_subtreemass[ids] = mass
+    model.body_subtreemass[0] = model.body_mass.sum()
+
+
 def joint_force(xmat, qvel, flapping, wind_ned, controls, params: aero.HeliParams):
     """The aero wrench as the free joint's generalized force (qfrc_applied), and the flapping rates.
 
@@ -204,8 +230,9 @@ class Physics(engine.Physics):
         mass, inertia = self._nominal_body
         if params is not None:
             mass, inertia = params.mass_kg, np.array(params.inertia_diag_kgm2, dtype=float)
-        self.model.body_mass[self._body_id] = mass
-        self.model.body_inertia[self._body_id] = inertia
+        set_free_body_inertia(
+            self.model.ptr, np.array([self._body_id]), np.array([mass]), np.array([inertia])
+        )
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
         """Set the wind velocity in NED [m/s]; it holds until set again."""

@@ -199,3 +199,45 @@ def test_the_disabled_damper_pass_has_nothing_to_do():
     for model in (mujoco.MjModel.from_xml_path(str(SCENE_XML)), build_model(3)):
         assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_DAMPER
         assert not np.any(model.dof_damping)
+
+
+def _accelerations(model, data, qfrc: np.ndarray) -> np.ndarray:
+    """MuJoCo's qacc for this generalized force on every dof (gravity off), at the current state."""
+    data.qvel[:] = 0.0
+    data.qfrc_applied[:] = qfrc
+    gravity = model.opt.gravity.copy()
+    model.opt.gravity[:] = 0.0
+    mujoco.mj_forward(model, data)
+    model.opt.gravity[:] = gravity
+    return data.qacc.copy()
+
+
+def test_an_airframe_s_mass_and_inertia_are_what_mujoco_flies():
+    """A mass and inertia written at run time move MuJoCo's accelerations (it reads the constants it derives
+    at compile time, dof_M0 among them: before the fix a 2x inertia changed nothing), single and batched."""
+    from heli_mj.batched import BatchedHelicopter
+
+    heavy = aero.HeliParams(mass_kg=14.0, ixx_kgm2=0.45, iyy_kgm2=1.7, izz_kgm2=2.0)
+    physics = Physics.from_scene()
+    physics.set_airframe(heavy)
+    qacc = _accelerations(physics.model.ptr, physics.data.ptr, np.array([0, 0, 7.0, 0.9, 1.7, 2.0]))
+    np.testing.assert_allclose(qacc, [0, 0, 0.5, 2.0, 1.0, 1.0], rtol=1e-9, atol=1e-12)
+    host = BatchedHelicopter(2)
+    host.set_airframes([1], [heavy])
+    force = np.tile([0, 0, 7.0, 0.9, 1.7, 2.0], 2)
+    qacc = _accelerations(host.model, host.data, force).reshape(2, 6)
+    np.testing.assert_allclose(qacc[1], [0, 0, 0.5, 2.0, 1.0, 1.0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(qacc[0], [0, 0, 7 / 11.5, 3.0, 1.7 / 1.6, 2.0 / 1.9], rtol=1e-9, atol=1e-12)
+
+
+def test_the_free_body_constants_are_mj_setconst_s():
+    """set_free_body_inertia derives what MuJoCo's own mj_setConst does, for every field mj_setConst changes."""
+    from heli_mj.batched import BatchedHelicopter
+
+    host = BatchedHelicopter(3)
+    host.set_airframes([0, 2], [aero.HeliParams(mass_kg=9.0), aero.HeliParams(ixx_kgm2=0.4, izz_kgm2=1.95)])
+    fields = ("dof_M0", "body_subtreemass", "body_invweight0", "dof_invweight0", "body_mass", "body_inertia")
+    ours = {f: getattr(host.model, f).copy() for f in fields}
+    mujoco.mj_setConst(host.model, host.data)
+    for f in fields:
+        np.testing.assert_allclose(ours[f], getattr(host.model, f), rtol=1e-12, err_msg=f)
