@@ -74,11 +74,13 @@ class LQRController:
     state_weights: np.ndarray = field(default_factory=lambda: LQR_STATE_WEIGHTS.copy())
     input_weight: float = LQR_INPUT_WEIGHT
     name: str = "lqr"
+    params: aero.HeliParams | None = None  # the base airframe designed for (None: the default airframe)
 
     def __post_init__(self) -> None:
-        self.x_trim, self.u_trim = hover_trim()  # nominal: the LQR is not told of another airframe
-        a, b = aero.linearize(self.x_trim, self.u_trim)
-        ad, bd = zero_order_hold(a, b, self.control_step_s)
+        # The base airframe's trim and model: an airframe drawn per episode is not told to the LQR.
+        params = self.params if self.params is not None else aero.HeliParams()
+        self.x_trim, self.u_trim = hover_trim(params)
+        ad, bd = discrete_model(params, self.control_step_s)
         self.gain, self.closed_loop_spectral_radius = self._design(ad, bd)
 
     def _design(self, ad: np.ndarray, bd: np.ndarray) -> tuple[np.ndarray, float]:
@@ -188,6 +190,21 @@ def zero_order_hold(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarr
     return ad, bd
 
 
+@functools.lru_cache(maxsize=16)
+def _discrete_model(params: aero.HeliParams, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    x_trim, u_trim = hover_trim(params)
+    a, b = aero.linearize(x_trim, u_trim, params)
+    ad, bd = zero_order_hold(a, b, dt_s)
+    ad.flags.writeable = bd.flags.writeable = False
+    return ad, bd
+
+
+def discrete_model(params: aero.HeliParams, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(ad, bd): the airframe's hover linearisation with a zero-order hold of dt_s [s], computed once per
+    airframe (cached by its parameters' values; read-only arrays)."""
+    return _discrete_model(params, float(dt_s))
+
+
 @functools.lru_cache(maxsize=4096)
 def _oracle_design(params, wind_ned: tuple, state_weights: tuple, input_weight: float, dt_s: float):
     """(x_trim, u_trim, K) of one airframe in one steady wind (cached: an episode asks each step)."""
@@ -274,7 +291,7 @@ def _lqr(definition: TaskDefinition, kind: type[LQRController] = LQRController, 
     weights = LQR_STATE_WEIGHTS.copy()
     if definition.moving_setpoint:
         weights[POSITION_NED] = LQR_TRACK_POSITION_WEIGHT
-    return kind(rules.ACTION_SPAN_RAD.copy(), state_weights=weights, **extra)
+    return kind(rules.ACTION_SPAN_RAD.copy(), state_weights=weights, params=definition.params, **extra)
 
 
 def _oracle(env) -> OracleLQRController:

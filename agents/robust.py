@@ -64,7 +64,7 @@ def robust(
     on = list(BENCHMARK_FACTORS) if factors == ALL_FACTORS else [factors]
     options: dict = {}
     for factor in on:  # the airframes are drawn below, one per group of 27 starts, with `spread`
-        options.update({k: v for k, v in BENCHMARK_FACTORS[factor].items() if k != "airframe"})
+        options.update({k: v for k, v in BENCHMARK_FACTORS[factor].items() if k != "airframe_spread"})
     opened = open_controller(controller)  # a policy file read once; it flies in the mode it learnt
     options.update(opened.task_options)
     nominal = aero.HeliParams()

@@ -19,13 +19,14 @@ import mujoco
 import numpy as np
 
 import aero
+from aero.airframe_file import Airframe
 from aero.state import FLAPPING, STATE_SIZE
 from heli_mj.actuators import ServoActuators, servo_step
 from heli_mj.airframe import stack_airframes
 from heli_mj.frames import mujoco_from_state, state_from_mujoco
+from heli_mj.model_build import HELI_XML, apply_airframe
 from heli_mj.physics import (
     BODY,
-    MODELS_DIR,
     SCENE_XML,
     check_cg_at_origin,
     joint_force,
@@ -33,7 +34,6 @@ from heli_mj.physics import (
     setpoint_world,
 )
 
-HELI_XML = MODELS_DIR / "heli.xml"
 MAX_HELICOPTERS = 2160
 """Most helicopters one batched model holds here (4 seeds of the robustness benchmark, 80 of `heli eval`):
 one MuJoCo model of some 5,000 no longer allocates. Evaluations fly more in chunks of this size."""
@@ -47,12 +47,15 @@ Index = int | slice | Sequence[int] | np.ndarray | None
 # -- the model ----------------------------------------------------------------------------------------------
 
 
-def build_model(n: int, xml_path=HELI_XML, visual: bool = False) -> mujoco.MjModel:
+def build_model(
+    n: int, xml_path=HELI_XML, visual: bool = False, airframe: Airframe | None = None
+) -> mujoco.MjModel:
     """One MuJoCo model of n helicopters, each its own free body `h{i}_heli` with joint `h{i}_root`.
 
     Args:
         n: number of helicopters (>= 1).
         xml_path: the single-helicopter MJCF whose body `heli`, options and inertia are copied.
+        airframe: written into the MJCF first (heli_mj.model_build.apply_airframe); None: the MJCF as it is.
         visual: attach full copies of the body (geoms, sites, cameras) for rendering; otherwise each copy
             is the bare inertial body, which steps about 2.5x faster (the geoms have density 0 and the
             inertia is explicit, so the dynamics are the same).
@@ -65,6 +68,8 @@ def build_model(n: int, xml_path=HELI_XML, visual: bool = False) -> mujoco.MjMod
     if n < 1:
         raise ValueError(f"n must be at least 1, got {n}")
     child = mujoco.MjSpec.from_file(str(xml_path))
+    if airframe is not None:
+        apply_airframe(child, airframe)
     child.nuserdata = 0  # the batched host keeps flapping and wind in numpy arrays
     spec = mujoco.MjSpec()
     spec.modelname = f"heli_x{n}"
@@ -163,7 +168,7 @@ class BatchedHelicopter:
 
     Args:
         n: number of helicopters.
-        params: aero parameters (default docs/MODEL.md's).
+        params: aero parameters (default: the airframe's, else docs/MODEL.md's).
         xml_path: the single-helicopter MJCF (models/heli.xml).
         visual: full body copies with geoms (for rendering; slower), see `build_model`.
         aero_kernel: where the aero may come from besides numpy: called with this host on its first physics
@@ -171,6 +176,8 @@ class BatchedHelicopter:
             (kernel(*self.aero_inputs()) -> (qfrc rows, flapping)) or None (numpy). The one there is:
             `agents.sac.compiled_aero.compiled_aero`, torch's compile of `aero_step` (about half numpy's time
             at N = 512 here; torch stays above heli_mj, so it is passed in, not imported).
+        airframe: the base airframe written into the MJCF (mass, inertia, geometry; `build_model`), whose
+            params fly unless `params` is given; None: the MJCF as it is.
     """
 
     def __init__(
@@ -180,10 +187,13 @@ class BatchedHelicopter:
         xml_path=HELI_XML,
         visual: bool = False,
         aero_kernel: Callable[[BatchedHelicopter], Callable | None] | None = None,
+        airframe: Airframe | None = None,
     ):
         self.n = int(n)
-        self.params = params if params is not None else aero.HeliParams()
-        self.model = build_model(self.n, xml_path, visual)
+        if params is None:
+            params = airframe.params if airframe is not None else aero.HeliParams()
+        self.params = params
+        self.model = build_model(self.n, xml_path, visual, airframe)
         self.data = mujoco.MjData(self.model)
         self.setpoint_world, self.ctrlrange = _single_model_constants(xml_path)
         self.timestep = float(self.model.opt.timestep)

@@ -137,11 +137,12 @@ class BatchedEnvironment:
         n: number of envs (default len(seeds)).
         time_limit: episode length [s] (default the task's), counted in control steps as dm_control does.
         start: fixed NED start offset (3,) or one per env (n, 3) [m]; default: the task's draw per reset.
-        params: aero parameters of the nominal helicopter (default docs/MODEL.md's).
-        airframes: one fixed airframe (HeliParams) per env, overriding the task's `airframe` option.
+        params: an aero.HeliParams as the base airframe (the task option `params`).
+        airframes: one fixed airframe (HeliParams) per env flown instead of the base, overriding the task's
+            `airframe_spread` (controllers are not told).
         aero_kernel: where the physics' aero may come from besides numpy (`BatchedHelicopter`'s).
-        **task_options: action_mode, wind, reward, actuators, sensors, airframe (as the dm_control task's
-            task_kwargs).
+        **task_options: action_mode, wind, reward, airframe (the base: a name, a file or an Airframe),
+            actuators, sensors, airframe_spread (as the dm_control task's task_kwargs).
 
     Unlike a dm_control env, stepping an env that is done without resetting it does not reset it: it flies
     on (reset it with `reset(idx)`).
@@ -164,12 +165,14 @@ class BatchedEnvironment:
         self.n = n = len(seed_list)
         self.definition = make_task(task, params=params, **task_options)
         self.task = task
-        self.physics = BatchedHelicopter(n, self.definition.params, aero_kernel=aero_kernel)
+        self.physics = BatchedHelicopter(
+            n, self.definition.params, aero_kernel=aero_kernel, airframe=self.definition.airframe
+        )
         self.physics.servo = self.definition.servo
         if airframes is not None and len(airframes) != n:
             raise ValueError(f"{len(airframes)} airframes given for {n} envs")
         self.airframes = None if airframes is None else list(airframes)
-        self._varies_airframe = self.definition.airframe is not None or airframes is not None
+        self._varies_airframe = self.definition.airframe_spread is not None or airframes is not None
         self.episode_airframes: list[aero.HeliParams | None] = [None] * n
         self.x_trim, self.u_trim = self.definition.x_trim, self.definition.u_trim
         self.n_sub_steps = round(rules.CONTROL_TIMESTEP_S / self.physics.timestep)

@@ -23,7 +23,8 @@ SUITE = containers.TaggedTasks()
 
 
 def get_model_and_assets() -> tuple[bytes, dict]:
-    """The scene XML and its assets (the helicopter MJCF it includes)."""
+    """The scene XML and its assets (the helicopter MJCF it includes): the template the default airframe
+    fills in (heli_mj.model_build; the tasks build their model from their airframe)."""
     return (MODELS_DIR / "scene.xml").read_bytes(), {"heli.xml": (MODELS_DIR / "heli.xml").read_bytes()}
 
 
@@ -51,9 +52,7 @@ def _environment(name: str, time_limit, random, environment_kwargs, task_kwargs)
                 f"random must be a seed (an integer in 0..2**32-1), a RandomState or None, got {random!r}"
             ) from None
     task = Helicopter(make_task(name, **task_kwargs), random=random)
-    physics = Physics.from_xml_string(*get_model_and_assets())
-    if task.definition.params != physics.params:
-        physics.params = task.definition.params
+    physics = Physics.from_airframe(task.definition.airframe)
     physics.servo = task.definition.servo
     kwargs = dict(environment_kwargs or {})
     if time_limit is not None:
@@ -130,7 +129,7 @@ class Helicopter(base.Task):
     def initialize_episode(self, physics: Physics) -> None:
         physics.raise_on_warning = False  # a MuJoCo warning ends the episode as a crash instead
         episode = self.definition.draw_episode(self.random)
-        if self.definition.airframe is not None:
+        if self.definition.airframe_spread is not None:
             physics.set_airframe(episode.airframe)
         physics.set_state(episode.state)
         physics.set_controls(self.u_trim, immediate=True)

@@ -123,15 +123,27 @@ class Physics(engine.Physics):
     """
 
     params: aero.HeliParams = aero.HeliParams()
+    base_params: aero.HeliParams = aero.HeliParams()  # the base airframe's: what set_airframe(None) flies
     raise_on_warning: bool = True  # dm_control's PhysicsError on a MuJoCo warning; tasks turn it off
     servo: ServoActuators | None = None  # None: data.ctrl is the command, applied at once
 
     @classmethod
     def from_scene(cls, params: aero.HeliParams | None = None) -> Physics:
-        """The helicopter scene of models/scene.xml, optionally with non-default aero parameters."""
-        physics = cls.from_xml_path(str(SCENE_XML))
-        if params is not None:
-            physics.params = params
+        """The helicopter scene of models/scene.xml with the base airframe of these aero parameters (None:
+        the default airframe): its MuJoCo body and its aero (heli_mj.model_build)."""
+        from aero.airframe_file import airframe_from_params
+
+        return cls.from_airframe(None if params is None else airframe_from_params(params))
+
+    @classmethod
+    def from_airframe(cls, airframe=None) -> Physics:
+        """The helicopter scene with this base airframe (an aero.airframe_file.Airframe; None: the default):
+        models/scene.xml with the airframe written in by heli_mj.model_build, and its aero parameters."""
+        from heli_mj.model_build import resolve, scene_physics_model
+
+        airframe = resolve(airframe)
+        physics = cls.from_model(scene_physics_model(airframe))
+        physics.params = physics.base_params = airframe.params
         return physics
 
     def _reload_from_data(self, data) -> None:
@@ -199,8 +211,8 @@ class Physics(engine.Physics):
             self._ctrl[:] = self._command
 
     def set_airframe(self, params: aero.HeliParams | None) -> None:
-        """Fly these aero parameters, with their mass and inertia on the MuJoCo body (None: nominal)."""
-        self.params = params if params is not None else type(self).params
+        """Fly these aero parameters, with their mass and inertia on the MuJoCo body (None: the base airframe)."""
+        self.params = params if params is not None else self.base_params
         mass, inertia = self._nominal_body
         if params is not None:
             mass, inertia = params.mass_kg, np.array(params.inertia_diag_kgm2, dtype=float)

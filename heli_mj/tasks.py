@@ -11,11 +11,14 @@ from __future__ import annotations
 import collections
 import functools
 import math
+import numbers
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
 import aero
+from aero.airframe_file import Airframe, airframe_from_params, read_airframe, read_default, shipped_airframes
 from aero.state import POSITION_NED, RATES_B, TILT, VELOCITY_B
 from heli_mj import rules
 from heli_mj.actuators import ServoActuators, make_actuators
@@ -39,7 +42,7 @@ def hover_trim(params: aero.HeliParams | None = None) -> tuple[np.ndarray, np.nd
 @dataclass
 class Episode:
     """What a reset draws: the start offset (3,) NED [m] from the set-point, the initial 16-state, the wind
-    model state, the airframe flown (None: nominal), the seed of the episode's sensor noise (None: perfect
+    model state, the airframe drawn for the episode (None: the base), the seed of the episode's sensor noise (None: perfect
     sensors) and the reference's phase [s] (the task time at the reset: `track` starts its lap there)."""
 
     start_ned: np.ndarray
@@ -61,12 +64,14 @@ class TaskDefinition:
         wind: None, a wind model name (a key of `heli_mj.wind.WIND_MODELS`) or a Wind instance.
         reward: "tolerance" (default; dm_control style, in [0, 1]), "thesis" (3.67-3.70) or "shaped" (thesis
             terms, heading weighted 2/rad, speed and rate damping; for learning).
-        params: aero parameters of the nominal helicopter (default docs/MODEL.md's): the trim and the
-            controllers' model.
+        airframe: the base airframe: a shipped airframe's name (`evolution_ex`, the default; `xcell60`), an
+            airframe file's path, an `aero.airframe_file.Airframe` or an `aero.HeliParams`. The MuJoCo body,
+            the trim, the aero and the controllers' model are all its (docs/airframes.md).
+        params: an `aero.HeliParams` as the base airframe (the same as `airframe`; give one of the two).
         actuators: "ideal" (default), "servo" (`heli_mj.actuators`) or a ServoActuators.
         sensors: "perfect" (default), "typical" (`heli_mj.sensors`) or a SensorModel.
-        airframe: None (nominal), a spread in [0, 0.9] (an airframe drawn per episode, `heli_mj.airframe`)
-            or a HeliParams (this airframe every episode). Controllers are not told.
+        airframe_spread: None (the base airframe every episode) or a spread in [0, 0.9]: an airframe drawn
+            per episode around the base (`heli_mj.airframe`). Controllers are not told.
         start_jitter: radius [m] of the ball, in [0, rules.MAX_START_JITTER_M], from which a perturbation of
             each start (drawn or fixed) is drawn per episode; 0 (default; `track`: rules.TRACK_START_JITTER_M)
             draws nothing, so the thesis's 27 starts stay exact.
@@ -90,6 +95,7 @@ class TaskDefinition:
         sensors=None,
         airframe=None,
         start_jitter: float = 0.0,
+        airframe_spread=None,
     ):
         if not isinstance(action_mode, str) or action_mode not in rules.ACTION_MODES:
             raise ValueError(f"action_mode must be 'direct' or 'gains', got {action_mode!r}")
@@ -109,18 +115,15 @@ class TaskDefinition:
         self.action_mode = action_mode
         self.reward_kind = reward
         self.wind: Wind = make_wind(wind)
-        if params is not None and not isinstance(params, aero.HeliParams):
-            raise ValueError(f"params must be an aero.HeliParams, got {type(params).__name__}")
-        self.params = params if params is not None else aero.HeliParams()
+        self.airframe: Airframe = base_airframe(airframe, params)
+        self.params = self.airframe.params
         self.x_trim, self.u_trim = hover_trim(self.params)
         self.action_size = rules.ACTION_SIZES[action_mode]
         self.actuators = make_actuators(actuators)
         self.servo = self.actuators if isinstance(self.actuators, ServoActuators) else None
         self.sensors = make_sensors(sensors)
         self.noisy_sensors = isinstance(self.sensors, SensorModel)
-        if airframe is not None and not isinstance(airframe, aero.HeliParams):
-            airframe = validated_spread(airframe)
-        self.airframe = airframe
+        self.airframe_spread = None if airframe_spread is None else validated_spread(airframe_spread)
         self.sensor_sigma = self.sensors.sigma_vector(self.observation_sizes) if self.noisy_sensors else None
         self.measured_size = sum(self.observation_sizes[k] for k in MEASURED)
 
@@ -168,10 +171,8 @@ class TaskDefinition:
         x0[POSITION_NED] = self.setpoint_ned(phase_s) + start
         self._perturb(x0, random)
         wind_state = self.wind.reset(random)
-        if airframe is None:
-            airframe = self.airframe
-            if isinstance(airframe, float):
-                airframe = draw_airframe(random, airframe, self.params)
+        if airframe is None and self.airframe_spread is not None:
+            airframe = draw_airframe(random, self.airframe_spread, self.params)
         sensor_seed = int(random.randint(2**31)) if self.noisy_sensors else None
         return Episode(start, x0, wind_state, airframe, sensor_seed, phase_s)
 
@@ -299,13 +300,14 @@ TASKS = collections.OrderedDict(
 )
 """Task name -> (definition class, control steps per episode, default options)."""
 TASK_OPTIONS = (
-    "start", "action_mode", "wind", "reward", "params", "actuators", "sensors", "airframe", "start_jitter",
+    "start", "action_mode", "wind", "reward", "airframe", "params", "actuators", "sensors", "airframe_spread",
+    "start_jitter",
 )  # fmt: skip
 """The options every task takes (`make_task`, the dm_control task_kwargs, the batched environment)."""
 BENCHMARK_FACTORS = {
     "actuators": {"actuators": "servo"},
     "sensors": {"sensors": "typical"},
-    "airframes": {"airframe": DEFAULT_SPREAD},
+    "airframes": {"airframe_spread": DEFAULT_SPREAD},
     "weather": {"wind": "gusty"},
 }
 """The robustness benchmark's models, one factor each, as the task options that turn it on: `heli robust`
@@ -315,6 +317,39 @@ ALL_FACTORS = "all"
 """The factor name that turns every factor of the benchmark on (`heli robust --factors`)."""
 BENCHMARK_TASK_OPTIONS = {k: v for options in BENCHMARK_FACTORS.values() for k, v in options.items()}
 """Every factor of the benchmark on: the task options of its models."""
+
+
+def base_airframe(airframe=None, params=None) -> Airframe:
+    """The base airframe of the options `airframe` (a shipped name, a file's path, an Airframe or a
+    HeliParams) and `params` (a HeliParams); the default airframe where neither is given.
+
+    Raises:
+        ValueError: both given, a number (the old spread option, now `airframe_spread`), a bad file or name
+            (AirframeError, one line naming the field), or another type.
+    """
+    if params is not None:
+        if airframe is not None:
+            raise ValueError("give the base airframe as `airframe` or as `params`, not both")
+        if not isinstance(params, aero.HeliParams):
+            raise ValueError(f"params must be an aero.HeliParams, got {type(params).__name__}")
+        airframe = params
+    if airframe is None:
+        return read_default()
+    if isinstance(airframe, Airframe):
+        return airframe
+    if isinstance(airframe, aero.HeliParams):
+        return airframe_from_params(airframe)
+    if isinstance(airframe, numbers.Real):
+        raise ValueError(
+            f"airframe {airframe!r}: a number is the per-episode spread, now the option `airframe_spread`; "
+            "`airframe` names the base airframe (a shipped name, a file or an Airframe)"
+        )
+    if isinstance(airframe, str | os.PathLike):
+        return read_airframe(airframe)
+    raise ValueError(
+        f"airframe must be a shipped airframe's name ({', '.join(shipped_airframes())}), a file's path, "
+        f"an Airframe or an aero.HeliParams, got {type(airframe).__name__}"
+    )
 
 
 def _validated_jitter(start_jitter) -> float:
@@ -331,8 +366,8 @@ def _validated_jitter(start_jitter) -> float:
 
 
 def make_task(name: str, **options) -> TaskDefinition:
-    """The definition of task `name` with options (TASK_OPTIONS: start, action_mode, wind, reward, params,
-    actuators, sensors, airframe, start_jitter).
+    """The definition of task `name` with options (TASK_OPTIONS: start, action_mode, wind, reward, airframe,
+    params, actuators, sensors, airframe_spread, start_jitter).
 
     Raises:
         ValueError: for an unknown task or option, naming it.
@@ -355,6 +390,7 @@ __all__ = [
     "RecoverDefinition",
     "TaskDefinition",
     "TrackDefinition",
+    "base_airframe",
     "hover_trim",
     "make_task",
 ]

@@ -53,8 +53,8 @@ REALISM = {  # the models between the helicopter and the controller (heli_mj.act
     "ideal": {},
     "servo": {"actuators": "servo"},
     "sensors": {"sensors": "typical"},
-    "airframe": {"airframe": 0.2},
-    "all": {"actuators": "servo", "sensors": "typical", "airframe": 0.2, "wind": "gusty"},
+    "airframe": {"airframe_spread": 0.2},
+    "all": {"actuators": "servo", "sensors": "typical", "airframe_spread": 0.2, "wind": "gusty"},
 }
 WINDS = [*WIND_MODELS, None]  # None: the task's own
 TRIPLES = list(itertools.product(TASKS, rules.ACTION_MODES, rules.REWARDS))

@@ -21,7 +21,7 @@ def test_the_oracle_is_the_lqr_where_there_is_nothing_to_tell():
 
 
 def test_the_oracle_designs_on_each_helicopters_true_airframe():
-    env = BatchedEnvironment("hover", n=3, airframe=0.2, seeds=[1, 2, 3])
+    env = BatchedEnvironment("hover", n=3, airframe_spread=0.2, seeds=[1, 2, 3])
     obs = env.reset()
     airframes, steady = env.truth()
     assert len({a.mass_kg for a in airframes}) == 3 and np.all(steady == 0.0)

@@ -15,6 +15,7 @@ from aero.state import POSITION_NED, STATE_INDEX
 from heli_mj import rules
 from heli_mj.actuators import ServoActuators
 from heli_mj.airframe import AIRFRAME_OFFSETS, AIRFRAME_SCALED, PITCH_OFFSET_RAD_PER_SPREAD
+from heli_mj.batched_env import BatchedEnvironment
 from heli_mj.sensors import MEASURED, SensorModel
 from heli_mj.wind import make_wind
 
@@ -116,20 +117,27 @@ def test_sensor_delay_shows_the_measurement_k_steps_late():
 
 
 def test_a_heavier_helicopter_sinks_under_nominal_trim():
+    """Flown in place of the base (an airframe the controllers are not told of), a 10 % heavier helicopter
+    sinks under the base's trim; as the base airframe itself, it holds its own trim."""
     heavy = dataclasses.replace(aero.HeliParams(), mass_kg=1.1 * aero.HeliParams().mass_kg)
-    sinks = heli_mj.load("hover", task_kwargs={"start": CENTRE, "airframe": heavy})
+    sinks = BatchedEnvironment("hover", seeds=0, n=1, start=CENTRE, airframes=[heavy])
+    sinks.reset()
+    for _ in range(40):
+        sinks.step(np.zeros((1, 4)))
     nominal = heli_mj.load("hover", task_kwargs={"start": CENTRE})
-    _, heavy_states = _hold_trim(sinks, 40)
+    based = heli_mj.load("hover", task_kwargs={"start": CENTRE, "airframe": heavy})
     _, nominal_states = _hold_trim(nominal, 40)
+    _, based_states = _hold_trim(based, 40)
     z = STATE_INDEX["z"]
-    assert heavy_states[-1, z] > 0.3  # NED: down
-    assert abs(nominal_states[-1, z]) < 0.01
-    assert sinks.physics.model.body_mass[sinks.physics._body_id] == pytest.approx(1.1 * 11.5)
+    assert sinks.physics.state()[0, z] > 0.3  # NED: down
+    assert abs(nominal_states[-1, z]) < 0.01 and abs(based_states[-1, z]) < 0.01
+    assert sinks.physics.model.body_mass[1] == pytest.approx(1.1 * 11.5)
+    assert based.physics.model.body_mass[based.physics._body_id] == pytest.approx(1.1 * 11.5)
 
 
 def test_airframe_draws_are_deterministic_per_seed_and_within_the_spread():
     def drawn(seed):
-        env = heli_mj.load("hover", task_kwargs={"airframe": 0.2, "random": seed})
+        env = heli_mj.load("hover", task_kwargs={"airframe_spread": 0.2, "random": seed})
         env.reset()
         return env.physics.params
 
@@ -142,7 +150,7 @@ def test_airframe_draws_are_deterministic_per_seed_and_within_the_spread():
         for field in AIRFRAME_OFFSETS:
             assert abs(getattr(params, field)) <= 0.2 * PITCH_OFFSET_RAD_PER_SPREAD
     assert a.mass_kg != nominal.mass_kg
-    env = heli_mj.load("hover", task_kwargs={"airframe": 0.2, "random": 4})
+    env = heli_mj.load("hover", task_kwargs={"airframe_spread": 0.2, "random": 4})
     env.reset()
     model = env.physics.model
     assert model.body_mass[env.physics._body_id] == a.mass_kg  # MuJoCo flies the same airframe
@@ -151,7 +159,12 @@ def test_airframe_draws_are_deterministic_per_seed_and_within_the_spread():
 
 @pytest.mark.parametrize("task", heli_mj.TASKS)
 def test_defaults_are_the_ideal_models_bit_for_bit(task):
-    explicit = {"actuators": "ideal", "sensors": "perfect", "airframe": None}
+    explicit = {
+        "actuators": "ideal",
+        "sensors": "perfect",
+        "airframe": "evolution_ex",
+        "airframe_spread": None,
+    }
     envs = [heli_mj.load(task, task_kwargs={"random": 7, **kw}) for kw in ({}, explicit)]
     steps = [env.reset() for env in envs]
     rng = np.random.default_rng(1)
@@ -187,8 +200,10 @@ def test_mil_dryden_intensities_and_gusty_mean():
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"actuators": "hydraulic"}, "unknown actuators"),
     ({"sensors": [1, 2]}, "unknown sensors"),
-    ({"airframe": 2.0}, "airframe spread"),
-    ({"airframe": "big"}, "airframe spread"),
+    ({"airframe_spread": 2.0}, "airframe spread"),
+    ({"airframe_spread": "big"}, "airframe spread"),
+    ({"airframe": 0.2}, "now the option `airframe_spread`"),
+    ({"airframe": "big"}, "airframe 'big': no such file"),
     ({"wind": [1, 2]}, "unknown wind"),
 ])  # fmt: skip
 def test_bad_model_options_are_one_line_value_errors(kwargs, message):

@@ -60,8 +60,10 @@ def test_train_tasks_are_checked_and_split_the_nominal_helicopters():
     groups = env.base_env.groups
     assert [(g.task, g.n) for g in groups] == [("hover", 4), ("hover", 2), ("hover_wind", 1), ("recover", 1),
                                                ("track", 1)]  # fmt: skip
-    assert groups[0].batched.definition.airframe is not None  # the benchmark's models on the first group
-    assert groups[1].batched.definition.airframe is None
+    assert (
+        groups[0].batched.definition.airframe_spread is not None
+    )  # the benchmark's models on the first group
+    assert groups[1].batched.definition.airframe_spread is None
     td = env.reset()
     assert td["observation"].shape == (9, env.observation_spec["observation"].shape[-1])
 
