@@ -10,6 +10,7 @@ from heli.args import (
     controller_flag,
     duration_s,
     output_file,
+    output_folder,
     report,
     seed_flags,
     show_progress,
@@ -52,6 +53,11 @@ def add_parser(add) -> None:
         help="fly the starts one by one through dm_control instead of all at once in the batched "
         "environment (same flights and figures, about 10x slower)",
     )
+    ev.add_argument("--log", metavar="DIR", type=output_folder,
+                    help="also write one flight log per episode into DIR (CSV; docs/identification.md)")  # fmt: skip
+    ev.add_argument("--excite", action="store_true",
+                    help="add 3-2-1-1 multisteps on each control axis in turn to the controller's commands "
+                    "(agents.excitation): the logs then carry what `heli identify` needs")  # fmt: skip
     ev.set_defaults(func=run)
 
 
@@ -67,10 +73,22 @@ def run(args: argparse.Namespace) -> int:
     if args.action_mode:
         task_kwargs["action_mode"] = args.action_mode
     try:
-        doc, _ = evaluate(
-            args.controller, args.task, seed=args.seeds or args.seed, duration_s=args.duration,
+        controller = args.controller
+        if args.excite:
+            from agents.controllers import open_controller
+            from agents.excitation import excited
+
+            controller = excited(open_controller(controller))
+        doc, flights = evaluate(
+            controller, args.task, seed=args.seeds or args.seed, duration_s=args.duration,
             task_kwargs=task_kwargs or None, batched=not args.sequential, progress=show_progress(args),
+            keep_flights=bool(args.log),
         )  # fmt: skip
     except ValueError as e:  # a task option
         raise UserError(str(e).splitlines()[0]) from None
+    if args.log:
+        from agents.flight_logs import write_episode_logs
+
+        paths = write_episode_logs(args.log, doc, flights, task_kwargs, doc["controller"])
+        print(f"wrote {len(paths)} flight logs into {args.log}")
     return report(format_table(doc), doc, args.json)
