@@ -11,6 +11,7 @@ nav:
   - Evaluation: evaluation.md
   - Training: training.md
   - Viewing flights: viewing.md
+  - From flight logs to a model: identification.md
   - Results: results.md
   - How each preset was found: history.md
   - Model: MODEL.md
