@@ -30,6 +30,7 @@ from heli_mj.physics import (
     check_cg_at_origin,
     joint_force,
     named_id,
+    refresh_mass_constants,
     setpoint_world,
 )
 
@@ -39,7 +40,7 @@ MAX_HELICOPTERS = 2160
 one MuJoCo model of some 5,000 no longer allocates. Evaluations fly more in chunks of this size."""
 # A helicopter whose aero wrench exceeds this (N, N m) or is not finite is cut off (wrench zeroed, flagged
 # as a warning, so it counts as crashed) before MuJoCo's own check (|qacc| > 1e10) resets the whole model.
-_WRENCH_LIMIT = 1e9
+WRENCH_LIMIT = 1e9
 
 Index = int | slice | Sequence[int] | np.ndarray | None
 
@@ -211,6 +212,7 @@ class BatchedHelicopter:
         self._airframes: list[aero.HeliParams] = [self.params] * self.n
         self._nominal_body = (float(self.model.body_mass[first]), self.model.body_inertia[first].copy())
         self._first_body = first
+        self._scratch_data: mujoco.MjData | None = None  # for refresh_mass_constants, made when first needed
         self._wind = np.zeros((3, self.n))  # NED wind [m/s]
         self._warning = np.zeros(self.n, dtype=bool)
         self._mj_warnings = 0
@@ -249,7 +251,7 @@ class BatchedHelicopter:
             qfrc, self._flap[:] = aero_step(self._xmat_rows.T, self._qvel_rows.T, self._flap, self._wind,
                                             self._ctrl, self.params, self.timestep)  # fmt: skip
         self._qfrc[:] = qfrc
-        if not np.abs(self._qfrc).max() < _WRENCH_LIMIT:
+        if not np.abs(self._qfrc).max() < WRENCH_LIMIT:
             self._cut_off_bad_wrenches()
 
     def aero_inputs(self) -> tuple[np.ndarray, ...]:
@@ -265,7 +267,7 @@ class BatchedHelicopter:
 
     def _cut_off_bad_wrenches(self) -> None:
         """Zero the wrench of helicopters whose wrench is non-finite or huge, and flag them."""
-        bad = ~np.all(np.abs(self._qfrc) < _WRENCH_LIMIT, axis=1)
+        bad = ~np.all(np.abs(self._qfrc) < WRENCH_LIMIT, axis=1)
         self._qfrc[bad] = 0.0
         self._warning |= bad
 
@@ -295,6 +297,9 @@ class BatchedHelicopter:
             else:
                 self.model.body_mass[body] = params.mass_kg
                 self.model.body_inertia[body] = params.inertia_diag_kgm2
+        if self._scratch_data is None:
+            self._scratch_data = mujoco.MjData(self.model)
+        refresh_mass_constants(self.model, self._scratch_data)
         self.params = stack_airframes(self._airframes)
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray, index: Index = None) -> None:

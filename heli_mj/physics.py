@@ -54,6 +54,18 @@ def setpoint_world(model: mujoco.MjModel) -> np.ndarray:
     return model.site_pos[named_id(model, mujoco.mjtObj.mjOBJ_SITE, SETPOINT_SITE)].copy()
 
 
+def refresh_mass_constants(model: mujoco.MjModel, scratch: mujoco.MjData) -> None:
+    """Recompute the model's constants that follow from body_mass and body_inertia (mj_setConst: body_subtreemass,
+    dof_M0, the inverse weights) after a change of airframe. MuJoCo 4's dynamics read dof_M0: with a stale one a
+    helicopter made 20 % heavier accelerated as if it weighed 28 % more.
+
+    Args:
+        model: the model whose masses changed. scratch: an MjData of it that holds no state anyone reads
+            (mj_setConst computes in it at qpos0).
+    """
+    mujoco.mj_setConst(model, scratch)
+
+
 def check_cg_at_origin(model: mujoco.MjModel, body_id: int) -> None:
     """Refuse a helicopter body whose CG is not its frame's origin: `joint_force` puts the aero moment on the
     free joint as it stands, which is the moment about the CG only there.
@@ -156,6 +168,7 @@ class Physics(engine.Physics):
             float(self.model.body_mass[self._body_id]),
             self.model.body_inertia[self._body_id].copy(),
         )
+        self._scratch_data = mujoco.MjData(self.model.ptr)  # for refresh_mass_constants
 
     # -- stepping ---------------------------------------------------------------------------------
 
@@ -206,6 +219,7 @@ class Physics(engine.Physics):
             mass, inertia = params.mass_kg, np.array(params.inertia_diag_kgm2, dtype=float)
         self.model.body_mass[self._body_id] = mass
         self.model.body_inertia[self._body_id] = inertia
+        refresh_mass_constants(self.model.ptr, self._scratch_data)
 
     def set_wind_ned(self, wind_ned_mps: np.ndarray) -> None:
         """Set the wind velocity in NED [m/s]; it holds until set again."""
