@@ -9,7 +9,7 @@ $(BIN)/heli: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet --constraint constraints.txt torch==2.13.0
-	$(BIN)/pip install --quiet --constraint constraints.txt -e '.[all,dev,postgresql,docs]'
+	$(BIN)/pip install --quiet --constraint constraints.txt -e '.[all,dev,postgresql,docs,accel]'
 	touch $(BIN)/heli
 
 setup: $(BIN)/heli

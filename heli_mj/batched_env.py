@@ -140,6 +140,9 @@ class BatchedEnvironment:
         params: aero parameters of the nominal helicopter (default docs/MODEL.md's).
         airframes: one fixed airframe (HeliParams) per env, overriding the task's `airframe` option.
         aero_kernel: where the physics' aero may come from besides numpy (`BatchedHelicopter`'s).
+        host: "mujoco" (MuJoCo's C library, float64: `BatchedHelicopter`) or "warp" (MuJoCo Warp, float32, one
+            world per env: `heli_mj.warp_host.WarpHelicopter`, the `accel` extra).
+        device: the Warp device of the "warp" host ("cpu", "cuda", "cuda:k").
         **task_options: action_mode, wind, reward, actuators, sensors, airframe (as the dm_control task's
             task_kwargs).
 
@@ -158,13 +161,15 @@ class BatchedEnvironment:
         params: aero.HeliParams | None = None,
         airframes: Sequence[aero.HeliParams] | None = None,
         aero_kernel=None,
+        host: str = "mujoco",
+        device: str = "cpu",
         **task_options,
     ):
         seed_list = seed_list_of(seeds, n)
         self.n = n = len(seed_list)
         self.definition = make_task(task, params=params, **task_options)
         self.task = task
-        self.physics = BatchedHelicopter(n, self.definition.params, aero_kernel=aero_kernel)
+        self.physics = make_host(host, n, self.definition.params, aero_kernel, device)
         self.physics.servo = self.definition.servo
         if airframes is not None and len(airframes) != n:
             raise ValueError(f"{len(airframes)} airframes given for {n} envs")
@@ -346,6 +351,28 @@ class BatchedEnvironment:
         return self.definition.crashed(self._state, self.task_time_s(), self.physics.warnings())
 
 
+HOSTS = ("mujoco", "warp")
+"""The batched simulators `BatchedEnvironment` flies on (its `host`)."""
+
+
+def make_host(host: str, n: int, params: aero.HeliParams, aero_kernel=None, device: str = "cpu"):
+    """The physics of n helicopters on `host` (HOSTS): `BatchedHelicopter`, or `WarpHelicopter` on `device`.
+
+    Raises:
+        ValueError: an unknown host, a device other than "cpu" for MuJoCo's C host, or a Warp device that is
+            not present.
+    """
+    if host == "warp":
+        from heli_mj.warp_host import WarpHelicopter  # the accel extra's mujoco_warp, imported where flown
+
+        return WarpHelicopter(n, params, device=device, aero_kernel=aero_kernel)
+    if host != "mujoco":
+        raise ValueError(f"host must be one of {', '.join(HOSTS)}, got {host!r}")
+    if device != "cpu":
+        raise ValueError(f"the mujoco host runs on the cpu only, got device {device!r} (use host='warp')")
+    return BatchedHelicopter(n, params, aero_kernel=aero_kernel)
+
+
 def seed_list_of(seeds: int | Sequence[int], n: int | None) -> list[int]:
     """N seeds from a list (whose length must match n if given) or from a base seed and n."""
     if isinstance(seeds, (int, np.integer)):
@@ -370,4 +397,4 @@ def _start_offsets(start: np.ndarray | None, n: int) -> np.ndarray | None:
     return np.broadcast_to(s, (n, 3)).copy()
 
 
-__all__ = ["BatchedEnvironment", "BatchedStep", "seed_list_of"]
+__all__ = ["HOSTS", "BatchedEnvironment", "BatchedStep", "make_host", "seed_list_of"]
