@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -85,6 +86,12 @@ class TrainConfig:
         "run",
         "the SAC loss compiled by torch.compile once per machine, then loaded by each run in a few seconds "
         "(kept in $HELI_MJ_CACHE, default ~/.cache/heli-mj; needs a C++ compiler, else the run trains eager)",
+    )
+    device: str = _setting(
+        "cpu",
+        "run",
+        "torch device of the networks, the replay buffer and the loss: cpu (default) or cuda[:k] (the "
+        "helicopters still step on the CPU)",
     )
     init_from: str | None = _setting(
         None,
@@ -214,6 +221,8 @@ class TrainConfig:
                     f"{flag(name)} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}"
                 )
         check_seed(self.seed, flag("seed"))
+        if not isinstance(self.device, str) or not re.fullmatch(r"cpu|cuda(:\d+)?", self.device):
+            raise ValueError(f"{flag('device')} must be cpu, cuda or cuda:K, got {self.device!r}")
         self._validate_counts()
         for name in ("actor_hidden", "critic_hidden"):
             sizes = getattr(self, name)

@@ -192,7 +192,24 @@ def make_agent(cfg: TrainConfig, env: TransformedEnv) -> tuple[ProbabilisticActo
         td = env.fake_tensordict()
         actor(td)
         qvalue(td)
+    if cfg.device != "cpu":  # built and initialised on the CPU (the same draws), then moved
+        device = torch_device(cfg.device)
+        actor.to(device)
+        qvalue.to(device)
     return actor, qvalue, actor_net
+
+
+def torch_device(name: str) -> torch.device:
+    """The torch device of --device (cpu, cuda, cuda:K), checked to be present.
+
+    Raises:
+        ValueError: one line naming the flag, the device and how many CUDA devices torch sees.
+    """
+    device = torch.device(name)
+    count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+    if device.type == "cuda" and (device.index or 0) >= count:
+        raise ValueError(f"--device {name}: no such device here (torch sees {count} CUDA device(s))")
+    return device
 
 
 def make_loss(
@@ -211,6 +228,8 @@ def make_loss(
         target_entropy=cfg.target_entropy,
     )
     loss.make_value_estimator(gamma=cfg.gamma)
+    if cfg.device != "cpu":
+        loss.to(torch_device(cfg.device))
     return loss, ForeachSoftUpdate(loss, tau=cfg.tau)
 
 
@@ -278,7 +297,9 @@ def make_update(
 
 def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
     """A uniform replay buffer in memory; its batches come from `sample_batches`."""
-    return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size))
+    if cfg.device == "cpu":
+        return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size))
+    return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size, device=torch_device(cfg.device)))
 
 
 def sample_batches(replay: TensorDictReplayBuffer, cfg: TrainConfig, count: int = 1) -> Iterator[TensorDict]:
@@ -310,6 +331,9 @@ def make_collector(
     # The policy needs no transform the env lacks (its observations are flat vectors): opting out of
     # torchrl 0.15's automatic registration keeps today's behaviour and silences its FutureWarning.
     options = dict(init_random_frames=random_frames, device="cpu", auto_register_policy_transforms=False)
+    if cfg.device != "cpu":  # the policy on the device, the helicopters on the CPU, the frames to the device
+        del options["device"]
+        options.update(policy_device=cfg.device, env_device="cpu", storing_device=cfg.device)
     if cfg.workers <= 1:
         return Collector(env, policy, frames_per_batch=cfg.frames_per_batch, total_frames=frames, **options)
     makers = [EnvCreator(functools.partial(make_environment, cfg, seed + i)) for i in range(cfg.workers)]

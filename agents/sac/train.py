@@ -44,6 +44,7 @@ from agents.sac.sac import (
     sample_batches,
     set_threads,
     thesis_alpha,
+    torch_device,
 )
 from heli_mj.files import write_atomic, write_json
 
@@ -200,6 +201,7 @@ def _build(cfg: TrainConfig, out: Path, resume: dict | None) -> _Run:
     if cfg.frames - counters["frames"] <= 0:
         raise ValueError(f"the run already has {counters['frames']} frames; ask for more with --frames")
     set_threads(cfg.threads)
+    torch_device(cfg.device)  # one that is not present: a ValueError before anything is built
     torch.manual_seed(cfg.seed)  # networks and exploration; the environments are seeded by set_seed
     env = make_environment(cfg, seed=cfg.seed + counters["iteration"])
     policy_cfg = _policy_config(cfg, env, observation_keys(env.base_env, cfg))
@@ -296,7 +298,7 @@ class _Pending:
 
 def _start_evaluation(run: _Run, evaluations: Evaluations) -> _Pending:
     """Start the 27-start evaluation of the current policy (agents.sac.evaluator)."""
-    weights = {k: v.detach().clone() for k, v in run.actor_net.state_dict().items()}
+    weights = {k: v.detach().cpu().clone() for k, v in run.actor_net.state_dict().items()}
     doc = evaluations.start(weights, run.policy_cfg, run.cfg)
     return _Pending(run.counters["frames"], run.counters["updates"], weights, doc)
 
