@@ -4,6 +4,7 @@ nothing else running (docs/results.md records every figure with its command)."""
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 
 from heli.args import (
@@ -31,8 +32,40 @@ def _report(doc: dict, args: argparse.Namespace) -> int:
     return report(format_figures(doc), doc, args.json)
 
 
+def _sizes(text: str) -> tuple[int, ...]:
+    """--sizes: helicopter counts N, comma-separated, each 1..65,536."""
+    try:
+        ns = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected counts such as 1,16,256, got {text!r}") from None
+    if not ns or not all(1 <= n <= 65536 for n in ns):
+        raise argparse.ArgumentTypeError(f"each count must be in 1..65536, got {text!r}")
+    return ns
+
+
+def _sim_warp(args: argparse.Namespace) -> int:
+    """--host warp: the MuJoCo Warp host beside the numpy host (benchmarks.warp_sim)."""
+    if importlib.util.find_spec("mujoco_warp") is None:
+        raise UserError(
+            "--host warp needs the accel extra: .venv/bin/pip install -e '.[accel]' -c constraints.txt"
+        )
+    from benchmarks.warp_sim import SIZES, bench_warp
+
+    try:
+        doc = bench_warp(args.device, args.sizes or SIZES, repeats=min(args.repeats, 3), min_time_s=args.min_time,
+                         progress=show_progress(args))  # fmt: skip
+    except ValueError as e:  # a device that is not here
+        raise UserError(f"--device: {e}") from None
+    return _report(doc, args)
+
+
 def _sim(args: argparse.Namespace) -> int:
     from benchmarks.sim import bench_batched, bench_eval, bench_sim
+
+    if args.host == "warp":
+        return _sim_warp(args)
+    if args.device != "cpu" or args.sizes is not None:
+        raise UserError("--device and --sizes go with --host warp (the numpy host runs on one CPU core)")
 
     doc = bench_sim(repeats=args.repeats, min_time_s=args.min_time, progress=show_progress(args))
     repeats, progress = min(args.repeats, 3), show_progress(args)
@@ -120,6 +153,14 @@ def build_parser() -> argparse.ArgumentParser:
                       help="also time the batched simulator and env with the aero compiled by torch "
                       "(agents.sac.compiled_aero; compiled once per machine, needs a C++ compiler; "
                       "default on)")  # fmt: skip
+    bsim.add_argument("--host", choices=("mujoco", "warp"), default="mujoco",
+                      help="warp: the MuJoCo Warp host (the accel extra) beside the numpy host, helicopter "
+                      "control steps per second and the aero's share at each of --sizes (default mujoco: "
+                      "the figures above)")  # fmt: skip
+    bsim.add_argument("--device", default="cpu", help="the Warp device of --host warp: cpu, cuda or cuda:K "
+                      "(default cpu)")  # fmt: skip
+    bsim.add_argument("--sizes", type=_sizes, metavar="N,N", help="helicopter counts of --host warp (default "
+                      "1,16,256,1024,4096,16384,65536)")  # fmt: skip
     btrain = add(
         "train", _train,
         help="SAC update and collection speed",

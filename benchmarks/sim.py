@@ -295,12 +295,15 @@ def bare_batched_stepper(n: int) -> Callable[[], int]:
     return stepper
 
 
-def _batched_sim_stepper(n: int, compiled_aero: bool = False) -> Callable[[], int]:
-    """A function flying n batched helicopters 64 control steps; returns the helicopter control steps done."""
+def _batched_sim_stepper(
+    n: int, compiled_aero: bool = False, heli=None, control_steps: int = 64
+) -> Callable[[], int]:
+    """A function flying n batched helicopters (a `BatchedHelicopter`, or `heli`, e.g. a `WarpHelicopter`)
+    control_steps control steps; returns the helicopter control steps done."""
     from heli_mj.batched import BatchedHelicopter
 
     controls, x0 = _batched_controls(n)
-    heli = BatchedHelicopter(n, aero_kernel=_kernel(compiled_aero))
+    heli = heli if heli is not None else BatchedHelicopter(n, aero_kernel=_kernel(compiled_aero))
     substeps = round(CONTROL_TIMESTEP_S / heli.timestep)
     split = {"aero_s": 0.0, "step_s": 0.0}  # seconds in the aero call, and in the whole calls of stepper
     apply_aero = heli._apply_aero
@@ -316,11 +319,11 @@ def _batched_sim_stepper(n: int, compiled_aero: bool = False) -> Callable[[], in
     def stepper() -> int:
         start = time.perf_counter()
         heli.set_state(None, x0)
-        for k in range(64):
-            heli.set_controls(controls[k])
+        for k in range(control_steps):
+            heli.set_controls(controls[k % 64])
             heli.step(substeps)
         split["step_s"] += time.perf_counter() - start
-        return 64 * n
+        return control_steps * n
 
     stepper.split = split  # type: ignore[attr-defined]  (bench_batched reads the aero's share from it)
     return stepper

@@ -119,3 +119,30 @@ def test_a_device_that_is_not_present_is_a_one_line_error():
         WarpHelicopter(2, device="cuda:0")
     with pytest.raises(ValueError, match="host must be one of mujoco, warp"):
         BatchedEnvironment("hover", n=1, host="gpu")
+
+
+def test_the_benchmark_times_the_warp_host_beside_the_numpy_host(warp_kernels, tmp_path, capsys):
+    """`python -m benchmarks sim --host warp`: both hosts' rates and aero shares at each N; a missing device and
+    --device without --host warp are one line and exit 2."""
+    import json
+
+    from helpers import tool
+
+    out = tmp_path / "warp.json"
+    rc, err, _ = tool(capsys, "benchmarks.__main__", "sim", "--host", "warp", "--sizes", "1,2", "--repeats", "1",
+                      "--min-time", "0.001", "--no-progress", "--json", str(out))  # fmt: skip
+    assert rc == 0, err
+    doc = json.loads(out.read_text())
+    assert doc["device"] == "cpu"
+    for key in ("warp_control_steps_per_s", "numpy_host_control_steps_per_s", "warp_aero_share"):
+        assert set(doc[key]) == {"1", "2"} and all(v > 0 for v in doc[key].values()), key
+    assert all(0 < v < 1 for v in doc["warp_aero_share"].values())
+    rc, err, _ = tool(
+        capsys, "benchmarks.__main__", "sim", "--host", "warp", "--device", "cuda:0", "--sizes", "1"
+    )
+    assert (rc, err) == (
+        2,
+        ["python -m benchmarks sim: error: --device: device 'cuda:0' is not present here (Warp sees: cpu)"],
+    )
+    rc, err, _ = tool(capsys, "benchmarks.__main__", "sim", "--device", "cuda")
+    assert rc == 2 and len(err) == 1 and "--host warp" in err[0]
