@@ -10,6 +10,7 @@ nav:
   - Environment: environment.md
   - Evaluation: evaluation.md
   - Training: training.md
+  - Accelerator (MuJoCo Warp): accelerator.md
   - Viewing flights: viewing.md
   - Results: results.md
   - How each preset was found: history.md
