@@ -146,3 +146,21 @@ def test_the_benchmark_times_the_warp_host_beside_the_numpy_host(warp_kernels, t
     )
     rc, err, _ = tool(capsys, "benchmarks.__main__", "sim", "--device", "cuda")
     assert rc == 2 and len(err) == 1 and "--host warp" in err[0]
+
+
+def test_the_torchrl_env_flies_on_the_warp_host(warp_kernels):
+    """`BatchedHelicopterEnv(..., host="warp")`: the TorchRL env over the Warp host steps as over the C host (the
+    observations after 5 steps of the same actions within STATE_ATOL)."""
+    torch = pytest.importorskip("torch")
+    from agents.sac.torchrl_env import BatchedHelicopterEnv
+
+    rollouts = {}
+    for host in ("mujoco", "warp"):
+        env = BatchedHelicopterEnv("hover", seeds=0, n=3, host=host)
+        torch.manual_seed(0)
+        rollouts[host] = env.rollout(5, break_when_any_done=False)
+    assert type(env.batched.physics).__name__ == "WarpHelicopter"
+    for key in ("position_error", "velocity_body", "euler", "angular_velocity", "flapping"):
+        got, want = rollouts["warp"]["next", key], rollouts["mujoco"]["next", key]
+        assert got.shape[:2] == (3, 5)
+        torch.testing.assert_close(got, want, rtol=0, atol=STATE_ATOL)
