@@ -6,7 +6,7 @@ from __future__ import annotations
 import importlib.metadata
 import re
 
-DISTRIBUTION_OF_MODULE = {"rerun": "rerun-sdk", "imageio_ffmpeg": "imageio-ffmpeg"}
+DISTRIBUTION_OF_MODULE = {"rerun": "rerun-sdk", "imageio_ffmpeg": "imageio-ffmpeg", "warp": "warp-lang"}
 """Import names that differ from their distribution's name (the others are the same, up to - and _)."""
 _EXTRA_REQUIREMENT = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)[^;]*;\s*extra\s*==\s*[\"']([^\"']+)[\"']")
 
