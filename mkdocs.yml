@@ -10,6 +10,7 @@ nav:
   - Environment: environment.md
   - Evaluation: evaluation.md
   - Training: training.md
+  - Accelerator (MuJoCo Warp): accelerator.md
   - Viewing flights: viewing.md
   - From flight logs to a model: identification.md
   - Results: results.md

@@ -40,7 +40,7 @@ MAX_HELICOPTERS = 2160
 one MuJoCo model of some 5,000 no longer allocates. Evaluations fly more in chunks of this size."""
 # A helicopter whose aero wrench exceeds this (N, N m) or is not finite is cut off (wrench zeroed, flagged
 # as a warning, so it counts as crashed) before MuJoCo's own check (|qacc| > 1e10) resets the whole model.
-_WRENCH_LIMIT = 1e9
+WRENCH_LIMIT = 1e9
 
 Index = int | slice | Sequence[int] | np.ndarray | None
 
@@ -260,7 +260,7 @@ class BatchedHelicopter:
             qfrc, self._flap[:] = aero_step(self._xmat_rows.T, self._qvel_rows.T, self._flap, self._wind,
                                             self._ctrl, self.params, self.timestep)  # fmt: skip
         self._qfrc[:] = qfrc
-        if not np.abs(self._qfrc).max() < _WRENCH_LIMIT:
+        if not np.abs(self._qfrc).max() < WRENCH_LIMIT:
             self._cut_off_bad_wrenches()
 
     def aero_inputs(self) -> tuple[np.ndarray, ...]:
@@ -276,7 +276,7 @@ class BatchedHelicopter:
 
     def _cut_off_bad_wrenches(self) -> None:
         """Zero the wrench of helicopters whose wrench is non-finite or huge, and flag them."""
-        bad = ~np.all(np.abs(self._qfrc) < _WRENCH_LIMIT, axis=1)
+        bad = ~np.all(np.abs(self._qfrc) < WRENCH_LIMIT, axis=1)
         self._qfrc[bad] = 0.0
         self._warning |= bad
 

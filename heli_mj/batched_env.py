@@ -141,6 +141,9 @@ class BatchedEnvironment:
         airframes: one fixed airframe (HeliParams) per env flown instead of the base, overriding the task's
             `airframe_spread` (controllers are not told).
         aero_kernel: where the physics' aero may come from besides numpy (`BatchedHelicopter`'s).
+        host: "mujoco" (MuJoCo's C library, float64: `BatchedHelicopter`) or "warp" (MuJoCo Warp, float32, one
+            world per env: `heli_mj.warp_host.WarpHelicopter`, the `accel` extra).
+        device: the Warp device of the "warp" host ("cpu", "cuda", "cuda:k").
         **task_options: action_mode, wind, reward, airframe (the base: a name, a file or an Airframe),
             actuators, sensors, airframe_spread (as the dm_control task's task_kwargs).
 
@@ -159,14 +162,16 @@ class BatchedEnvironment:
         params: aero.HeliParams | None = None,
         airframes: Sequence[aero.HeliParams] | None = None,
         aero_kernel=None,
+        host: str = "mujoco",
+        device: str = "cpu",
         **task_options,
     ):
         seed_list = seed_list_of(seeds, n)
         self.n = n = len(seed_list)
         self.definition = make_task(task, params=params, **task_options)
         self.task = task
-        self.physics = BatchedHelicopter(
-            n, self.definition.params, aero_kernel=aero_kernel, airframe=self.definition.airframe
+        self.physics = make_host(
+            host, n, self.definition.params, aero_kernel, device, airframe=self.definition.airframe
         )
         self.physics.servo = self.definition.servo
         if airframes is not None and len(airframes) != n:
@@ -349,6 +354,34 @@ class BatchedEnvironment:
         return self.definition.crashed(self._state, self.task_time_s(), self.physics.warnings())
 
 
+HOSTS = ("mujoco", "warp")
+"""The batched simulators `BatchedEnvironment` flies on (its `host`)."""
+
+
+def make_host(
+    host: str, n: int, params: aero.HeliParams, aero_kernel=None, device: str = "cpu", airframe=None
+):
+    """The physics of n helicopters on `host` (HOSTS): `BatchedHelicopter` built for the base `airframe`, or
+    `WarpHelicopter` on `device` (models/heli.xml's body: the default airframe only, for now).
+
+    Raises:
+        ValueError: an unknown host, a device other than "cpu" for MuJoCo's C host, a Warp device that is
+            not present, or another base airframe on the Warp host.
+    """
+    if host == "warp":
+        from aero.airframe_file import read_default
+        from heli_mj.warp_host import WarpHelicopter  # the accel extra's mujoco_warp, imported where flown
+
+        if airframe is not None and airframe.digest != read_default().digest:
+            raise ValueError(f"the warp host flies the default airframe only, not {airframe.label}")
+        return WarpHelicopter(n, params, device=device, aero_kernel=aero_kernel)
+    if host != "mujoco":
+        raise ValueError(f"host must be one of {', '.join(HOSTS)}, got {host!r}")
+    if device != "cpu":
+        raise ValueError(f"the mujoco host runs on the cpu only, got device {device!r} (use host='warp')")
+    return BatchedHelicopter(n, params, aero_kernel=aero_kernel, airframe=airframe)
+
+
 def seed_list_of(seeds: int | Sequence[int], n: int | None) -> list[int]:
     """N seeds from a list (whose length must match n if given) or from a base seed and n."""
     if isinstance(seeds, (int, np.integer)):
@@ -373,4 +406,4 @@ def _start_offsets(start: np.ndarray | None, n: int) -> np.ndarray | None:
     return np.broadcast_to(s, (n, 3)).copy()
 
 
-__all__ = ["BatchedEnvironment", "BatchedStep", "seed_list_of"]
+__all__ = ["HOSTS", "BatchedEnvironment", "BatchedStep", "make_host", "seed_list_of"]
