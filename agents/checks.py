@@ -31,8 +31,8 @@ def check_seed(seed: int, name: str = "--seed") -> int:
 
 
 def parse_seeds(text: str, name: str = "--seeds") -> list[int]:
-    """Base seeds from "A-B" (A to B inclusive), "N" (a count: 0 .. N-1) or "A,B,C" (these); each in
-    0 .. MAX_SEED, at most MAX_SEEDS of them, none twice."""
+    """Base seeds from "A-B" (A to B inclusive), "A,B,C" (these) or "N" (the one seed N; a count of seeds is
+    `count_seeds`'s, --num-seeds); each in 0 .. MAX_SEED, at most MAX_SEEDS of them, none twice."""
     text = str(text).strip()
     try:
         if "," in text:
@@ -41,19 +41,37 @@ def parse_seeds(text: str, name: str = "--seeds") -> list[int]:
             low, high = (int(v) for v in text.split("-", 1))
             seeds = range(low, high + 1)
         else:
-            seeds = range(int(text))
+            seeds = [int(text)]
     except ValueError:
         seeds = None
     if isinstance(seeds, range):  # sized before it is listed: "0-99999999" is refused, not built
         seeds = list(seeds) if 0 < len(seeds) <= MAX_SEEDS else None
     if not seeds or len(set(seeds)) != len(seeds) or len(seeds) > MAX_SEEDS:
         raise ValueError(
-            f"{name} must be a range A-B, a count N or a list A,B,C of at most {MAX_SEEDS} distinct seeds, "
-            f"got {text!r}"
+            f"{name} must be a range A-B, a list A,B,C or one seed N ({MAX_SEEDS} distinct seeds at most; "
+            f"a count is --num-seeds N), got {text!r}"
         )
     for seed in seeds:
         check_seed(seed, f"{name}: each seed")
     return seeds
+
+
+def count_seeds(text: str, name: str = "--num-seeds") -> list[int]:
+    """The base seeds 0 .. N-1 from a count "N" in 1 .. MAX_SEEDS."""
+    try:
+        count = int(str(text).strip())
+    except ValueError:
+        count = 0
+    if not 1 <= count <= MAX_SEEDS:
+        raise ValueError(f"{name} must be a count of seeds in 1..{MAX_SEEDS}, got {text!r}")
+    return list(range(count))
+
+
+def seeds_text(seeds: list[int]) -> str:
+    """Seeds as the flags write them: "0-9" for a run of consecutive seeds, else "3,5,8"."""
+    if len(seeds) > 1 and seeds == list(range(seeds[0], seeds[-1] + 1)):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ",".join(str(s) for s in seeds)
 
 
 def check_int(value: int, name: str, minimum: int) -> int:

@@ -16,7 +16,7 @@ from heli.args import (
     positive_int,
     report,
     seconds_up_to,
-    seed_list,
+    seeds_flags,
     show_progress,
 )
 from heli.cli import run_command
@@ -59,8 +59,11 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _solve(args: argparse.Namespace) -> int:
+    from agents.checks import seeds_text
     from benchmarks.solve import bench_solve, format_solve
 
+    print(f"benchmarks solve {args.preset}: {len(args.seeds)} whole trainings, seeds {seeds_text(args.seeds)}",
+          flush=True)  # fmt: skip
     try:
         doc = bench_solve(args.preset, args.seeds, args.out, frames=args.frames, busy=args.busy,
                           eval_workers=args.eval_workers, compile_loss=args.compile,
@@ -148,10 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     bsolve.add_argument("--preset", choices=config_choices("preset"), default="fast",
                         help="the preset to train (default fast)")  # fmt: skip
-    bsolve.add_argument(
-        "--seeds", type=seed_list, default=list(range(100, 110)), metavar="A-B|N|A,B",
-        help="training seeds, a range, a count or a list (default 100-109: seeds no preset was chosen on)",
-    )  # fmt: skip
+    seeds_flags(bsolve, "training seeds, a range A-B or a list A,B,C; a bare N is seed N (default 100-109: seeds "
+                "no preset was chosen on)", default=list(range(100, 110)))  # fmt: skip
     bsolve.add_argument("--out", type=output_folder, default="runs/solve", metavar="DIR",
                         help="folder for the runs, one per seed (default runs/solve)")  # fmt: skip
     bsolve.add_argument("--frames", type=positive_int, help="most frames per run (default the preset's)")

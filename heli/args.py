@@ -61,16 +61,47 @@ def seed_list(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(str(e).strip()) from None
 
 
-def seed_flags(p: argparse.ArgumentParser, seed_help: str) -> None:
-    """--seed N (one evaluation, the default 0) or --seeds A-B|N|A,B,C (many, flown as one batch)."""
+def seed_count(text: str) -> list[int]:
+    from agents.checks import count_seeds
+
+    try:
+        return count_seeds(text, "")
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e).strip()) from None
+
+
+SEEDS_METAVAR = "A-B|A,B,C"
+
+
+def seeds_flags(p: argparse.ArgumentParser, seeds_help: str, default: list[int] | None = None):
+    """--seeds A-B|A,B,C (a range or a list; a bare N is seed N) and --num-seeds N (seeds 0..N-1), both into
+    args.seeds, in a mutually exclusive group (returned, for a --seed beside them)."""
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--seed", type=seed_value, default=0, help=f"{seed_help} (default 0)")
+    group.add_argument("--seeds", type=seed_list, metavar=SEEDS_METAVAR, default=default, help=seeds_help)
     group.add_argument(
-        "--seeds", type=seed_list, metavar="A-B|N|A,B",
-        help="fly many base seeds together in batched environments (a range A-B, a count N for 0..N-1, or a list) "
-        "and report the success rate with its 95 %% Wilson interval, medians and p90s of settle time and "
-        "final error, the worst margin and the worst episode; the JSON keeps every episode with its seed",
-    )  # fmt: skip
+        "--num-seeds", dest="seeds", type=seed_count, metavar="N", help="a count of seeds: seeds 0..N-1"
+    )
+    return group
+
+
+def seed_flags(p: argparse.ArgumentParser, seed_help: str) -> None:
+    """--seed N (one evaluation, the default 0), or --seeds A-B|A,B,C / --num-seeds N (many, flown as one
+    batch)."""
+    group = seeds_flags(
+        p,
+        "fly many base seeds together in batched environments (a range A-B or a list A,B,C; a bare N is the "
+        "one seed N) and report the success rate with its 95 %% Wilson interval, medians and p90s of settle time "
+        "and final error, the worst margin and the worst episode; the JSON keeps every episode with its seed",
+    )
+    group.add_argument("--seed", type=seed_value, default=0, help=f"{seed_help} (default 0)")
+
+
+def announce(what: str, seeds: list[int], episodes: int) -> None:
+    """One line on stdout, before a long job, of what it is about to fly (which seeds, how many episodes)."""
+    from agents.checks import seeds_text
+
+    label = "seed" if len(seeds) == 1 else f"{len(seeds)} seeds"
+    print(f"{what}: {label} {seeds_text(seeds)}, {episodes} episodes", flush=True)
 
 
 def duration_s(text: str) -> float:
@@ -184,6 +215,7 @@ def flights_of(args: argparse.Namespace) -> list:
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
     starts = None if args.start is None else [args.start]
+    announce(f"{args.controller} on {args.task}", [args.seed], 27 if starts is None else 1)
     try:
         _, flights = evaluate(args.controller, args.task, seed=args.seed, duration_s=args.duration,
                               keep_flights=True, starts=starts, progress=show_progress(args))  # fmt: skip

@@ -6,6 +6,7 @@ import argparse
 
 from heli.args import (
     UserError,
+    announce,
     argparse_type,
     controller_flag,
     duration_s,
@@ -66,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--task-options: 'start' is not an option here (heli eval flies the 27 starts)")
     if args.action_mode:
         task_kwargs["action_mode"] = args.action_mode
+    seeds = args.seeds or [args.seed]
+    announce(f"heli eval {args.controller} on {args.task}", seeds, 27 * len(seeds))
     try:
         doc, _ = evaluate(
             args.controller, args.task, seed=args.seeds or args.seed, duration_s=args.duration,

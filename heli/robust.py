@@ -6,6 +6,7 @@ import argparse
 
 from heli.args import (
     UserError,
+    announce,
     controller_flag,
     int_at_least,
     output_file,
@@ -54,6 +55,8 @@ MAX_BENCHMARK_AIRFRAMES = 1000
 def run(args: argparse.Namespace) -> int:
     from agents.robust import format_robust, robust
 
+    seeds = args.seeds or [args.seed]
+    announce(f"heli robust {args.controller}, {args.count} airframes", seeds, 27 * args.count * len(seeds))
     try:
         doc = robust(args.controller, count=args.count, seed=args.seeds or args.seed, spread=args.spread,
                      factors=args.factors, progress=show_progress(args))  # fmt: skip

@@ -10,7 +10,7 @@ import pytest
 
 import heli_mj
 from aero.state import POSITION_NED
-from agents.checks import MAX_SEEDS, parse_seeds
+from agents.checks import MAX_SEEDS, count_seeds, parse_seeds
 from agents.evaluate import evaluate
 from agents.metrics import margin_ratio, wilson_interval
 from agents.robust import robust
@@ -34,16 +34,42 @@ def test_wilson_interval_on_known_counts(k, n, low, high):
 
 
 @pytest.mark.parametrize(
-    "text, seeds", [("0-3", [0, 1, 2, 3]), ("3", [0, 1, 2]), ("7,2", [7, 2]), ("5-5", [5])]
+    "text, seeds", [("0-3", [0, 1, 2, 3]), ("7", [7]), ("0", [0]), ("7,2", [7, 2]), ("5-5", [5])]
 )
 def test_seed_specs(text, seeds):
+    """Ranges and lists; a bare N is the one seed N (it was a count, seeds 0..N-1)."""
     assert parse_seeds(text) == seeds
 
 
-@pytest.mark.parametrize("text", ["", "0", "5-1", "1,1", "a-b", f"{MAX_SEEDS + 1}", "-3", "0-99999999"])
+@pytest.mark.parametrize("text", ["", "5-1", "1,1", "a-b", "-3", "0-99999999", f"0-{MAX_SEEDS}"])
 def test_bad_seed_specs_are_one_line(text):
     with pytest.raises(ValueError, match="--seeds"):
         parse_seeds(text)
+
+
+def test_a_count_of_seeds_needs_its_own_flag():
+    assert count_seeds("3") == [0, 1, 2]
+    for bad in ("0", "x", f"{MAX_SEEDS + 1}", "0-3"):
+        with pytest.raises(ValueError, match="--num-seeds"):
+            count_seeds(bad)
+
+
+@pytest.mark.parametrize("flags, seeds", [(["--seeds", "7"], [7]), (["--num-seeds", "2"], [0, 1]),
+                                          (["--seeds", "3,5"], [3, 5]), (["--seed", "4"], [4])])  # fmt: skip
+def test_eval_and_robust_flags_read_seeds_and_counts(flags, seeds):
+    from heli.cli import build_parser
+
+    for command in ("eval", "robust"):
+        args = build_parser().parse_args([command, *flags])
+        assert (args.seeds or [args.seed]) == seeds
+
+
+def test_bench_solve_seeds_and_count():
+    from benchmarks.__main__ import build_parser
+
+    assert build_parser().parse_args(["solve", "--seeds", "7"]).seeds == [7]
+    assert build_parser().parse_args(["solve", "--num-seeds", "2"]).seeds == [0, 1]
+    assert build_parser().parse_args(["solve"]).seeds == list(range(100, 110))
 
 
 @pytest.fixture(scope="module")
@@ -142,6 +168,7 @@ def test_eval_cli_many_seeds_and_task_options(tmp_path, run_heli):
     doc = json.loads(path.read_text())
     assert doc["seeds"] == [0, 1] and doc["task_options"] == {"start_jitter": 0.1}
     assert "95 % interval" in r.stdout and "worst episode" in r.stdout
+    assert r.stdout.splitlines()[0] == "heli eval trim on hover: 2 seeds 0-1, 54 episodes"  # before flying
     for args, message in ((["--seeds", "3-1"], "--seeds"), (["--seed", "1", "--seeds", "2"], "not allowed"),
                           (["--task-options", "{"], "--task-options"),
                           (["--task-options", '{"start_jitter": 9}'], "start_jitter")):  # fmt: skip
