@@ -12,13 +12,14 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 import scipy.linalg
 
 import aero
 from aero.state import EULER, POSITION_NED, STATE_SIZE, VELOCITY_B
+from agents.custom import PYTHON_PREFIX, load_factory
 from agents.errors import CheckpointError, ControllerError
 from agents.names import controller_choices
 from heli_mj import rules
@@ -42,7 +43,7 @@ sensors alone: 150/540 at 40, 296 at 10, 350 at 5); weaker ones lose track (22/2
 
 class Controller(Protocol):
     """A controller, one method: `act(observation) -> action` for the environment it was made for (one
-    observation dict, or a batch along leading axes)."""
+    observation dict, or a batch along leading axes where it declares `batched = True`: agents.custom)."""
 
     name: str
 
@@ -55,6 +56,7 @@ class TrimController:
 
     action_size: int
     name: str = "trim"
+    batched: ClassVar[bool] = True  # act takes a batch along leading axes (agents.custom.takes_batches)
 
     def act(self, observation: dict) -> np.ndarray:
         return np.zeros((*np.shape(observation["controls"])[:-1], self.action_size))
@@ -74,6 +76,7 @@ class LQRController:
     state_weights: np.ndarray = field(default_factory=lambda: LQR_STATE_WEIGHTS.copy())
     input_weight: float = LQR_INPUT_WEIGHT
     name: str = "lqr"
+    batched: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         self.x_trim, self.u_trim = hover_trim()  # nominal: the LQR is not told of another airframe
@@ -243,7 +246,8 @@ class OpenedController:
 
 
 def open_controller(spec: str) -> OpenedController:
-    """The controller "trim", "lqr", "sac:PATH" (or a shipped policy's name) or "onnx:PATH" (`heli export`).
+    """The controller "trim", "lqr", "sac:PATH" (or a shipped policy's name), "onnx:PATH" (`heli export`) or
+    "python:MODULE:FACTORY" (a controller of one's own, agents.custom).
 
     Raises:
         ControllerError: for an unknown name.
@@ -256,6 +260,8 @@ def open_controller(spec: str) -> OpenedController:
         return OpenedController(spec, lambda env: _lqr(env.definition, kind), {})
     if spec == "lqr_oracle":
         return OpenedController(spec, _oracle, {})
+    if spec.startswith(PYTHON_PREFIX):  # a factory of one's own: python:MODULE:FACTORY (agents.custom)
+        return OpenedController(spec, load_factory(spec), {})
     if spec.startswith("sac:"):
         policy = load_policy_file("sac", sac_policy_file(spec))
     elif spec.startswith("onnx:"):

@@ -11,6 +11,8 @@ from tqdm import tqdm
 import heli_mj
 from agents.checks import SEEDS_PER_BASE, check_seed
 from agents.controllers import OpenedController, open_controller
+from agents.custom import per_observation as one_at_a_time
+from agents.custom import takes_batches
 from agents.metrics import episode_metrics, many_summary, margin_text, summarize
 from heli_mj.batched import MAX_HELICOPTERS as MAX_BATCH  # episodes flown in one batched environment
 from heli_mj.batched_env import BatchedEnvironment
@@ -28,13 +30,15 @@ def evaluate(
     keep_flights: bool = False,
     starts=None,
     batched: bool = True,
+    per_observation: bool | None = None,
 ) -> tuple[dict, list[FlightRecord]]:
     """Fly one episode from each of the 27 starts (or the given ones) and score it.
 
     Args:
-        controller: "trim", "lqr", "sac:PATH", "onnx:PATH" (read once: agents.controllers.open_controller),
-            an OpenedController, a controller object (with `act`, see agents.controllers), or a callable
-            (env -> controller) that builds one per environment.
+        controller: "trim", "lqr", "sac:PATH", "onnx:PATH", "python:MODULE:FACTORY" (read once:
+            agents.controllers.open_controller), an OpenedController, a controller object (with `act`, see
+            agents.controllers and agents.custom), or a callable (env -> controller) that builds one per
+            environment.
         task: a `helicopter` task name.
         seed: base seed in 0..agents.checks.MAX_SEED; start i uses seed * SEEDS_PER_BASE + i (wind, upsets,
             the track's phase, start jitter). A sequence of base seeds flies every seed's starts, all as one
@@ -50,6 +54,10 @@ def evaluate(
         batched: fly all starts at once in one `BatchedEnvironment` (a named controller or a controller
             object; a callable builder always flies the starts one by one through dm_control). Both give the
             same flights.
+        per_observation: hand the controller one observation at a time (entries (n,) -> action (a,)) even
+            in the batched environment; None (the default) detects it: a controller that does not declare
+            `batched = True` (agents.custom.takes_batches) gets one observation at a time, so another
+            library's policy (SB3's `predict` behind a small adapter) scores as it is.
 
     Returns:
         (the `heli eval` JSON document, the flights or an empty list).
@@ -71,7 +79,8 @@ def evaluate(
     all_starts = np.tile(starts, (len(base_seeds), 1))
     name = getattr(controller, "name", "custom")
     if batched and (isinstance(controller, OpenedController) or hasattr(controller, "act")):
-        flights = fly_many(controller, task, seeds, all_starts, duration_s, task_kwargs, progress=progress)
+        flights = fly_many(controller, task, seeds, all_starts, duration_s, task_kwargs, progress=progress,
+                           per_observation=per_observation)  # fmt: skip
     else:
         flights = _fly_sequential(
             controller, task, seeds, all_starts, duration_s, task_kwargs, progress, name
@@ -122,6 +131,7 @@ def fly_many(
     airframes: Sequence | None = None,
     progress: bool = False,
     label: str = "eval",
+    per_observation: bool | None = None,
 ) -> list[FlightRecord]:
     """Fly env i with seed seeds[i] from fixed start starts[i] (and airframe airframes[i]) in batched
     environments of at most MAX_BATCH envs each (one for the 27 starts of a seed; many seeds in chunks,
@@ -139,6 +149,7 @@ def fly_many(
         airframes: one airframe (aero.HeliParams) per episode, or None (the task's).
         progress: a progress bar over the control steps of every chunk.
         label: what the progress bar says it is doing ("eval", "robust").
+        per_observation: as evaluate's (None: detected, agents.custom.takes_batches).
 
     Returns:
         The flights, in the order of `seeds`.
@@ -157,13 +168,15 @@ def fly_many(
                 **dict(task_kwargs or {}),
             )  # fmt: skip
             policy = spec.build(benv) if isinstance(spec, OpenedController) else spec
+            batch = takes_batches(policy, None if per_observation is None else not per_observation)
+            policy_act = policy.act if batch else one_at_a_time(policy.act)
             if math.isfinite(benv.step_limit):
                 bar.total = (bar.total or 0) + math.ceil(benv.step_limit)
                 bar.refresh()
 
-            def act(observation: dict, policy=policy) -> np.ndarray:
+            def act(observation: dict, policy_act=policy_act) -> np.ndarray:
                 bar.update()
-                return policy.act(observation)
+                return policy_act(observation)
 
             flights += fly_batched(benv, act)
     return flights

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 BUILT_IN = ("trim", "lqr", "lqi", "lqr_oracle")
 """The controllers without a file, named as they are."""
-CONTROLLERS = (*BUILT_IN, "sac:PATH", "onnx:PATH")
+CONTROLLERS = (*BUILT_IN, "sac:PATH", "onnx:PATH", "python:MODULE:FACTORY")
 """The controllers a command line names: action zero, the LQR, the LQR with integral action, the LQR told
 each episode's airframe and steady wind (a ceiling, not a flyable controller), a `heli train` policy file (or a shipped
-policy's name, `sac:hover_sac`: agents/policies), an ONNX export."""
+policy's name, `sac:hover_sac`: agents/policies), an ONNX export, a factory of one's own controller (agents.custom)."""
 
 
 def spec_of(name: str) -> str:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -49,6 +50,7 @@ class OnnxPolicy:
     action_mode: str | None = None
     action_size: int = 0
     observation_size: int = 0
+    batched: ClassVar[bool] = True  # act takes a batch along leading axes (agents.custom.takes_batches)
 
     def act(self, observation: dict) -> np.ndarray:
         """The action in [-1, 1], float64, for one observation dict (-> (a,)) or a batch along leading

@@ -33,6 +33,15 @@ ENV_IDS = {task: f"heli_mj/{task.title().replace('_', '')}-v0" for task in heli_
 """Gymnasium id of each task: {"hover": "heli_mj/Hover-v0", "hover_wind": "heli_mj/HoverWind-v0", ...}."""
 
 
+def flat_observation(observation: dict, keys: tuple[str, ...] | None = None) -> np.ndarray:
+    """One observation dict (dm_control's, or one helicopter's of the batched environment) as the float32
+    vector this module's environments emit: the entries of `keys` (default: the dict's own order, which is
+    the task's) concatenated. What a policy trained on these ids (SB3's `predict`) takes when the harness
+    flies it (agents.custom: `heli eval --controller python:MODULE:FACTORY`)."""
+    keys = tuple(observation) if keys is None else keys
+    return np.concatenate([np.asarray(observation[k], dtype=np.float32).ravel() for k in keys])
+
+
 def _box(spec) -> spaces.Box:
     low = np.broadcast_to(getattr(spec, "minimum", -np.inf), spec.shape).astype(np.float32)
     high = np.broadcast_to(getattr(spec, "maximum", np.inf), spec.shape).astype(np.float32)
@@ -87,9 +96,7 @@ class HelicopterEnv(gymnasium.Env):
         self._ended = True  # until the first reset()
 
     def _flat(self, observation: dict) -> np.ndarray:
-        return np.concatenate(
-            [np.asarray(observation[k], dtype=np.float32).ravel() for k in self.observation_keys]
-        )
+        return flat_observation(observation, self.observation_keys)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode; a seed re-seeds the task's RandomState first. Returns (observation, info).

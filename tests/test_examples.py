@@ -38,13 +38,12 @@ def test_batched_flies_the_27_starts():
     assert "lqr on hover: 27/27 starts in one batch of 27 helicopters" in run_example("batched.py")
 
 
-def test_sb3_sac():
+def test_sb3_sac_trains_and_heli_eval_scores_it_beside_lqr(tmp_path):
     pytest.importorskip("stable_baselines3")
-    assert re.search(
-        r"^300 SAC steps on heli_mj/Hover-v0 at \d+ steps/s$",
-        run_example("sb3_sac.py", "--timesteps", "300", "--envs", "4"),
-        re.M,
-    )
+    out = run_example("sb3_sac.py", "--timesteps", "300", "--envs", "4", "--save", str(tmp_path / "m.zip"))
+    assert re.search(r"^300 SAC steps on heli_mj/Hover-v\d at \d+ steps/s$", out, re.M), out
+    assert re.search(r"^heli eval sb3 sac: success \d+/27, crashes \d+", out, re.M), out
+    assert re.search(r"^heli eval lqr: success 27/27, crashes 0", out, re.M), out
 
 
 def test_train_minute(tmp_path):

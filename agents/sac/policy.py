@@ -12,6 +12,7 @@ from __future__ import annotations
 import io
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -70,6 +71,7 @@ class SACPolicy:
     action_mode: str | None = None
     action_size: int = 0
     observation_size: int = 0
+    batched: ClassVar[bool] = True  # act takes a batch along leading axes (agents.custom.takes_batches)
 
     @torch.no_grad()
     def act(self, observation: dict) -> np.ndarray:
