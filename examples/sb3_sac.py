@@ -1,4 +1,4 @@
-"""Stable-Baselines3's SAC on the Gymnasium id `heli_mj/Hover-v0`, then scored by `heli eval` beside the LQR
+"""Stable-Baselines3's SAC on the Gymnasium id `heli_mj/Hover-v1`, then scored by `heli eval` beside the LQR
 (needs `gymnasium` and stable-baselines3).
 
 As `heli train --preset minute` trains: torch on one thread, 64 x 64 networks, and several helicopters
@@ -70,13 +70,13 @@ def main(argv: list[str] | None = None) -> float:
     if args.threads > 0:
         torch.set_num_threads(args.threads)
     net_arch = [int(n) for n in args.net_arch.split(",")]
-    env = make_vec_env("heli_mj/Hover-v0", n_envs=args.envs, seed=0)
+    env = make_vec_env("heli_mj/Hover-v1", n_envs=args.envs, seed=0)
     model = SAC("MlpPolicy", env, learning_starts=100, train_freq=1, gradient_steps=1, seed=0, device="cpu",
                 policy_kwargs={"net_arch": net_arch})  # fmt: skip
     start = time.perf_counter()
     model.learn(total_timesteps=args.timesteps)
     steps_per_s = model.num_timesteps / (time.perf_counter() - start)
-    print(f"{model.num_timesteps} SAC steps on heli_mj/Hover-v0 at {steps_per_s:.0f} steps/s")
+    print(f"{model.num_timesteps} SAC steps on heli_mj/Hover-v1 at {steps_per_s:.0f} steps/s")
     if args.save:
         model.save(args.save)
         score(args.save)

@@ -1,12 +1,14 @@
 """Gymnasium environments of the `helicopter` tasks, for Stable-Baselines3, CleanRL and the like.
 
-`import heli_mj.gym` registers one id per task: `heli_mj/Hover-v0`, `heli_mj/HoverWind-v0`,
-`heli_mj/Recover-v0`, `heli_mj/Track-v0` (see ENV_IDS). `gymnasium.make("heli_mj.gym:heli_mj/Hover-v0")`
-imports this module itself. Not imported by `import heli_mj`, so that the domain needs no Gymnasium.
+`import heli_mj.gym` registers one id per task: `heli_mj/Hover-v1`, `heli_mj/HoverWind-v1`,
+`heli_mj/Recover-v1`, `heli_mj/Track-v1` (see ENV_IDS; docs/environment.md keeps the version history).
+`gymnasium.make("heli_mj.gym:heli_mj/Hover-v1")` imports this module itself. Not imported by `import heli_mj`,
+so that the domain needs no Gymnasium; without Gymnasium the import fails in one line naming the extra.
 
 The environment is the dm_control task, translated:
-- Observation: the task's observation dict (SI units, the task's order: see `observation_keys`)
-  concatenated into one float32 Box vector, so that a plain MLP policy (SB3's "MlpPolicy") takes it.
+- Observation: the task's observation dict (SI units, the task's order: see `observation_keys`, and the
+  layout table in docs/environment.md) concatenated into one float32 Box vector, so that a plain MLP policy
+  (SB3's "MlpPolicy") takes it.
 - Action: the task's action spec as a float32 Box ([-1, 1]^4 for action_mode "direct", ^12 for "gains").
 - Episode end: dm_env discount 0 (a crash) is `terminated`; the task's time limit (last step, discount 1)
   is `truncated`. The registered ids carry that limit as `max_episode_steps` (the task's control steps),
@@ -22,15 +24,27 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import gymnasium
 import numpy as np
-from gymnasium import spaces
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ModuleNotFoundError as e:  # the one line a user needs, not a bare "No module named 'gymnasium'"
+    if e.name != "gymnasium":
+        raise
+    raise ModuleNotFoundError(
+        "heli_mj.gym needs gymnasium, from the extra 'gymnasium': pip install 'heli-mj[gymnasium]'",
+        name=e.name,
+    ) from None
 
 import heli_mj
 from heli_mj.tasks import TASKS
 
-ENV_IDS = {task: f"heli_mj/{task.title().replace('_', '')}-v0" for task in heli_mj.TASKS}
-"""Gymnasium id of each task: {"hover": "heli_mj/Hover-v0", "hover_wind": "heli_mj/HoverWind-v0", ...}."""
+ENV_VERSION = 1
+"""The ids' version: bumped whenever what an id gives changes (spaces, observation, episode, seeding); the
+history is in docs/environment.md ("Gymnasium ids: versions")."""
+ENV_IDS = {task: f"heli_mj/{task.title().replace('_', '')}-v{ENV_VERSION}" for task in heli_mj.TASKS}
+"""Gymnasium id of each task: {"hover": "heli_mj/Hover-v1", "hover_wind": "heli_mj/HoverWind-v1", ...}."""
 
 
 def flat_observation(observation: dict, keys: tuple[str, ...] | None = None) -> np.ndarray:

@@ -33,14 +33,14 @@ def test_every_task_passes_gymnasiums_checker(task):
 
 def test_ids_cover_every_task_and_the_observation_is_the_dict_in_order():
     assert sorted(heli_gym.ENV_IDS) == sorted(heli_mj.TASKS)
-    assert heli_gym.ENV_IDS["hover_wind"] == "heli_mj/HoverWind-v0"
-    env = gymnasium.make("heli_mj/Track-v0", task_kwargs={"random": 3}).unwrapped
+    assert heli_gym.ENV_IDS["hover_wind"] == "heli_mj/HoverWind-v1"
+    env = gymnasium.make("heli_mj/Track-v1", task_kwargs={"random": 3}).unwrapped
     obs, _ = env.reset(seed=5)
     dm = heli_mj.load("track", task_kwargs={"random": 5}).reset().observation
     np.testing.assert_array_equal(obs, np.concatenate(list(dm.values())).astype(np.float32))
     assert env.observation_keys == tuple(dm) and env.observation_space.shape == obs.shape
     assert env.action_space.shape == (4,)
-    assert gymnasium.make("heli_mj/Hover-v0", task_kwargs={"action_mode": "gains"}).action_space.shape == (
+    assert gymnasium.make("heli_mj/Hover-v1", task_kwargs={"action_mode": "gains"}).action_space.shape == (
         12,
     )
 
@@ -56,7 +56,7 @@ def test_spaces_are_float32_and_the_time_limit_is_the_tasks(task):
 
 
 def test_seed_reaches_the_task_and_a_crash_terminates():
-    env = gymnasium.make("heli_mj/Recover-v0").unwrapped
+    env = gymnasium.make("heli_mj/Recover-v1").unwrapped
     first = [env.reset(seed=s)[0] for s in (1, 2, 1)]
     np.testing.assert_array_equal(first[0], first[2])  # the upset is drawn from the seeded task
     assert not np.array_equal(first[0], first[1])
@@ -71,7 +71,7 @@ def test_seed_reaches_the_task_and_a_crash_terminates():
 
 
 def test_time_limit_truncates():
-    env = gymnasium.make("heli_mj/Hover-v0", task_kwargs={"start": (0, 0, 0)},
+    env = gymnasium.make("heli_mj/Hover-v1", task_kwargs={"start": (0, 0, 0)},
                          environment_kwargs={"time_limit": 0.3}).unwrapped  # fmt: skip
     env.reset(seed=0)
     ends = [env.step(np.zeros(4))[2:4] for _ in range(10)]
@@ -88,7 +88,7 @@ def test_stable_baselines3_sac_trains_through_the_adapter():
     from stable_baselines3 import SAC
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = gymnasium.make("heli_mj/HoverWind-v0")
+    env = gymnasium.make("heli_mj/HoverWind-v1")
     sb3_check_env(env.unwrapped, warn=False)
     model = SAC("MlpPolicy", env, learning_starts=50, batch_size=32, buffer_size=1000, seed=0,
                 policy_kwargs={"net_arch": [16, 16]}, device="cpu")  # fmt: skip
@@ -104,17 +104,17 @@ def test_stable_baselines3_sac_trains_through_the_adapter():
 
 
 def test_rgb_array_render_and_the_module_prefix_id():
-    env = gymnasium.make("heli_mj.gym:heli_mj/Hover-v0", render_mode="rgb_array", width=64, height=48)
+    env = gymnasium.make("heli_mj.gym:heli_mj/Hover-v1", render_mode="rgb_array", width=64, height=48)
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 5
-    assert gymnasium.make("heli_mj/Hover-v0").unwrapped.render() is None
+    assert gymnasium.make("heli_mj/Hover-v1").unwrapped.render() is None
     with pytest.raises(ValueError, match="render_mode"):
         heli_gym.HelicopterEnv(render_mode="human")
 
 
 def test_any_gymnasium_seed_is_taken_and_a_step_after_the_end_asks_for_reset():
-    env = gymnasium.make("heli_mj/Recover-v0").unwrapped
+    env = gymnasium.make("heli_mj/Recover-v1").unwrapped
     big = [env.reset(seed=2**40)[0], env.reset(seed=2**40)[0], env.reset(seed=2**40 + 1)[0]]
     np.testing.assert_array_equal(big[0], big[1])
     assert not np.array_equal(big[0], big[2])
@@ -128,4 +128,43 @@ def test_any_gymnasium_seed_is_taken_and_a_step_after_the_end_asks_for_reset():
     env.reset(seed=1)
     env.step(np.zeros(4))  # a reset starts the next episode
     with pytest.raises(gymnasium.error.ResetNeeded):
-        gymnasium.make("heli_mj/Hover-v0").unwrapped.step(np.zeros(4))  # never reset
+        gymnasium.make("heli_mj/Hover-v1").unwrapped.step(np.zeros(4))  # never reset
+
+
+@pytest.mark.parametrize(
+    "env_id", ["heli_mj/Hover-v1", "heli_mj/HoverWind-v1", "heli_mj/Recover-v1", "heli_mj/Track-v1"]
+)
+def test_the_v1_ids_pass_check_env(env_id):
+    """The ids are versioned -v1 (docs/environment.md: the version history); -v0 is no longer registered."""
+    env = gymnasium.make(env_id)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=UNBOUNDED)
+        check_env(env.unwrapped)
+    assert env_id.replace("-v1", "-v0") not in gymnasium.registry
+
+
+def test_import_without_gymnasium_names_the_extra_in_one_line():
+    code = "import sys; sys.modules['gymnasium'] = None; import heli_mj.gym"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    last = r.stderr.strip().splitlines()[-1]
+    assert r.returncode == 1 and last == (
+        "ModuleNotFoundError: heli_mj.gym needs gymnasium, from the extra 'gymnasium': "
+        "pip install 'heli-mj[gymnasium]'"
+    ), r.stderr
+
+
+def test_the_documented_observation_layout_is_the_spaces():
+    """docs/environment.md's layout table: every entry, in order, at its indices."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "environment.md").read_text()
+    rows = re.findall(r"^\| (\d+)-(\d+) \| `(\w+)` \|", text, re.M)
+    env = gymnasium.make("heli_mj/Track-v1").unwrapped
+    index = 0
+    for (low, high, name), key in zip(rows, env.observation_keys, strict=True):
+        size = int(np.prod(env.dm_env.observation_spec()[key].shape))
+        assert (name, int(low), int(high)) == (key, index, index + size - 1)
+        index += size
+    assert index == env.observation_space.shape[0] == 38
+    assert gymnasium.make("heli_mj/Hover-v1").observation_space.shape == (32,)
