@@ -28,8 +28,9 @@ def demo(out_dir: str = "runs/demo", progress: bool = False) -> int:
     progress: progress bars (tqdm, stderr) over the evaluations, the recordings and the video.
     """
     from agents.evaluate import evaluate, format_table
+    from agents.names import display_name
     from heli_mj.files import write_json
-    from viz.figures import plot_controls, plot_states
+    from viz.figures import figure_path, plot_controls, plot_states
     from viz.render import RenderError, render_flight
     from viz.rerun_log import open_command, record_flights
 
@@ -48,13 +49,17 @@ def demo(out_dir: str = "runs/demo", progress: bool = False) -> int:
     thesis_flight = evaluate(
         controller, "hover", keep_flights=True, starts=[THESIS_START_NED], progress=False
     )[1][0]
-    title = f"{controller} on hover from {list(THESIS_START_NED)}"
-    written.append(plot_states(thesis_flight.time_s, thesis_flight.state, out / "states_0_0_1.png", title))
-    written.append(
-        plot_controls(thesis_flight.time_s, thesis_flight.controls, out / "controls_0_0_1.png", title)
-    )
+    name = display_name(controller)
+    title = f"{name} on hover from {list(THESIS_START_NED)}"
+    for kind, plot, values in (("states", plot_states, thesis_flight.state),
+                               ("controls", plot_controls, thesis_flight.controls)):  # fmt: skip
+        written.append(
+            plot(thesis_flight.time_s, values, figure_path(out, kind, name, "hover", THESIS_START_NED), title)
+        )
     try:
-        written.append(render_flight(thesis_flight, out / "hover_0_0_1.mp4", progress=progress)["path"])
+        written.append(
+            render_flight(thesis_flight, out / "hover_0_0_1.mp4", camera="fixed", progress=progress)["path"]
+        )
     except RenderError as e:
         print(f"no video: {e}")
     print("wrote:\n  " + "\n  ".join(str(p) for p in written))

@@ -13,7 +13,9 @@ def add_parser(add) -> None:
         "plot",
         help="PNG figures of a flight or a training run",
         description="States and controls against time for one flight (the thesis's figures 4.6 and 4.7; "
-        "default start 0,0,1), or with --run the return per training iteration (figure 4.5).",
+        "default start 0,0,1), or with --run the return per training iteration (figure 4.5) with its rolling "
+        "mean and each evaluation's 27-start success. Files are named KIND_NAME[_TASK_X_Y_Z].png "
+        "(states_lqr_hover_0_0_1.png, curve_RUN.png): another controller, task or start never overwrites one.",
     )
     flight_args(plot, "NED start offset in m (default 0,0,1)")
     plot.add_argument("--run", metavar="DIR", help="plot the training curve of this heli train run instead")
@@ -30,8 +32,9 @@ def add_parser(add) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from agents.sac.logs import read_returns
-    from viz.figures import plot_controls, plot_states, plot_training_curve
+    from agents.names import display_name
+    from agents.sac.logs import read_evals, read_returns
+    from viz.figures import figure_path, plot_controls, plot_states, plot_training_curve
 
     out = Path(args.out)
     if args.run:
@@ -44,12 +47,22 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(str(e)) from None
         if not rows:
             raise UserError(f"{str(csv)!r} has no finished episodes to plot")
-        print(f"wrote {plot_training_curve(rows, out / 'training_curve.png')}")
+        name = Path(args.run).resolve().name
+        png = plot_training_curve(
+            rows, figure_path(out, "curve", name), evals=read_evals(Path(args.run)), title=name
+        )
+        print(f"wrote {png}")
         return 0
     if args.start is None:
         args.start = start_ned("0,0,1")  # the thesis's figures 4.6 and 4.7
     flight = flights_of(args)[0]
-    title = f"{args.controller} on {args.task} from {args.start.tolist()}"
-    print(f"wrote {plot_states(flight.time_s, flight.state, out / 'states.png', title)}")
-    print(f"wrote {plot_controls(flight.time_s, flight.controls, out / 'controls.png', title)}")
+    name = display_name(args.controller)
+    title = f"{name} on {args.task} from {args.start.tolist()}"
+    for kind, plot, values in (
+        ("states", plot_states, flight.state),
+        ("controls", plot_controls, flight.controls),
+    ):
+        print(
+            f"wrote {plot(flight.time_s, values, figure_path(out, kind, name, args.task, args.start), title)}"
+        )
     return 0

@@ -28,7 +28,11 @@ def add_parser(add) -> None:
     ren.add_argument(
         "--out", required=True, metavar="FILE.mp4", type=output_file(".mp4"), help="video to write"
     )
-    ren.add_argument("--camera", default="chase", choices=["chase", "fixed"], help="camera (default chase)")
+    ren.add_argument(
+        "--camera", choices=["chase", "fixed"],
+        help="camera (default: fixed for one --start, which shows the motion against the scene; chase for the "
+        "27 tiles, each following its helicopter)",
+    )  # fmt: skip
     ren.add_argument(
         "--width", type=positive_int, help="frame width in pixels, even (default 640; tiles 320)"
     )
@@ -51,11 +55,11 @@ def run(args: argparse.Namespace) -> int:
     flights = flights_of(args)
     try:
         if len(flights) == 1:
-            info = render_flight(flights[0], args.out, camera=args.camera, width=args.width or 640,
+            info = render_flight(flights[0], args.out, camera=args.camera or "fixed", width=args.width or 640,
                                  height=args.height or 480, fps=args.fps, progress=show_progress(args))  # fmt: skip
         else:
             info = render_flights_tiled(flights, args.out, tile_width=args.width or 320, tile_height=args.height or 240,
-                                        camera=args.camera, fps=args.fps, progress=show_progress(args))  # fmt: skip
+                                        camera=args.camera or "chase", fps=args.fps, progress=show_progress(args))  # fmt: skip
     except (RenderError, ValueError) as e:
         raise UserError(str(e)) from None
     print(f"wrote {info['path']}: {info['frames']} frames {info['width']}x{info['height']} at {info['fps']:.2f} fps; "

@@ -8,7 +8,9 @@
 
   <include file="heli.xml"/>
 
-  <statistic center="0 0 4" extent="4"/>
+  <!-- The free camera (dm_control's viewer, `heli view`, opens on it) looks at the set-point, where the
+       helicopter flies: from centre 0 0 4 it sat off the top edge of the window. -->
+  <statistic center="0 0 5" extent="4"/>
 
   <visual>
     <!-- Shadows and multisampling off: software EGL renders 640x480 in ~11 ms instead of ~300 ms. -->

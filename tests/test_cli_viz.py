@@ -68,7 +68,7 @@ def test_render_one_start(tmp_path, run_heli):
 def test_plot_flight_and_training_curve(tmp_path, run_heli):
     r = run_heli("plot", "--duration", "1", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr[-2000:]
-    for name in ("states.png", "controls.png"):
+    for name in ("states_lqr_hover_0_0_1.png", "controls_lqr_hover_0_0_1.png"):
         image = iio.imread(tmp_path / name)
         assert image.shape[0] > 300 and image[..., :3].std() > 10  # not blank
     run = tmp_path / "run"
@@ -81,7 +81,7 @@ def test_plot_flight_and_training_curve(tmp_path, run_heli):
     )
     r = run_heli("plot", "--run", str(run), "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr[-2000:]
-    assert iio.imread(tmp_path / "training_curve.png")[..., :3].std() > 10
+    assert iio.imread(tmp_path / "curve_run.png")[..., :3].std() > 10
 
 
 @pytest.mark.parametrize(

@@ -173,4 +173,4 @@ def test_plot_run_skips_a_torn_last_line(capsys, tmp_path):
     _returns(tmp_path / "run", "5,500,1,5")
     rc, lines, _ = heli(capsys, "plot", "--run", str(tmp_path / "run"), "--out", str(tmp_path / "fig"))
     assert rc == 0, lines
-    assert (tmp_path / "fig" / "training_curve.png").stat().st_size > 1000
+    assert (tmp_path / "fig" / "curve_run.png").stat().st_size > 1000

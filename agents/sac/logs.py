@@ -74,6 +74,22 @@ def read_returns(path: str | Path) -> list[dict]:
     return rows
 
 
+def read_evals(run_dir: str | Path) -> list[dict]:
+    """A run's evals.jsonl rows ({"frames", "wall_s", "summary"}), a torn last line skipped; [] without one."""
+    path = Path(run_dir) / "evals.jsonl"
+    if not path.is_file():
+        return []
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            row = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(row, dict) and "frames" in row and "summary" in row:
+            rows.append(row)
+    return rows
+
+
 def _eval_frames(line: str) -> float | None:
     try:
         doc = json.loads(line)

@@ -27,7 +27,7 @@ from torchrl.record.loggers import get_logger
 from agents.errors import CheckpointError
 from agents.sac.evaluator import Evaluations
 from agents.sac.io import folder_lock, remove_temporaries
-from agents.sac.logs import RETURNS_HEADER, cut_back, read_returns, returns_row
+from agents.sac.logs import RETURNS_HEADER, cut_back, read_evals, read_returns, returns_row
 from agents.sac.policy import read_checkpoint, save_policy
 from agents.sac.replay import check_replay, load_replay, prune_replay, replay_name, save_replay
 from agents.sac.sac import (
@@ -363,7 +363,9 @@ def _finish(run: _Run) -> dict:
         return summary
     rows = read_returns(run.returns_csv)
     if rows:  # a run in which no episode ended has no curve to draw
-        plot_training_curve(rows, run.out / "curve.png")
+        plot_training_curve(
+            rows, run.out / "curve.png", evals=read_evals(run.out), title=run.out.resolve().name
+        )
     return summary
 
 
