@@ -51,7 +51,7 @@ def add_parser(add) -> None:
         "--sequential",
         action="store_true",
         help="fly the starts one by one through dm_control instead of all at once in the batched "
-        "environment (same flights and figures, about 10x slower)",
+        "environment (same flights and figures, several times slower: docs/results.md has the measured ratio)",
     )
     ev.set_defaults(func=run)
 

@@ -49,7 +49,7 @@ def add_parser(add) -> None:
 
 
 MAX_BENCHMARK_AIRFRAMES = 1000
-"""heli robust --count's bound: 27,000 episodes a seed (the default 20 flies 540 in about a minute)."""
+"""heli robust --count's bound: 27,000 episodes a seed (the default 20 flies 540; docs/results.md times it)."""
 
 
 def run(args: argparse.Namespace) -> int:

@@ -17,7 +17,7 @@ def add_parser(add) -> None:
         "train",
         help="train SAC (TorchRL) to hover",
         description="Soft Actor-Critic with TorchRL on the helicopter domain. Presets: 'fast' (tuned for a 2-core "
-        "CPU), 'minute' (a hover in about a minute: 32 batched helicopters, one update per 16 frames, 64x64 "
+        "CPU), 'minute' (the fastest hover; docs/results.md times it: 32 batched helicopters, one update per 16 frames, 64x64 "
         "networks; stops at the first 27/27), 'quick' (fast on 4 batched helicopters, stopping at the first "
         "27/27), 'robust' (servos, sensors, wind and other airframes; see docs/training.md), 'flight' (robust on "
         "hover, hover_wind, recover and track at once: one policy for every task) and 'paper' (the thesis's "

@@ -67,3 +67,18 @@ def test_the_api_reference_lists_every_public_module():
             if not p.name.startswith("_")
         }
         assert modules <= listed, sorted(modules - listed)
+
+
+def test_help_texts_state_no_speed_figures_of_their_own():
+    """Speed and size claims have one source, the results reference: help texts point there."""
+    import subprocess
+    import sys
+
+    for command in ("train", "eval", "robust", "record"):
+        r = subprocess.run([sys.executable, "-m", "heli", command, "--help"], capture_output=True, text=True)
+        text = " ".join(r.stdout.split())
+        assert r.returncode == 0 and not re.search(r"about a minute|about \d+ ?x|\d+(\.\d+)? MB\b", text), (
+            command
+        )
+    assert "docs/results.md" in subprocess.run([sys.executable, "-m", "heli", "train", "--help"],
+                                               capture_output=True, text=True).stdout  # fmt: skip

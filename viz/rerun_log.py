@@ -135,7 +135,7 @@ def record_flights(
 
     Args:
         flights: the flights, each logged under flight_prefix(i); several are laid out apart (cell_offset).
-        path: the .rrd to write. Rerun encodes into memory (8 MB for the 27 flights) and
+        path: the .rrd to write. Rerun encodes into memory (docs/results.md gives the 27 flights' size) and
             heli_mj.files.atomic_file writes the bytes: path is replaced only once complete, so a failure (a full
             disk) leaves no half-written .rrd and the previous one intact. One stream drained once: `rerun rrd
             verify` refuses streams written one after another.
