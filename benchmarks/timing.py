@@ -1,5 +1,11 @@
 """What every benchmark shares (benchmarks/__init__.py lists them): the rate of a repeated call, the spread
-of interleaved rounds, and the figures as a table."""
+of interleaved rounds, and the figures as a table.
+
+The timing loop is written out rather than taken from pyperf: pyperf is not among this project's dependencies,
+and it times one function per run in worker processes it spawns and calibrates itself, where these benchmarks
+interleave rounds of several configurations (the batched and the single env, torch and onnxruntime) in one
+process, so that a load that comes and goes hits every configuration alike, and flag a busy machine from the
+rounds' spread (spread_report)."""
 
 from __future__ import annotations
 

@@ -15,19 +15,33 @@ the study, with every finished trial, no longer loads. Here:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
-from optuna.storages.journal import JournalFileBackend, JournalFileSymlinkLock
-from optuna.storages.journal._file import get_lock_file
+from optuna.storages.journal import JournalFileBackend, JournalFileOpenLock, JournalFileSymlinkLock
 
 from agents.errors import StorageError
 from heli_mj.files import write_atomic
 
+JournalLock = JournalFileSymlinkLock | JournalFileOpenLock
+"""The journal locks Optuna exports (their base class is not public); each has acquire() and release()."""
 RECORD_KEY = b'{"op_code":'
 """How Optuna writes the start of every journal record (json.dumps with compact separators)."""
 _TAIL_CHUNK_BYTES = 1 << 16
+
+
+@contextlib.contextmanager
+def held(lock: JournalLock) -> Iterator[None]:
+    """The journal's lock held for the block, through its public acquire() and release() (Optuna's own
+    context manager for it lives in a private module that a minor release may move)."""
+    lock.acquire()
+    try:
+        yield
+    finally:
+        lock.release()
 
 
 def _is_record(line: bytes) -> bool:
@@ -91,7 +105,7 @@ def check_journal(path: Path) -> str | None:
             f"--storage journal:{path}: {path} is not an Optuna journal (it does not start with a journal "
             "record); give a new file name or an existing journal"
         )
-    with get_lock_file(JournalFileSymlinkLock(str(path))):
+    with held(JournalFileSymlinkLock(str(path))):
         cut = cut_torn_tail(path)
         lines = path.read_bytes().splitlines(keepends=True)
         mended = 0
@@ -114,13 +128,19 @@ def check_journal(path: Path) -> str | None:
 
 class RepairingJournalFileBackend(JournalFileBackend):
     """Optuna's journal file whose appends first cut a torn tail (a record a killed worker or a full disk
-    left half-written) back to the last whole record, under the same lock as the append."""
+    left half-written) back to the last whole record, under the same lock as the append. It keeps its own
+    path and lock (the base class's attributes are private)."""
+
+    def __init__(self, file_path: str, lock_obj: JournalLock | None = None) -> None:
+        self.journal_path = Path(file_path)
+        self.journal_lock = lock_obj or JournalFileSymlinkLock(file_path)
+        super().__init__(file_path, lock_obj=self.journal_lock)
 
     def append_logs(self, logs: list[dict]) -> None:
         data = ("\n".join(json.dumps(log, separators=(",", ":")) for log in logs) + "\n").encode()
-        with get_lock_file(self._lock):
-            cut_torn_tail(Path(self._file_path))
-            with open(self._file_path, "ab") as f:
+        with held(self.journal_lock):
+            cut_torn_tail(self.journal_path)
+            with open(self.journal_path, "ab") as f:
                 f.write(data)
                 f.flush()
                 os.fsync(f.fileno())

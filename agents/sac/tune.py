@@ -48,7 +48,11 @@ def shown_url(url: str) -> str:
 
 
 def _open_rdb(url: str, heartbeat_s: int) -> optuna.storages.RDBStorage:
-    """RDBStorage with a heartbeat, retried while workers that start together race to create the schema."""
+    """RDBStorage with a heartbeat, retried while workers that start together race to create the schema.
+
+    The retry is written out rather than taken from tenacity or backoff: neither is installed with this
+    project's dependencies (its tuning extra is Optuna's), and three errors to retry, jittered exponential
+    sleeps and a one-line StorageError on the last attempt are ten lines here against a new dependency."""
     rng = random.Random()
     for attempt in range(STORAGE_ATTEMPTS):
         try:
