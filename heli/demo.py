@@ -32,7 +32,8 @@ def demo(out_dir: str = "runs/demo", progress: bool = False) -> int:
     from heli_mj.files import write_json
     from viz.figures import figure_path, plot_controls, plot_states
     from viz.render import RenderError, render_flight
-    from viz.rerun_log import open_command, record_flights
+    from viz.rerun_log import record_flights
+    from viz.rerun_viewer import open_command
 
     controller = best_controller()
     out = Path(out_dir)

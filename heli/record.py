@@ -31,7 +31,8 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault(
         "RUST_LOG", "off"
     )  # the Rerun SDK's own log lines; its errors reach us as exceptions
-    from viz.rerun_log import open_command, open_viewer, record_flights, viewer_problem
+    from viz.rerun_log import record_flights
+    from viz.rerun_viewer import open_command, open_viewer, viewer_problem
 
     flights = flights_of(args)
     path = record_flights(

@@ -13,34 +13,44 @@ import numpy as np
 import pytest
 from helpers import one_line_error, run_module
 
-from tools import browser_check
+from tools import browser_check, viewer_state
+
+
+def _varint(value: int) -> bytes:
+    """The test's own protobuf encoding (independent of tools.viewer_state): a base-128 varint."""
+    out = bytearray()
+    while True:
+        byte, value = value & 0x7F, value >> 7
+        out.append(byte | (0x80 if value else 0))
+        if not value:
+            return bytes(out)
+
+
+def _enc(number: int, payload: bytes) -> bytes:
+    """A length-delimited field."""
+    return _varint(number << 3 | 2) + _varint(len(payload)) + payload
 
 
 def test_viewer_state_is_read_from_its_protobuf():
-    """A GetViewerStateResponse built by hand: one recording with timeline sim_time, its cursor, one loading."""
-    enc = browser_check._encode_message
-
-    timeline = enc(1, enc(1, b"sim_time"))
-    cursor = enc(
-        3, enc(1, b"sim_time") + enc(3, bytes([1 << 3]) + browser_check._encode_varint(1_500_000_000))
-    )
-    recording = enc(1, b"Recording:heli-mj:abc") + enc(2, timeline) + cursor
-    state = enc(1, b"about:recording") + enc(3, recording) + enc(6, b"0.41.0") + enc(7, enc(1, b"f.rrd"))
-    parsed = browser_check.parse_viewer_state(state)
+    """A GetViewerStateResponse built by hand: one recording with timeline sim_time, its cursor, one loading,
+    and fields the check does not read (1, and a recording's 1), which protobuf's parser skips."""
+    timeline = _enc(1, _enc(1, b"sim_time"))
+    cursor = _enc(3, _enc(1, b"sim_time") + _enc(3, bytes([1 << 3]) + _varint(1_500_000_000)))
+    recording = _enc(1, b"Recording:heli-mj:abc") + _enc(2, timeline) + cursor
+    state = _enc(1, b"about:recording") + _enc(3, recording) + _enc(6, b"0.41.0") + _enc(7, _enc(1, b"f.rrd"))
+    parsed = viewer_state.parse_viewer_state(state)
     assert parsed.version == "0.41.0" and parsed.recordings == 1
     assert parsed.timelines == ("sim_time",) and parsed.loading == ("f.rrd",)
     assert parsed.cursor_ns == 1_500_000_000
-    empty = browser_check.parse_viewer_state(enc(6, b"0.41.0"))
+    empty = viewer_state.parse_viewer_state(_enc(6, b"0.41.0"))
     assert empty.recordings == 0 and empty.timelines == () and empty.loading == () and empty.cursor_ns is None
-    with pytest.raises(ValueError, match="wire type"):
-        browser_check.protobuf_fields(bytes([0x0F]))  # field 1, wire type 7
+    with pytest.raises(ValueError, match="not a viewer state"):
+        viewer_state.parse_viewer_state(bytes([0x0F]))  # field 1, wire type 7
 
 
 def test_set_time_request_encodes_the_time():
-    request = browser_check.set_time_request(2_000_000_000)
-    [(number, inner)] = browser_check.protobuf_fields(request)
-    [(field, time)] = browser_check.protobuf_fields(inner)
-    assert (number, field) == (6, 3) and browser_check.protobuf_fields(time) == [(1, 2_000_000_000)]
+    request = viewer_state.set_time_request(2_000_000_000)
+    assert request == _enc(6, _enc(3, bytes([1 << 3]) + _varint(2_000_000_000)))
 
 
 def test_compare_tells_a_drawn_view_from_a_blank_one():
@@ -87,8 +97,8 @@ def test_recording_displays_in_headless_chromium(recording, tmp_path):
     result = browser_check.check_recording(recording, out, at_time_s=0.6, timeout_s=300, size=(800, 450))
     assert result.ok, result.summary()
     assert out.is_file() and result.empty_screenshot.is_file() and result.load_s > 0
-    shot = browser_check._png_pixels(out.read_bytes())
-    empty = browser_check._png_pixels(result.empty_screenshot.read_bytes())
+    shot = browser_check.png_pixels(out.read_bytes())
+    empty = browser_check.png_pixels(result.empty_screenshot.read_bytes())
     assert shot.shape == empty.shape == (450, 800, 3)
     # the empty state really is empty: its 3-D view is (nearly) one colour, the recording's is not
     assert browser_check.compare(empty, empty)[1] < result.pixel_std

@@ -21,14 +21,10 @@ def _pyproject() -> dict:
     return tomllib.loads((ROOT / "pyproject.toml").read_text())
 
 
-def test_citation_cff_names_the_project_and_the_thesis_by_title():
+def test_citation_cff_names_the_thesis_by_its_title_page():
+    """(tests/test_repository.py checks the file's form, version and licence against pyproject.)"""
     cff = _cff()
-    assert cff["cff-version"] == "1.2.0" and cff["type"] == "software"
     assert cff["title"].startswith("heli-mj") and all(a.get("name") for a in cff["authors"])
-    assert (
-        cff["version"] == _pyproject()["project"]["version"]
-        and cff["license"] == _pyproject()["project"]["license"]
-    )
     (thesis,) = [r for r in cff["references"] if r["type"] == "thesis"]
     assert thesis["title"] == "Low-Level control of small scale helicopter using Soft Actor-Critic method"
     if THESIS.is_file():  # the title page, where the thesis text is at hand (its first line, in LaTeX)

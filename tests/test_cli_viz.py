@@ -44,9 +44,9 @@ def test_record_spawn_without_a_display_says_so_and_writes_the_rrd(tmp_path, run
 
 def test_record_spawn_without_a_viewer_says_so(tmp_path, monkeypatch, capsys):
     from heli import cli
-    from viz import rerun_log
+    from viz import rerun_viewer
 
-    monkeypatch.setattr(rerun_log.shutil, "which", lambda *a, **k: None)
+    monkeypatch.setattr(rerun_viewer.shutil, "which", lambda *a, **k: None)
     out = tmp_path / "f.rrd"
     code = cli.main(["record", "--controller", "trim", "--start", "0,0,1", "--duration", "0.1", "--out",
                      str(out), "--spawn"])  # fmt: skip

@@ -20,7 +20,7 @@ from agents.controllers import make_controller
 from heli_mj import Physics
 from heli_mj.flight import AERO_FIELDS, FlightRecord, fly
 from heli_mj.frames import FLIP
-from viz import render, rerun_log
+from viz import render, rerun_layout, rerun_log
 from viz.mjcf_geometry import entity_of, heli_geometry
 
 RERUN_CLI = Path(sys.executable).with_name("rerun")
@@ -79,7 +79,7 @@ def test_recording_verifies_and_has_every_entity(flights, tmp_path):
         expected |= {f"{p}/aero/{g}" for g in rerun_log.AERO_GROUPS}
         assert flight.reward_terms, "the flight should carry reward terms"
         assert not expected - paths, f"missing entities: {sorted(expected - paths)}"
-    assert {f"/summary/{k}" for k in rerun_log.SUMMARY_SIGNALS} <= paths
+    assert {f"/summary/{k}" for k in rerun_layout.SUMMARY_SIGNALS} <= paths
     assert "/ground" not in paths  # several flights: a ground square each, no shared grid
 
 
@@ -94,17 +94,17 @@ def test_series_groups_hold_every_signal_once():
 
 def test_several_flights_are_laid_out_apart():
     n = 27
-    offsets = np.array([rerun_log.cell_offset(i, n) for i in range(n)])
-    assert rerun_log.grid_columns(n) == 9 and len(np.unique(offsets[:, 1])) == 3
+    offsets = np.array([rerun_layout.cell_offset(i, n) for i in range(n)])
+    assert rerun_layout.grid_columns(n) == 9 and len(np.unique(offsets[:, 1])) == 3
     gaps = np.linalg.norm(offsets[:, None] - offsets[None], axis=-1) + np.eye(n) * 1e9
     # no two flights' +-2 m crash bounds overlap
-    assert gaps.min() >= 2 * rerun_log.CELL_HALF_WIDTH_M + 0.5
-    np.testing.assert_array_equal(rerun_log.cell_offset(0, 1), np.zeros(3))
+    assert gaps.min() >= 2 * rerun_layout.CELL_HALF_WIDTH_M + 0.5
+    np.testing.assert_array_equal(rerun_layout.cell_offset(0, 1), np.zeros(3))
 
 
 def test_summary_spans_flights_and_survives_a_short_one(flights):
     summary = rerun_log.summary_signals(flights)
-    assert set(summary) == set(rerun_log.SUMMARY_SIGNALS)
+    assert set(summary) == set(rerun_layout.SUMMARY_SIGNALS)
     times, values = summary["position_error_m"]
     errors = [np.linalg.norm(f.position_error_ned, axis=1) for f in flights]
     assert len(times) == max(len(e) for e in errors) and values.shape == (len(times), 3)

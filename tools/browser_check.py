@@ -16,32 +16,32 @@ What it does (`python -m tools.check_recording`, and tests/test_browser_check.py
 5. Compares the 3-D view's part of the page against the same page for the viewer's empty state: a
    recording with the same blueprint and no data (viz.rerun_log.write_blueprint_only). The check passes
    when the 3-D view is not blank (its pixels vary) and enough of them differ from the empty state.
+
+By job: this module drives the browser; tools/serving.py serves the viewer and the files and ends the
+processes it starts; tools/viewer_state.py reads and writes the viewer's protobuf messages (the `protobuf`
+package); tools/pixels.py holds the pixel statistics.
 """
 
 from __future__ import annotations
 
 import contextlib
-import functools
-import http.server
-import io
 import os
 import re
 import shutil
-import signal
-import socket
 import subprocess
 import sys
-import threading
 import time
 import urllib.parse
-import urllib.request
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from heli_mj.files import write_atomic
+from tools.pixels import MIN_CHANGED_FRACTION, MIN_PIXEL_STD, THREE_D_REGION, compare, png_pixels
+from tools.serving import BrowserCheckError, rerun_cli, serve_files, serve_web_viewer
+from tools.viewer_state import parse_viewer_state, set_time_request
 
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 """Executables tried for Chromium, in order ($HELI_CHROMIUM first where set)."""
@@ -54,23 +54,6 @@ CHROMIUM_ARGS = (
     "--ignore-gpu-blocklist",
 )
 """Chromium flags: software rendering (SwiftShader) for WebGL, as on a machine without a GPU."""
-
-THREE_D_REGION = (0.02, 0.12, 0.55, 0.85)
-"""The part of the page (left, top, right, bottom as fractions) inside the 3-D view of a heli recording's
-blueprint with the side panels hidden: the view spans the left 3/5 of the page, under its title bar."""
-
-PIXEL_DIFF_LEVEL = 24
-"""A pixel differs from the empty state when a colour channel differs by more than this (0-255)."""
-
-MIN_CHANGED_FRACTION = 0.01
-"""The least fraction of the 3-D view's pixels that must differ from the empty state."""
-
-MIN_PIXEL_STD = 3.0
-"""The least standard deviation of the 3-D view's grey levels (0-255): below, the view is blank."""
-
-
-class BrowserCheckError(RuntimeError):
-    """The browser check cannot run here, or the viewer never showed the recording (a one-line message)."""
 
 
 @dataclass(frozen=True)
@@ -142,15 +125,6 @@ def chromium_executable() -> Path | None:
     return None
 
 
-def rerun_cli() -> Path | None:
-    """The `rerun` CLI of the rerun-sdk package beside this Python, else on PATH."""
-    beside = Path(sys.executable).with_name("rerun")
-    if beside.is_file():
-        return beside
-    found = shutil.which("rerun")
-    return Path(found) if found else None
-
-
 def check_problem() -> str | None:
     """Why the browser check cannot run here (no Chromium, no Playwright, no Rerun CLI), or None."""
     if chromium_executable() is None:
@@ -166,229 +140,7 @@ def check_problem() -> str | None:
     return None
 
 
-# -- the viewer's state -------------------------------------------------------------------------------------
-
-
-def _varint(data: bytes, i: int) -> tuple[int, int]:
-    value = shift = 0
-    while True:
-        byte = data[i]
-        i += 1
-        value |= (byte & 0x7F) << shift
-        shift += 7
-        if byte < 0x80:
-            return value, i
-
-
-def protobuf_fields(data: bytes) -> list[tuple[int, int | bytes]]:
-    """The top-level (field number, value) pairs of a protobuf message: ints for varints, bytes otherwise.
-
-    Raises:
-        ValueError: not a protobuf message (an unknown wire type, or a field running past the end).
-    """
-    out: list[tuple[int, int | bytes]] = []
-    i = 0
-    while i < len(data):
-        key, i = _varint(data, i)
-        number, wire = key >> 3, key & 7
-        value: int | bytes
-        if wire == 0:
-            value, i = _varint(data, i)
-        elif wire == 2:
-            size, i = _varint(data, i)
-            value = bytes(data[i : i + size])
-            i += size
-        elif wire == 1:
-            value, i = bytes(data[i : i + 8]), i + 8
-        elif wire == 5:
-            value, i = bytes(data[i : i + 4]), i + 4
-        else:
-            raise ValueError(f"protobuf wire type {wire} is not one this reads")
-        if i > len(data):
-            raise ValueError("protobuf field runs past the end of the message")
-        out.append((number, value))
-    return out
-
-
-def _encode_varint(value: int) -> bytes:
-    out = bytearray()
-    while True:
-        byte, value = value & 0x7F, value >> 7
-        out.append(byte | (0x80 if value else 0))
-        if not value:
-            return bytes(out)
-
-
-def _encode_message(number: int, payload: bytes) -> bytes:
-    return _encode_varint(number << 3 | 2) + _encode_varint(len(payload)) + payload
-
-
-def set_time_request(time_ns: int) -> bytes:
-    """A ViewerControlRequest (rerun 0.41) that moves the active timeline's cursor to time_ns and pauses:
-    6 set_time_cursor {3 time {1 value}}."""
-    value = _encode_varint(1 << 3 | 0) + _encode_varint(time_ns)
-    return _encode_message(6, _encode_message(3, value))
-
-
-@dataclass(frozen=True)
-class ViewerState:
-    """What the web viewer reports of itself (the fields the check needs).
-
-    Attributes:
-        version: the viewer's version, e.g. "0.41.0".
-        loading: what it lists as still loading (each a name).
-        recordings: how many recordings it has open.
-        timelines: the timeline names of its open recordings.
-        cursor_ns: where the time cursor of the last open recording sits [ns], or None.
-    """
-
-    version: str
-    loading: tuple[str, ...]
-    recordings: int
-    timelines: tuple[str, ...]
-    cursor_ns: int | None = None
-
-
-def parse_viewer_state(data: bytes) -> ViewerState:
-    """Read a GetViewerStateResponse (rerun 0.41: 3 recordings {2 timelines {1 timeline {1 name}}, 3 cursor
-    {3 time {1 value}}}, 6 viewer_version, 7 loading {1 name}).
-
-    Raises:
-        ValueError: not such a message.
-    """
-    version, loading, timelines, recordings, cursor = "", [], [], 0, None
-    for number, value in protobuf_fields(data):
-        if number == 6 and isinstance(value, bytes):
-            version = value.decode()
-        elif number == 7 and isinstance(value, bytes):
-            loading.append(
-                next((v.decode() for n, v in protobuf_fields(value) if n == 1 and isinstance(v, bytes)), "")
-            )
-        elif number == 3 and isinstance(value, bytes):
-            recordings += 1
-            for n, timeline in protobuf_fields(value):
-                if n == 3 and isinstance(timeline, bytes):  # the time cursor {3 time {1 value}}
-                    times = [v for k, v in protobuf_fields(timeline) if k == 3 and isinstance(v, bytes)]
-                    cursor = (
-                        next((v for k, v in protobuf_fields(times[0]) if k == 1), None) if times else None
-                    )
-                if n != 2 or not isinstance(timeline, bytes):
-                    continue
-                for m, ident in protobuf_fields(timeline):
-                    if m == 1 and isinstance(ident, bytes):
-                        timelines += [
-                            v.decode() for k, v in protobuf_fields(ident) if k == 1 and isinstance(v, bytes)
-                        ]
-    return ViewerState(version=version, loading=tuple(loading), recordings=recordings, timelines=tuple(timelines), cursor_ns=cursor if isinstance(cursor, int) else None)  # fmt: skip
-
-
-# -- serving ------------------------------------------------------------------------------------------------
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that nothing listens on now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-class _FileHandler(http.server.SimpleHTTPRequestHandler):
-    """Serves only the named files, with the CORS header the viewer (another origin) needs."""
-
-    def __init__(self, *args, files: dict[str, Path], **kwargs) -> None:
-        self._files = files
-        super().__init__(*args, **kwargs)
-
-    def translate_path(self, path: str) -> str:
-        name = urllib.parse.unquote(urllib.parse.urlsplit(path).path).lstrip("/")
-        return str(self._files.get(name, Path("/nonexistent")))
-
-    def end_headers(self) -> None:
-        self.send_header("Access-Control-Allow-Origin", "*")
-        super().end_headers()
-
-    def log_message(self, format: str, *args) -> None:  # quiet
-        pass
-
-
-@contextlib.contextmanager
-def serve_files(files: dict[str, Path]) -> Iterator[int]:
-    """Serve files (URL name -> path) over HTTP on 127.0.0.1; yields the port."""
-    handler = functools.partial(_FileHandler, files=files)
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    try:
-        yield int(server.server_address[1])
-    finally:
-        server.shutdown()
-        server.server_close()
-
-
-@contextlib.contextmanager
-def serve_web_viewer(timeout_s: float = 60.0) -> Iterator[int]:
-    """The Rerun web viewer of the rerun-sdk's CLI on 127.0.0.1 (`rerun --serve-web`); yields its HTTP port.
-
-    Raises:
-        BrowserCheckError: no Rerun CLI, or the viewer did not answer within timeout_s.
-    """
-    cli = rerun_cli()
-    if cli is None:
-        raise BrowserCheckError("no Rerun CLI beside this Python or on PATH")
-    web, grpc = free_port(), free_port()
-    cmd = [str(cli), "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web), "--port", str(grpc)]
-    env = dict(os.environ, RUST_LOG="warn")
-    # Its own process group: .venv/bin/rerun is a Python wrapper that starts the real binary as a child,
-    # and both must go when the check ends.
-    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
-                            start_new_session=True)  # fmt: skip
-    try:
-        deadline = time.monotonic() + timeout_s
-        while True:
-            try:
-                with urllib.request.urlopen(f"http://127.0.0.1:{web}/", timeout=2) as r:
-                    if r.status == 200:
-                        break
-            except OSError:
-                pass
-            if proc.poll() is not None:
-                err = (
-                    (proc.stderr.read() if proc.stderr else b"").decode(errors="replace").strip().splitlines()
-                )
-                raise BrowserCheckError(
-                    f"`rerun --serve-web` exited ({proc.returncode}): {err[-1] if err else ''}"
-                )
-            if time.monotonic() > deadline:
-                raise BrowserCheckError(
-                    f"the Rerun web viewer did not answer on 127.0.0.1:{web} in {timeout_s:g} s"
-                )
-            time.sleep(0.2)
-        yield web
-    finally:
-        _end_group(proc)
-
-
-def _end_group(proc: subprocess.Popen) -> None:
-    """Stop a process started with start_new_session=True and every process of its group."""
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(proc.pid, signal.SIGTERM)
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(proc.pid, signal.SIGKILL)  # the real binary, where the wrapper went first
-
-
 # -- the browser --------------------------------------------------------------------------------------------
-
-
-def _png_pixels(png: bytes) -> np.ndarray:
-    import imageio.v3 as iio
-
-    return np.asarray(iio.imread(io.BytesIO(png)))[..., :3]
 
 
 def open_in_viewer(
@@ -462,7 +214,7 @@ def open_in_viewer(
                 break  # still changing (something plays): take it as it is
         write_atomic(screenshot, png)  # never a truncated PNG under the real name (a full disk)
         drawn_s = time.monotonic() - start
-        return Shot(screenshot=screenshot, load_s=load_s, drawn_s=drawn_s, pixels=_png_pixels(png))
+        return Shot(screenshot=screenshot, load_s=load_s, drawn_s=drawn_s, pixels=png_pixels(png))
     finally:
         context.close()
 
@@ -506,25 +258,6 @@ def _local_only(route) -> None:
         route.continue_()
     else:
         route.abort()
-
-
-def region_pixels(pixels: np.ndarray, region: Sequence[float] = THREE_D_REGION) -> np.ndarray:
-    """The part of a screenshot inside region (left, top, right, bottom as fractions)."""
-    h, w = pixels.shape[:2]
-    left, top, right, bottom = region
-    return pixels[int(top * h) : int(bottom * h), int(left * w) : int(right * w)]
-
-
-def compare(
-    pixels: np.ndarray, empty: np.ndarray, region: Sequence[float] = THREE_D_REGION
-) -> tuple[float, float]:
-    """(fraction of region's pixels that differ from empty, std of region's grey levels in pixels)."""
-    a = region_pixels(pixels, region).astype(np.int16)
-    b = region_pixels(empty, region).astype(np.int16)
-    if a.shape != b.shape:
-        raise ValueError(f"screenshots of different sizes: {a.shape} and {b.shape}")
-    changed = float(np.mean(np.any(np.abs(a - b) > PIXEL_DIFF_LEVEL, axis=-1)))
-    return changed, float(a.mean(axis=-1).std())
 
 
 def rrd_flight_count(rrd: Path) -> int:

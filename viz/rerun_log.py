@@ -31,18 +31,11 @@ Entities of one flight (prefix `p`), all on the timeline "sim_time" (a duration,
 
 from __future__ import annotations
 
-import math
-import os
-import shlex
-import shutil
-import subprocess
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 from tqdm import tqdm
 
 from aero import INPUT_NAMES, STATE_NAMES, HeliParams
@@ -51,9 +44,15 @@ from heli_mj.files import atomic_file, write_atomic
 from heli_mj.flight import FlightRecord
 from heli_mj.frames import FLIP, mujoco_quat_from_euler
 from viz.mjcf_geometry import heli_geometry
-
-TIMELINE = "sim_time"
-"""The Rerun timeline every temporal value is logged on (a duration in seconds)."""
+from viz.rerun_layout import (
+    AERO_GROUPS,
+    CELL_HALF_WIDTH_M,
+    STATE_GROUPS,
+    TIMELINE,
+    cell_offset,
+    flight_prefix,
+    make_blueprint,
+)
 
 VISUAL_SPIN_FACTOR = {"main_rotor": 1.0 / 12.0, "tail_rotor": 1.0 / 36.0}
 """Displayed / real rotor speed. At the 33 Hz sampling the real 18 rev/s (main) and 110 rev/s (tail) would
@@ -68,61 +67,12 @@ AERO_UNITS = {
     "induced_velocity_mps": "m/s",
     "tail_induced_velocity_mps": "m/s",
 }
-STATE_GROUPS = {
-    "position": ("x", "y", "z"),
-    "attitude": ("phi", "theta", "psi"),
-    "velocity": ("u", "v", "w"),
-    "rates": ("p", "q", "r"),
-    "flapping": ("a", "b", "c", "d"),
-}
-"""Time-series entity `states/<group>` -> the states it holds (one series each, in this order)."""
-AERO_GROUPS = {
-    "rotor_loads": ("thrust_n", "tail_thrust_n", "torque_nm"),
-    "inflow": ("induced_velocity_mps", "tail_induced_velocity_mps"),
-}
-"""Time-series entity `aero/<group>` -> the heli_mj.flight.AERO_FIELDS it holds."""
-
 PATH_STRIDE = 5
 """Samples between the points of the logged path (0.15 s at the 0.03 s control step)."""
-
-CELL_SPACING_M = 5.0
-"""Distance between the cells of flights laid out apart [m]: the +-2 m crash bounds of each and 1 m between."""
-
-CELL_HALF_WIDTH_M = 2.0
-"""Half the side of the ground square drawn under each flight of several [m] (the crash bounds)."""
 
 PATH_COLOR = (255, 150, 20)
 SETPOINT_COLOR = (40, 230, 80)
 WIND_COLOR = (60, 170, 255)
-
-SUMMARY_SIGNALS = {
-    "position_error_m": "|position error| [m]",
-    "heading_error_deg": "|heading error| [deg]",
-    "reward": "reward per step",
-}
-"""`summary/<signal>` of a recording of several flights: its min, median and max across the flights."""
-
-
-def flight_prefix(index: int) -> str:
-    """The entity prefix of the index-th flight of a recording: flight_00, flight_01, ..."""
-    return f"flight_{index:02d}"
-
-
-def grid_columns(n: int) -> int:
-    """Columns of the grid that lays out n flights apart: about three times as wide as deep (9 for 27)."""
-    return max(1, min(n, math.ceil(math.sqrt(3 * n))))
-
-
-def cell_offset(index: int, n: int) -> np.ndarray:
-    """Where the index-th of n flights is drawn, relative to the world (3,) [m]: along +x by column, -y by row.
-
-    A single flight is not moved (zeros).
-    """
-    if n <= 1:
-        return np.zeros(3)
-    cols = grid_columns(n)
-    row, col = divmod(index, cols)
-    return np.array([col * CELL_SPACING_M, -row * CELL_SPACING_M, 0.0])
 
 
 def record_flights(
@@ -192,131 +142,6 @@ def write_blueprint_only(n_flights: int, path: str | Path, application_id: str =
     write_atomic(path, memory.drain_as_bytes())
     rec.disconnect()
     return Path(path)
-
-
-# -- viewer -------------------------------------------------------------------------------------------------
-
-
-def viewer_executable() -> Path | None:
-    """The Rerun viewer: `rerun` on PATH, else the one the rerun-sdk package installed beside this Python."""
-    found = shutil.which("rerun") or shutil.which("rerun", path=str(Path(sys.executable).parent))
-    return Path(found).absolute() if found else None
-
-
-def viewer_problem() -> str | None:
-    """Why a Rerun viewer cannot be opened here (no viewer executable, or no display), or None."""
-    if viewer_executable() is None:
-        return f"no Rerun viewer: `rerun` is neither on PATH nor in {Path(sys.executable).parent}"
-    if sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    ):
-        return "no display: $DISPLAY and $WAYLAND_DISPLAY are unset"
-    return None
-
-
-def open_command(path: str | Path) -> str:
-    """A shell command that opens the recording in the Rerun viewer from any folder (absolute paths)."""
-    viewer = viewer_executable() or Path("rerun")
-    return f"{shlex.quote(str(viewer))} {shlex.quote(str(Path(path).absolute()))}"
-
-
-def open_viewer(path: str | Path) -> subprocess.Popen:
-    """Start the Rerun viewer on the recording, detached from this process.
-
-    Raises:
-        RuntimeError: viewer_problem() names a reason the viewer cannot run here.
-    """
-    problem = viewer_problem()
-    if problem is not None:
-        raise RuntimeError(problem)
-    return subprocess.Popen(
-        [str(viewer_executable()), str(Path(path).absolute())],
-        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-    )  # fmt: skip
-
-
-# -- blueprint ----------------------------------------------------------------------------------------------
-
-
-def make_blueprint(prefixes: Sequence[str], labels: Sequence[str] | None = None) -> rrb.Blueprint:
-    """The layout. One flight: the 3-D view on the left; its states, controls, reward and aero on the right.
-
-    Several flights: a tab "all flights" (every flight laid out apart in 3-D, and the summary across
-    flights), then one tab per flight laid out as a single flight is, showing that flight alone.
-
-    Args:
-        prefixes: the entity prefix of each flight.
-        labels: a short name of each flight for its tab (its start), or None.
-    """
-    time_panel = rrb.TimePanel(timeline=TIMELINE, play_state="paused")
-    if len(prefixes) == 1:
-        return rrb.Blueprint(_flight_layout(prefixes[0], "/"), time_panel, collapse_panels=False)
-    labels = list(labels) if labels is not None else [""] * len(prefixes)
-    tabs = [_overview_layout(len(prefixes))]
-    for prefix, label in zip(prefixes, labels, strict=True):
-        tabs.append(_flight_tab(prefix, name=f"{prefix[-2:]} {label}".strip()))
-    return rrb.Blueprint(rrb.Tabs(*tabs, active_tab=0), time_panel, collapse_panels=False)
-
-
-def _flight_tab(prefix: str, name: str) -> rrb.Horizontal:
-    """One of several flights: it alone in 3-D, and its position, attitude, controls and reward.
-
-    Fewer panels than a single flight's layout: every view costs the recording a few kB and the viewer
-    time, and there is one tab per flight.
-    """
-    p = f"/{prefix}"
-    series = rrb.Grid(
-        _series("position [m]", [f"{p}/states/position"]),
-        _series("attitude [rad]", [f"{p}/states/attitude"]),
-        _series("controls [rad]", [f"{p}/controls"]),
-        _series("reward", [f"{p}/reward/total"]),
-        grid_columns=1,
-    )
-    scene = rrb.Spatial3DView(name=f"flight {name} (z up)", origin=p)
-    return rrb.Horizontal(scene, series, column_shares=[3, 2], name=name)
-
-
-def _series(name: str, entities: Sequence[str]) -> rrb.TimeSeriesView:
-    return rrb.TimeSeriesView(name=name, origin="/", contents=[f"+ {e}" for e in entities])
-
-
-def _flight_layout(prefix: str, origin: str) -> rrb.Horizontal:
-    """One flight: its 3-D view (rooted at origin) left; its time series right, a few lines per panel."""
-    p = f"/{prefix}"
-    states = rrb.Tabs(
-        *(_series(group, [f"{p}/states/{group}"]) for group in STATE_GROUPS),
-        _series("position error", [f"{p}/error/position_m"]),
-        name="states",
-    )
-    controls = _series("controls [rad]", [f"{p}/controls"])
-    reward = rrb.Tabs(
-        _series("reward", [f"{p}/reward/total"]), _series("reward terms", [f"{p}/reward/terms"])
-    )
-    aero = rrb.Tabs(*(_series(group.replace("_", " "), [f"{p}/aero/{group}"]) for group in AERO_GROUPS))
-    scene = rrb.Spatial3DView(name="3-D (z up)", origin=origin)
-    right = rrb.Vertical(states, rrb.Horizontal(controls, reward), aero, row_shares=[2, 1, 1])
-    return rrb.Horizontal(scene, right, column_shares=[3, 2])
-
-
-def _overview_layout(n: int) -> rrb.Horizontal:
-    """Every flight laid out apart in one 3-D view, seen from the front and above; the summary to its right."""
-    cols = grid_columns(n)
-    rows = math.ceil(n / cols)
-    z = float(heli_geometry().setpoint_world[2])
-    centre = np.array([(cols - 1) * CELL_SPACING_M / 2, -(rows - 1) * CELL_SPACING_M / 2, z / 2])
-    width = cols * CELL_SPACING_M
-    eye = centre + np.array([0.0, -0.55 * width, 0.5 * width])
-    scene = rrb.Spatial3DView(
-        name=f"all {n} flights, {CELL_SPACING_M:g} m apart (z up)",
-        origin="/",
-        eye_controls=rrb.EyeControls3D(position=eye, look_target=centre, eye_up=(0.0, 0.0, 1.0)),
-        line_grid=rrb.LineGrid3D(visible=False),
-    )
-    summary = rrb.Vertical(
-        *(_series(f"{title}: min, median, max over flights", [f"/summary/{key}"]) for key, title in SUMMARY_SIGNALS.items()),
-        name="across flights",
-    )  # fmt: skip
-    return rrb.Horizontal(scene, summary, column_shares=[3, 2], name="all flights")
 
 
 # -- one flight ---------------------------------------------------------------------------------------------
