@@ -6,6 +6,7 @@ import argparse
 
 from heli.args import (
     UserError,
+    announce,
     argparse_type,
     controller_flag,
     duration_s,
@@ -51,7 +52,7 @@ def add_parser(add) -> None:
         "--sequential",
         action="store_true",
         help="fly the starts one by one through dm_control instead of all at once in the batched "
-        "environment (same flights and figures, about 10x slower)",
+        "environment (same flights and figures, several times slower: docs/results.md has the measured ratio)",
     )
     ev.add_argument("--log", metavar="DIR", type=output_folder,
                     help="also write one flight log per episode into DIR (CSV; docs/identification.md)")  # fmt: skip
@@ -72,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--task-options: 'start' is not an option here (heli eval flies the 27 starts)")
     if args.action_mode:
         task_kwargs["action_mode"] = args.action_mode
+    seeds = args.seeds or [args.seed]
+    announce(f"heli eval {args.controller} on {args.task}", seeds, 27 * len(seeds))
     try:
         controller = args.controller
         if args.excite:
