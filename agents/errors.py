@@ -31,3 +31,8 @@ class CheckpointError(ValueError):
 class StorageError(Exception):
     """An Optuna storage that cannot be opened or reached, or that fails mid-study: reported in one line
     (the URL's password hidden)."""
+
+
+class UnsafePath(ValueError):
+    """A file or folder that may have been planted or redirected by someone else: a symbolic link where heli
+    writes its own file, or a cached file another user owns or may write (agents.sac.trust)."""

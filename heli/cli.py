@@ -11,7 +11,7 @@ import os
 import sys
 from collections.abc import Callable
 
-from agents.errors import CheckpointError, ControllerError
+from agents.errors import CheckpointError, ControllerError, UnsafePath
 from heli import demo, export, plot, record, render, report, robust, train, tune, view
 from heli import eval as evaluate_command
 from heli.args import Parser, UserError, version
@@ -74,7 +74,7 @@ def run_command(build: Callable[[], argparse.ArgumentParser], argv: list[str] | 
     except UserError as e:
         print(f"{prog}: error: {e}", file=sys.stderr)
         return 2
-    except (CheckpointError, ControllerError) as e:  # a policy file or controller name: the user's, one line
+    except (CheckpointError, ControllerError, UnsafePath) as e:  # a user's file, name or link: one line
         print(f"{prog}: error: {str(e).splitlines()[0]}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -171,7 +171,7 @@ def test_a_second_process_waits_for_the_first_ones_compile_and_loads_it(tmp_path
         time.sleep(1.0)  # the second caller arrives meanwhile
         return Compiled()
 
-    monkeypatch.setattr(aot, "_load", lambda path: f"loaded {path.read_text()}")
+    monkeypatch.setattr(aot, "_load", lambda data: f"loaded {data.decode()}")
     path, results, notes = tmp_path / "f.bin", {}, {"first": [], "second": []}
 
     def call(name):

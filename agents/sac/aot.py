@@ -12,6 +12,11 @@ guards (torch cannot save guards on every object the traced code reads), so two 
   that fails (no C++ compiler, say) or does not agree leaves the caller on its plain path, with one line
   saying so (`note`).
 
+What torch loads from such a file runs as code, so a file is loaded only where it and its folder belong to
+this user and no one else may write them (ssh's rule for its keys; `agents.sac.trust`); the cache's folders
+are made 0700. A refused file is named in one line, nothing in it is read, and the function is compiled into
+a private folder of the process's own instead.
+
 Files are written to a temporary name and renamed, so a process beside (an evaluation worker) never reads a
 half-written one; a process that finds another compiling the same file waits for it and loads the result
 instead of compiling it a second time (two `heli train` runs started together, pytest's workers). Users:
@@ -21,6 +26,7 @@ instead of compiling it a second time (two `heli train` runs started together, p
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import hashlib
 import importlib
@@ -28,6 +34,7 @@ import io
 import os
 import platform
 import re
+import shutil
 import sys
 import tempfile
 import warnings
@@ -36,6 +43,9 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import torch
+
+from agents.errors import UnsafePath
+from agents.sac import trust
 
 FORMAT = 3
 """Bumped when what a compiled file holds changes: a new format never loads an old file."""
@@ -89,8 +99,13 @@ def load_or_compile(
     path: Path, compile: Callable[[], Callable], check: Callable[[Callable], bool], note: Callable[[str], None],
     what: str, fallback: str,
 ) -> Callable | None:  # fmt: skip
-    """The compiled function kept at `path` if it loads and passes `check`, else `compile()`'s if that passes
-    (then saved at `path`); None where the compile fails or does not pass, the caller's cue to run plain.
+    """The compiled function kept at `path` if it is trusted, loads and passes `check`, else `compile()`'s if
+    that passes (then saved at `path`); None where the compile fails or does not pass, the caller's cue to run
+    plain.
+
+    A file is trusted only where it and its folder are this user's and no one else may write them
+    (`agents.sac.trust`); otherwise nothing in it is read, one line names it and why, and the function is
+    compiled into a private folder of this process's instead (`private_dir`).
 
     Args:
         path: the file (`cache_dir() / f"{name}-{digest(...)}.bin"`).
@@ -101,12 +116,15 @@ def load_or_compile(
         fallback: what the caller does instead, ending the message of a failure ("training with the eager
             loss").
     """
-    fn = _load_checked(path, check, note, what)
+    why = trust.folder_problem(path.parent)
+    if why is not None:
+        path = _refused(path, f"its folder {path.parent} is {why}", note, what)
+    fn, path = _load_checked(path, check, note, what)
     if fn is not None:
         return fn
     with _compile_lock(path, note, what) as waited:
         if waited:  # another process compiled it meanwhile
-            fn = _load_checked(path, check, note, what)
+            fn, path = _load_checked(path, check, note, what)
             if fn is not None:
                 return fn
         note(f"compiling the {what} for this machine, once (tens of seconds; later runs load it): {path}")
@@ -125,20 +143,47 @@ def load_or_compile(
         return fn
 
 
+def _refused(path: Path, why: str, note: Callable[[str], None], what: str) -> Path:
+    """Say in one line that path is not loaded and why; the path to compile into instead (private_dir)."""
+    private = private_dir() / path.name
+    note(f"refusing the compiled {what} {path}: {why}; compiling it into a private folder instead: {private}")
+    return private
+
+
 def _load_checked(path: Path, check: Callable[[Callable], bool], note: Callable[[str], None],
-                  what: str) -> Callable | None:  # fmt: skip
-    """The function in path if there is one, it loads and it passes check; else None (saying why)."""
-    if not path.is_file():
-        return None
+                  what: str) -> tuple[Callable | None, Path]:  # fmt: skip
+    """The function in path if there is one, it is trusted, loads and passes check, else None (saying why);
+    and the path to compile into (a private one where path was refused)."""
     try:
-        fn = _load(path)
+        data = trust.read_trusted(path)
+    except FileNotFoundError:  # no folder yet
+        return None, path
+    except UnsafePath as e:
+        return None, _refused(path, str(e), note, what)
+    if data is None:
+        return None, path
+    try:
+        fn = _load(data)
     except Exception as e:  # a file torch cannot read is compiled again
         note(f"could not load the compiled {what} {path} ({first_line(e)}); compiling it again")
-        return None
+        return None, path
     if not check(fn):
         note(f"the compiled {what} {path} differs from the plain one; compiling it again")
-        return None
-    return fn
+        return None, path
+    return fn, path
+
+
+_PRIVATE: list[Path] = []
+"""This process's private folder for compiled files, once made (private_dir)."""
+
+
+def private_dir() -> Path:
+    """A folder of this process's own (mkdtemp: 0700, a name no one can guess), removed at exit: where a
+    function is compiled when the cache's file or folder is refused."""
+    if not _PRIVATE:
+        _PRIVATE.append(Path(tempfile.mkdtemp(prefix="heli-mj-compiled-")))
+        atexit.register(shutil.rmtree, _PRIVATE[0], ignore_errors=True)
+    return _PRIVATE[0]
 
 
 @contextmanager
@@ -146,15 +191,15 @@ def _compile_lock(path: Path, note: Callable[[str], None], what: str) -> Iterato
     """Held while path is compiled: an exclusive lock on `.NAME.lock` beside it. Where another process holds
     it, says so and waits; yields whether it waited (the caller then looks for that process's file).
 
-    The lock file is removed once the compiled file is in place, and the folder too where it made it and
+    The lock file is removed once the compiled file is in place, and the folders too where it made them and
     nothing was saved, so nothing is left behind. Where locks are unavailable (no fcntl, a folder that
     cannot be written) it yields False and processes compile side by side, as they would without it."""
-    lock, created = path.parent / f".{path.name}.lock", not path.parent.exists()
+    lock = path.parent / f".{path.name}.lock"
     try:
         import fcntl
 
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        made = trust.make_private_dirs(path.parent)
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o600)
     except (ImportError, OSError):
         yield False
         return
@@ -170,8 +215,8 @@ def _compile_lock(path: Path, note: Callable[[str], None], what: str) -> Iterato
     finally:
         with contextlib.suppress(OSError):
             lock.unlink()  # before the unlock: a process arriving later finds the compiled file first
-            if created:  # a compile that saved nothing leaves no empty folder (only an empty one goes)
-                path.parent.rmdir()
+            for folder in made:  # a compile that saved nothing leaves no empty folder (only empty ones go)
+                folder.rmdir()
         os.close(fd)
 
 
@@ -180,11 +225,10 @@ _MODULE_GLOBAL = re.compile(r"'(___module_([A-Za-z0-9_]+?)_\d+_c\d+)'")
 its id in the compiling process: `load_compiled_function` asks for it by that name."""
 
 
-def _load(path: Path) -> Callable:
-    """The compiled function in path. Where its code reads modules Dynamo installed as globals
+def _load(data: bytes) -> Callable:
+    """The compiled function in a file's content (a trusted one: loading it runs code it holds). Where its code reads modules Dynamo installed as globals
     (`___module_torch_<id>_c0` for traced numpy code), torch names them in its refusal and they are passed
     in as `f_globals`."""
-    data = path.read_bytes()
     try:
         return torch.compiler.load_compiled_function(io.BytesIO(data))
     except RuntimeError as e:
@@ -196,8 +240,9 @@ def _load(path: Path) -> Callable:
 
 
 def _save(fn, path: Path) -> None:
-    """fn's compiled file at path, written under a temporary name in its folder and renamed into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """fn's compiled file at path, written under a temporary name in its folder (0600: mkstemp's) and renamed
+    into place."""
+    trust.make_private_dirs(path.parent)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
