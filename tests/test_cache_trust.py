@@ -1,11 +1,14 @@
 """The compile cache trusts only this user's files (agents.sac.aot, agents.sac.trust): a planted file runs
-nothing and the folders are private."""
+nothing, the folders are private, and the compile lock follows no link and waits a bounded time."""
 
 from __future__ import annotations
 
+import fcntl
 import os
 import pickle
 import stat
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -112,3 +115,55 @@ def test_the_cache_s_folders_are_made_private_whatever_the_umask(tmp_path):
         os.umask(umask)
     assert [stat.S_IMODE(p.stat().st_mode) for p in (path.parent.parent, path.parent)] == [0o700, 0o700]
     assert stat.S_IMODE(path.stat().st_mode) == 0o600
+
+
+def test_a_held_compile_lock_times_out_in_one_line_naming_its_holder(tmp_path, monkeypatch):
+    path = tmp_path / "compiled" / "f.bin"
+    path.parent.mkdir(mode=0o700)
+    lock = path.parent / f".{path.name}.lock"
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o600)
+    os.write(fd, b"4242 otherhost\n")
+    fcntl.flock(fd, fcntl.LOCK_EX)  # a compiling run suspended with Ctrl-Z
+    monkeypatch.setattr(aot, "COMPILE_LOCK_TIMEOUT_S", 0.5, raising=False)
+    notes: list[str] = []
+    result: list = []
+    waiter = threading.Thread(target=lambda: result.append(_call(path, notes)), daemon=True)
+    start = time.monotonic()
+    waiter.start()
+    waiter.join(20)
+    try:
+        assert not waiter.is_alive(), "still waiting for the held lock"
+        assert time.monotonic() - start < 10 and result[0]() == "compiled"
+        assert notes[-2] == (
+            f"the compile lock {lock} is still held by pid 4242 on otherhost after 0.5 s (COMPILE_LOCK_TIMEOUT_S); "
+            "compiling the thing without waiting"
+        )
+        assert os.pread(fd, 100, 0) == b"4242 otherhost\n"  # the holder's lock file is not taken over
+    finally:
+        os.close(fd)
+
+
+def test_the_lock_names_its_holder_while_held(tmp_path):
+    path = tmp_path / "compiled" / "f.bin"
+    seen: list[str] = []
+
+    class Peek(Compiled):
+        def save_compiled_function(self, where) -> None:
+            seen.append((path.parent / f".{path.name}.lock").read_text())
+            super().save_compiled_function(where)
+
+    aot.load_or_compile(path, Peek, lambda fn: True, [].append, "thing", "plain")
+    assert seen == [f"{os.getpid()} {os.uname().nodename}\n"]
+    assert sorted(p.name for p in path.parent.iterdir()) == ["f.bin"]
+
+
+def test_a_dangling_symbolic_link_as_the_lock_is_refused_and_creates_nothing(tmp_path):
+    path = tmp_path / "compiled" / "f.bin"
+    path.parent.mkdir(mode=0o700)
+    target = tmp_path / "anywhere" / "created"
+    target.parent.mkdir()
+    (path.parent / f".{path.name}.lock").symlink_to(target)
+    notes: list[str] = []
+    assert _call(path, notes)() == "compiled"
+    assert not target.exists()
+    assert any(n.startswith("refusing the compile lock: ") and "is a symbolic link" in n for n in notes)

@@ -18,7 +18,8 @@ are made 0700. A refused file is named in one line, nothing in it is read, and t
 a private folder of the process's own instead.
 
 Files are written to a temporary name and renamed, so a process beside (an evaluation worker) never reads a
-half-written one; a process that finds another compiling the same file waits for it and loads the result
+half-written one; a process that finds another compiling the same file waits for it (at most
+COMPILE_LOCK_TIMEOUT_S, then the lock's holder is named and it compiles on its own) and loads the result
 instead of compiling it a second time (two `heli train` runs started together, pytest's workers). Users:
 `agents.sac.compiled` (TorchRL's SAC loss) and `agents.sac.compiled_aero` (the batched aero, a kernel for
 `heli_mj.batched.BatchedHelicopter`).
@@ -35,8 +36,10 @@ import os
 import platform
 import re
 import shutil
+import socket
 import sys
 import tempfile
+import time
 import warnings
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
@@ -186,10 +189,20 @@ def private_dir() -> Path:
     return _PRIVATE[0]
 
 
+COMPILE_LOCK_TIMEOUT_S = 300.0
+"""The longest a process waits for another's compile lock [s] (a compile takes tens of seconds); then it
+says who holds it and compiles on its own."""
+
+LOCK_POLL_S = 0.1
+"""How often a waiting process tries the compile lock again [s]."""
+
+
 @contextmanager
 def _compile_lock(path: Path, note: Callable[[str], None], what: str) -> Iterator[bool]:
-    """Held while path is compiled: an exclusive lock on `.NAME.lock` beside it. Where another process holds
-    it, says so and waits; yields whether it waited (the caller then looks for that process's file).
+    """Held while path is compiled: an exclusive lock on `.NAME.lock` beside it (opened without following a
+    link; it holds the holder's pid and host). Where another process holds it, says so and waits, at most
+    COMPILE_LOCK_TIMEOUT_S, then names the holder and goes on unlocked; yields whether it waited and got the
+    lock (the caller then looks for that process's file).
 
     The lock file is removed once the compiled file is in place, and the folders too where it made them and
     nothing was saved, so nothing is left behind. Where locks are unavailable (no fcntl, a folder that
@@ -199,25 +212,55 @@ def _compile_lock(path: Path, note: Callable[[str], None], what: str) -> Iterato
         import fcntl
 
         made = trust.make_private_dirs(path.parent)
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o600)
+        fd = trust.open_no_follow(lock, os.O_RDWR | os.O_CREAT)
+    except UnsafePath as e:
+        note(f"refusing the compile lock: {e}; compiling the {what} without it")
+        yield False
+        return
     except (ImportError, OSError):
         yield False
         return
+    waited = None
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            waited = False
-        except BlockingIOError:
-            note(f"another process is compiling the {what}; waiting for it: {path}")
-            fcntl.flock(fd, fcntl.LOCK_EX)
-            waited = True
-        yield waited
+        waited = _acquire(fd, fcntl, path, note, what)
+        if waited is not None:
+            with contextlib.suppress(OSError):  # the holder's name is for messages only
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, f"{os.getpid()} {socket.gethostname()}\n".encode(), 0)
+        yield bool(waited)
     finally:
         with contextlib.suppress(OSError):
-            lock.unlink()  # before the unlock: a process arriving later finds the compiled file first
+            if waited is not None:
+                lock.unlink()  # before the unlock: a process arriving later finds the compiled file first
             for folder in made:  # a compile that saved nothing leaves no empty folder (only empty ones go)
                 folder.rmdir()
         os.close(fd)
+
+
+def _acquire(fd: int, fcntl, path: Path, note: Callable[[str], None], what: str) -> bool | None:
+    """Take the lock on fd: False where it was free, True after waiting for its holder, None where the holder
+    kept it past COMPILE_LOCK_TIMEOUT_S (said in one line naming the holder)."""
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return False
+    except BlockingIOError:
+        pass
+    note(f"another process is compiling the {what}; waiting for it: {path}")
+    deadline = time.monotonic() + COMPILE_LOCK_TIMEOUT_S
+    while time.monotonic() < deadline:
+        time.sleep(LOCK_POLL_S)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return True
+        except BlockingIOError:
+            continue
+    holder = os.pread(fd, 200, 0).decode(errors="replace").split()
+    who = f"pid {holder[0]} on {holder[1]}" if len(holder) >= 2 else "a process that did not say which"
+    note(
+        f"the compile lock {path.parent / ('.' + path.name + '.lock')} is still held by {who} after "
+        f"{COMPILE_LOCK_TIMEOUT_S:g} s (COMPILE_LOCK_TIMEOUT_S); compiling the {what} without waiting"
+    )
+    return None
 
 
 _MODULE_GLOBAL = re.compile(r"'(___module_([A-Za-z0-9_]+?)_\d+_c\d+)'")
