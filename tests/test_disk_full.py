@@ -14,7 +14,7 @@ import torch
 from helpers import TRAIN_TINY as TINY
 from helpers import fill, one_line_error, run_heli, small_disk
 
-from agents.sac.replay import check_replay
+from agents.sac.replay import WRITTEN_NAME, check_replay
 
 pytestmark = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("mount") is None, reason="needs root")
 
@@ -42,7 +42,10 @@ def test_disk_full_mid_run_keeps_the_last_checkpoint_resumable(tmp_path):
         )  # the policy file: whole, the checkpoint's
         assert best["actor"].keys() == state["best_actor"].keys()
         assert all(torch.equal(best["actor"][k], v) for k, v in state["best_actor"].items())
-        assert [p.name for p in (out / "replay").iterdir()] == [Path(state["replay"]["file"]).name]
+        assert sorted(p.name for p in (out / "replay").iterdir()) == [
+            Path(state["replay"]["file"]).name,
+            WRITTEN_NAME,
+        ]
         moved = Path(shutil.copytree(out, tmp_path / "run"))
     r = run_heli("train", "--resume", str(moved), "--frames", str(saved + 300))
     assert r.returncode == 0, r.stderr[-2000:]

@@ -13,6 +13,7 @@ from helpers import TRAIN_TINY as TINY
 from helpers import heli, one_line_error, run_heli
 
 from agents.sac.logs import RETURNS_HEADER
+from agents.sac.replay import WRITTEN_NAME
 
 FRAMES_PER_BATCH = 100  # TINY's
 
@@ -28,13 +29,13 @@ def replay_file(run: Path) -> Path:
 
 def test_replay_folder_grows_with_the_frames_stored(run):
     """Issue 13: not a full-capacity buffer (1,000,000 frames) on disk but what 600 and then 1,200 frames take."""
-    files = list((run / "replay").iterdir())
-    assert files == [replay_file(run)]  # one file: the checkpoint's
+    files = [p for p in (run / "replay").iterdir() if p.name != WRITTEN_NAME]
+    assert files == [replay_file(run)]  # one file: the checkpoint's (beside the record of what was written)
     size_600 = files[0].stat().st_size
     assert 600 * 100 < size_600 < 600 * 1000  # about 270 B per frame, 16-float observations
     r = run_heli("train", "--resume", str(run), "--frames", "1200")
     assert r.returncode == 0, r.stderr[-2000:]
-    files = list((run / "replay").iterdir())
+    files = [p for p in (run / "replay").iterdir() if p.name != WRITTEN_NAME]
     assert files == [replay_file(run)]  # the 600-frame file was replaced, not kept beside it
     assert files[0].stat().st_size == pytest.approx(2 * size_600, rel=0.05)
 

@@ -9,6 +9,7 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
+from agents.sac.trust import open_no_follow
 from heli_mj.files import TEMPORARY_SUFFIX
 
 
@@ -49,6 +50,7 @@ def folder_lock(folder: str | os.PathLike) -> Iterator[None]:
 
     Raises:
         FolderInUse: another process holds it (the message names its pid).
+        UnsafePath: folder/.lock is a symbolic link or not a regular file (its target is left untouched).
     """
     try:
         import fcntl
@@ -58,7 +60,7 @@ def folder_lock(folder: str | os.PathLike) -> Iterator[None]:
     folder = Path(folder)
     made = not folder.exists()
     folder.mkdir(parents=True, exist_ok=True)
-    fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o666)
+    fd = open_no_follow(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o666)  # a link: refused, not written
     failed = False
     try:
         try:

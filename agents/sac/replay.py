@@ -7,24 +7,40 @@ atomically through heli_mj.files.atomic_file: so the file grows with what is sto
 frame for the helicopter's observation), a full disk raises ENOSPC as an ordinary OSError (no memory map
 that could SIGBUS) and never leaves a partial file. The checkpoint records the file's name, size and
 SHA-256; resuming checks both before loading and refuses a damaged or missing file.
+
+`replay/written.json` records every replay file the training wrote (its name and SHA-256): pruning deletes
+only a file of the training's own name whose content still has the recorded digest, never one a user put
+in `replay/`, and the replay folder is refused where it is a symbolic link (agents.sac.trust).
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import re
+import stat
 from pathlib import Path
 
 import torch
 from tensordict import TensorDict
 from torchrl.data import ReplayBuffer
 
-from agents.errors import CheckpointError
+from agents.errors import CheckpointError, UnsafePath
 from agents.sac.io import sha256_file
 from agents.sac.policy import read_checkpoint
-from heli_mj.files import atomic_file
+from agents.sac.trust import NOFOLLOW
+from heli_mj.files import atomic_file, write_json
 
 REPLAY_FORMAT = "heli-mj-replay/1"
 REPLAY_DIR = "replay"
 """The run folder's replay subfolder."""
+
+WRITTEN_NAME = "written.json"
+"""replay/'s record of the replay files the training wrote: {"files": {name: SHA-256 hex}}."""
+
+REPLAY_FILE = re.compile(r"replay_\d{10}\.pt")
+"""The names of the replay files the training writes (replay_name's), in replay/."""
 
 
 def replay_name(frames: int) -> str:
@@ -45,6 +61,7 @@ def save_replay(replay_buffer: ReplayBuffer, run_dir: str | Path, frames: int) -
     data = replay_buffer.storage[:rows].clone().to_dict() if rows else {}
     name = replay_name(frames)
     path = Path(run_dir) / name
+    _replay_folder(run_dir)  # not a link
     doc = {"format": REPLAY_FORMAT, "rows": rows, "writer": replay_buffer.writer.state_dict(), "data": data}
     try:
         with atomic_file(path) as f:
@@ -53,7 +70,9 @@ def save_replay(replay_buffer: ReplayBuffer, run_dir: str | Path, frames: int) -
         if isinstance(e.__context__, OSError):
             raise OSError(e.__context__.errno, e.__context__.strerror, str(path)) from None
         raise
-    return {"file": name, "bytes": path.stat().st_size, "sha256": sha256_file(path), "rows": rows}
+    record = {"file": name, "bytes": path.stat().st_size, "sha256": sha256_file(path), "rows": rows}
+    _note_written(run_dir, record)
+    return record
 
 
 def check_replay(run_dir: str | Path, record: dict) -> Path:
@@ -91,11 +110,71 @@ def load_replay(replay_buffer: ReplayBuffer, run_dir: str | Path, record: dict) 
     if doc["rows"]:
         replay_buffer.extend(TensorDict(doc["data"], batch_size=[doc["rows"]]))
     replay_buffer.writer.load_state_dict(doc["writer"])
+    _note_written(run_dir, record)  # its digest was just checked: a run of before written.json prunes it too
 
 
 def prune_replay(run_dir: str | Path, keep: str) -> None:
-    """Remove the replay files other than `keep` (a record's "file"), and temporaries a kill left."""
+    """Remove the replay files the training wrote other than `keep` (a record's "file"): those written.json
+    records, of replay_name's form, whose content still has the recorded SHA-256. Files a user put in
+    replay/ (or changed) are left as they are.
+
+    Raises:
+        UnsafePath: replay/ is a symbolic link (nothing is deleted).
+    """
+    folder, keep_name = _replay_folder(run_dir), Path(keep).name
+    written = _written(folder)
+    fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | NOFOLLOW)
+    try:
+        for name, sha256 in written.items():
+            if name != keep_name and REPLAY_FILE.fullmatch(name) and _sha256_at(fd, name) == sha256:
+                os.unlink(name, dir_fd=fd)
+    finally:
+        os.close(fd)
+    kept = {name: sha256 for name, sha256 in written.items() if name == keep_name}
+    if kept != written:
+        write_json(folder / WRITTEN_NAME, {"files": kept})
+
+
+def _replay_folder(run_dir: str | Path) -> Path:
+    """run_dir's replay folder, refused where it is a symbolic link."""
     folder = Path(run_dir) / REPLAY_DIR
-    for path in folder.glob("*"):
-        if path.is_file() and f"{REPLAY_DIR}/{path.name}" != keep:
-            path.unlink(missing_ok=True)
+    if folder.is_symlink():
+        raise UnsafePath(f"{folder} is a symbolic link; refusing to write or delete through it (remove it)")
+    return folder
+
+
+def _written(folder: Path) -> dict[str, str]:
+    """The replay files written.json records in folder (name -> SHA-256); {} where it is missing, a link or
+    not what this module writes."""
+    try:
+        fd = os.open(folder / WRITTEN_NAME, os.O_RDONLY | NOFOLLOW)
+        with os.fdopen(fd, "rb") as f:
+            files = json.loads(f.read()).get("files", {})
+    except (OSError, ValueError, AttributeError):
+        return {}
+    return {k: v for k, v in files.items() if isinstance(k, str) and isinstance(v, str)}
+
+
+def _note_written(run_dir: str | Path, record: dict) -> None:
+    """Add a replay file the training wrote (a checkpoint record) to written.json."""
+    folder = _replay_folder(run_dir)
+    written = _written(folder)
+    name = Path(record["file"]).name
+    if written.get(name) != record["sha256"]:
+        write_json(folder / WRITTEN_NAME, {"files": {**written, name: record["sha256"]}})
+
+
+def _sha256_at(folder_fd: int, name: str, chunk_bytes: int = 1 << 20) -> str | None:
+    """The SHA-256 of the regular file `name` in the folder open as folder_fd (not following a link), or None
+    where there is none."""
+    try:
+        fd = os.open(name, os.O_RDONLY | NOFOLLOW, dir_fd=folder_fd)
+    except OSError:
+        return None
+    digest = hashlib.sha256()
+    with os.fdopen(fd, "rb") as f:
+        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+            return None
+        while chunk := f.read(chunk_bytes):
+            digest.update(chunk)
+    return digest.hexdigest()

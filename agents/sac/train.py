@@ -45,6 +45,7 @@ from agents.sac.sac import (
     set_threads,
     thesis_alpha,
 )
+from agents.sac.trust import refuse_links
 from heli_mj.files import write_atomic, write_json
 
 TRAIN_FORMAT = "heli-mj-train/2"
@@ -378,6 +379,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
 
     Raises:
         FolderInUse: another process is training in out_dir.
+        UnsafePath: out_dir holds a symbolic link (its .lock, replay/, any file), whose target is left alone.
         ValueError: a new run (no resume) in a folder that already holds one.
     """
     torchrl_log = logging.getLogger("torchrl")
@@ -385,6 +387,7 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
     torchrl_log.setLevel(max(level, logging.WARNING))
     try:
         with folder_lock(out_dir):
+            refuse_links(Path(out_dir))  # a link planted in the folder would redirect a write or a deletion
             if resume is None and (Path(out_dir) / "checkpoint.pt").exists():  # checked under the lock
                 raise ValueError(
                     f"{out_dir} already holds a run; continue it with --resume {out_dir} or pick another --out"
