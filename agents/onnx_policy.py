@@ -11,7 +11,11 @@ environment before flying: see METADATA_KEYS.
 
 from __future__ import annotations
 
+import atexit
+import functools
 import json
+import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -59,6 +63,22 @@ class OnnxPolicy:
         return action.reshape(*lead, action.shape[-1]).astype(float)
 
 
+@functools.cache
+def import_onnxruntime():
+    """onnxruntime with its telemetry off: ORT_DISABLE_TELEMETRY set before its first import (else the import
+    writes a device id and an event database under ~/.cache/Microsoft and a `mat-debug-PID.log` in the
+    temporary folder), its telemetry events disabled, and a debug file an earlier import left removed at
+    exit."""
+    os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
+    import onnxruntime as ort
+
+    ort.disable_telemetry_events()
+    debug_log = Path(tempfile.gettempdir()) / f"mat-debug-{os.getpid()}.log"
+    if debug_log.is_file() and not debug_log.is_symlink():  # imported before the variable was set
+        atexit.register(debug_log.unlink, missing_ok=True)
+    return ort
+
+
 def make_session(path: str | Path):
     """An onnxruntime session on one CPU thread (a flight computer's core; also the fastest for this
     small a network).
@@ -66,8 +86,7 @@ def make_session(path: str | Path):
     Raises:
         CheckpointError: missing, corrupt, or not an ONNX model.
     """
-    import onnxruntime as ort
-
+    ort = import_onnxruntime()
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"no ONNX policy at {path}")

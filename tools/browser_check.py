@@ -52,8 +52,26 @@ CHROMIUM_ARGS = (
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
     "--ignore-gpu-blocklist",
+    # no network but 127.0.0.1: every other host name fails in Chromium's own resolver, so neither a page (the
+    # web viewer's fonts, version check and analytics) nor a background service asks a DNS server; and those
+    # services off (updates, sync, safe browsing, autofill's server, domain reliability, metrics, pings)
+    "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-default-apps",
+    "--disable-domain-reliability",
+    "--disable-client-side-phishing-detection",
+    "--disable-breakpad",
+    "--metrics-recording-only",
+    "--no-pings",
+    "--dns-prefetch-disable",
+    "--disable-features=AutofillServerCommunication,OptimizationHints,MediaRouter,Translate,"
+    "CertificateTransparencyComponentUpdater,DialMediaRouteProvider",
 )
-"""Chromium flags: software rendering (SwiftShader) for WebGL, as on a machine without a GPU."""
+"""Chromium flags: software rendering (SwiftShader) for WebGL, as on a machine without a GPU, and no request
+off the machine."""
 
 THREE_D_REGION = (0.02, 0.12, 0.55, 0.85)
 """The part of the page (left, top, right, bottom as fractions) inside the 3-D view of a heli recording's
@@ -149,6 +167,20 @@ def rerun_cli() -> Path | None:
         return beside
     found = shutil.which("rerun")
     return Path(found) if found else None
+
+
+def launch_chromium(pw):
+    """Headless Chromium (chromium_executable) with CHROMIUM_ARGS, from a Playwright instance."""
+    return pw.chromium.launch(
+        executable_path=str(chromium_executable()), headless=True, args=list(CHROMIUM_ARGS)
+    )
+
+
+def rerun_env(log_level: str) -> dict[str, str]:
+    """The environment of a Rerun CLI process: its log at log_level and its analytics off (rerun 0.41's
+    analytics pipeline starts only where $CI is unset, re_analytics' Pipeline::new; `rerun analytics disable`
+    would change the user's own config), so that it sends nothing to tel.rerun.io."""
+    return dict(os.environ, RUST_LOG=log_level, CI="1")
 
 
 def check_problem() -> str | None:
@@ -337,7 +369,7 @@ def serve_web_viewer(timeout_s: float = 60.0) -> Iterator[int]:
         raise BrowserCheckError("no Rerun CLI beside this Python or on PATH")
     web, grpc = free_port(), free_port()
     cmd = [str(cli), "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web), "--port", str(grpc)]
-    env = dict(os.environ, RUST_LOG="warn")
+    env = rerun_env("warn")
     # Its own process group: .venv/bin/rerun is a Python wrapper that starts the real binary as a child,
     # and both must go when the check ends.
     proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
@@ -537,7 +569,7 @@ def rrd_flight_count(rrd: Path) -> int:
     if cli is None:
         raise BrowserCheckError("no Rerun CLI beside this Python or on PATH")
     r = subprocess.run([str(cli), "rrd", "stats", str(rrd)], capture_output=True, text=True, timeout=300,
-                       env=dict(os.environ, RUST_LOG="off"))  # fmt: skip
+                       env=rerun_env("off"))  # fmt: skip
     if r.returncode != 0:
         raise BrowserCheckError(f"{rrd} is not a recording the Rerun CLI can read")
     found = {int(m) for m in re.findall(r"^/flight_(\d+)/", r.stdout, flags=re.MULTILINE)}
@@ -592,8 +624,7 @@ def check_recording(
     files = {"recording.rrd": rrd, "empty.rrd": Path(empty_rrd)}
     try:
         with serve_web_viewer() as viewer, serve_files(files) as port, sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=str(chromium_executable()), headless=True,
-                                         args=list(CHROMIUM_ARGS))  # fmt: skip
+            browser = launch_chromium(pw)
             try:
                 url = f"http://127.0.0.1:{port}/"
                 empty = open_in_viewer(browser, viewer, url + "empty.rrd", empty_png, timeline=None, size=size,
