@@ -22,6 +22,11 @@ airframe)."""
 MAX_DURATION_S = 3600.0
 """Longest episode a user may ask for [s] (one simulated hour, 120,000 control steps per start)."""
 
+HEARTBEAT_MAX_S = 86_400
+"""The longest interval between a tuning worker's heartbeats [s] (a day; `heli tune --heartbeat`): Optuna's
+heartbeat thread waits that long, which must fit threading.TIMEOUT_MAX, and a dead worker's trial is retried
+only after three of them."""
+
 
 def check_seed(seed: int, name: str = "--seed") -> int:
     """A base seed in 0 .. MAX_SEED."""

@@ -6,10 +6,12 @@ import argparse
 import dataclasses
 import sys
 
+from agents.checks import HEARTBEAT_MAX_S
 from agents.errors import cause_of
 from heli.args import (
     UserError,
     add_config_flags,
+    int_at_least,
     positive_int,
     seed_value,
     show_progress,
@@ -46,7 +48,8 @@ def add_parser(add) -> None:
     tu.add_argument(
         "--sampler-seed", type=seed_value, metavar="N", help="the Optuna sampler's seed (default: random)"
     )
-    tu.add_argument("--heartbeat", type=positive_int, default=60, metavar="S",
+    tu.add_argument("--heartbeat", type=int_at_least(1, f"1 to {HEARTBEAT_MAX_S} seconds", HEARTBEAT_MAX_S),
+                    default=60, metavar="S",
                     help="database storages: seconds between a worker's heartbeats; a trial silent for 3 "
                     "heartbeats (its worker died) is failed and retried, at most twice (default 60)")  # fmt: skip
     tu.add_argument("--out", metavar="DIR", help="folder for the trials' runs (default runs/tune/STUDY)")

@@ -8,18 +8,22 @@ takes (`sqlite:///runs/tune.db`, `postgresql://user:pass@host/db`, `mysql://...`
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import random
 import sys
+import threading
 import time
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import optuna
 import sqlalchemy.exc
+from optuna.storages._heartbeat import HeartbeatThread
 
-from agents.checks import check_output_file
+from agents.checks import HEARTBEAT_MAX_S, check_output_file
 from agents.errors import StorageError, cause_of
 from agents.sac.config import TrainConfig
 from agents.sac.train import train
@@ -99,7 +103,10 @@ def make_storage(url: str, heartbeat_s: int = 60) -> optuna.storages.BaseStorage
     Raises:
         StorageError: a path that cannot be made, a missing driver, an unreachable or broken database, a
             file that is not a journal.
+        ValueError: heartbeat_s outside 1..HEARTBEAT_MAX_S.
     """
+    if not 1 <= heartbeat_s <= HEARTBEAT_MAX_S:
+        raise ValueError(f"heartbeat_s must be 1 to {HEARTBEAT_MAX_S} s, not {heartbeat_s}")
     for prefix in ("journal:", "sqlite:///"):
         if url.startswith(prefix):
             try:
@@ -174,7 +181,11 @@ def tune(study_name: str, storage: optuna.storages.BaseStorage, trials: int, out
         StorageError: the storage failed mid-study (the database went away or refused).
     """
     try:
-        return _optimize(study_name, storage, trials, Path(out_dir), base, fixed, seed, progress)
+        with _heartbeat_errors() as heartbeat:
+            study = _optimize(study_name, storage, trials, Path(out_dir), base, fixed, seed, progress)
+        if heartbeat:  # the trials ended, but the storage failed the heartbeat meanwhile
+            raise heartbeat[0]
+        return study
     except (
         Exception
     ) as e:  # the database gone mid-trial ends in Optuna's own UnboundLocalError: find the cause
@@ -184,6 +195,29 @@ def tune(study_name: str, storage: optuna.storages.BaseStorage, trials: int, out
         if failed is None:
             raise
         raise StorageError(f"{type(failed).__name__}: {(str(failed).splitlines() or [''])[0]}") from None
+
+
+@contextlib.contextmanager
+def _heartbeat_errors() -> Iterator[list[BaseException]]:
+    """Hold back the traceback of Optuna's heartbeat thread (the database gone, say): its error is kept in
+    the yielded list for tune's one line instead of being printed by threading.excepthook."""
+    errors: list[BaseException] = []
+    previous = threading.excepthook
+
+    def hook(args) -> None:
+        tb, code = args.exc_traceback, HeartbeatThread._record_heartbeat.__code__
+        while tb is not None and tb.tb_frame.f_code is not code:
+            tb = tb.tb_next
+        if tb is not None and args.exc_value is not None:  # raised inside the heartbeat loop
+            errors.append(args.exc_value)
+        else:
+            previous(args)
+
+    threading.excepthook = hook
+    try:
+        yield errors
+    finally:
+        threading.excepthook = previous
 
 
 def _optimize(study_name: str, storage: optuna.storages.BaseStorage, trials: int, out: Path, base: TrainConfig,
