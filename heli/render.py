@@ -42,10 +42,12 @@ def add_parser(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from viz.render import RenderError, check_size, render_flight, render_flights_tiled
+    from viz.render import RenderError, check_fps, check_size, render_flight, render_flights_tiled
 
     try:
         check_size(args.width or 640, args.height or 480)
+        if args.fps is not None:  # before the flights are flown
+            check_fps(args.fps, "--fps")
     except ValueError as e:
         raise UserError(str(e)) from None
     flights = flights_of(args)

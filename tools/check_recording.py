@@ -7,10 +7,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from heli.args import Parser, UserError, non_negative_float, output_file, positive_float
+from agents.checks import MAX_DURATION_S, check_float
+from heli.args import Parser, UserError, argparse_type, output_file, seconds_up_to
 from heli.cli import run_command
 
 PROG = "python -m tools.check_recording"
+
+
+def recording_time_s(text: str) -> float:
+    """A time in a recording [s]: 0 to MAX_DURATION_S (the longest episode heli flies)."""
+    return check_float(text, "a time in the recording [s]", 0.0, MAX_DURATION_S, low_open=False)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -24,10 +30,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("rrd", metavar="FILE.rrd", help="a recording written by heli record")
     parser.add_argument("--out", metavar="FILE.png", type=output_file(".png"),
                         help="screenshot to write (default FILE.png beside the recording)")  # fmt: skip
-    parser.add_argument("--time", type=non_negative_float, default=None, metavar="S",
+    parser.add_argument("--time", type=argparse_type(recording_time_s), default=None, metavar="S",
                         help="move the time cursor to S seconds of sim_time before the screenshot (default: "
                         "where the viewer opens it, t = 0)")  # fmt: skip
-    parser.add_argument("--timeout", type=positive_float, default=600.0, metavar="S",
+    parser.add_argument("--timeout", type=seconds_up_to(MAX_DURATION_S), default=600.0, metavar="S",
                         help="seconds to wait for the viewer on each page (default 600)")  # fmt: skip
     parser.set_defaults(func=run)
     return parser

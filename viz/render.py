@@ -212,12 +212,22 @@ def start_label(start_ned: np.ndarray) -> str:
 # -- video --------------------------------------------------------------------------------------------------
 
 
-def default_fps(flight: FlightRecord, fps: float | None) -> float:
-    """fps, or 1 / control step (real time: 33.33 for 0.03 s) when None."""
-    fps = 1.0 / flight.control_step_s if fps is None else float(fps)
-    if not (math.isfinite(fps) and fps > 0):
-        raise ValueError(f"fps must be positive, got {fps}")
+MAX_FPS = 1000.0
+"""The highest frame rate a video may be written at [frames/s]: ffmpeg takes the rate as a bounded rational
+(1e300 fails inside the writer, which would be reported as a failed write)."""
+
+
+def check_fps(fps: float, name: str = "fps") -> float:
+    """fps as a float in (0, MAX_FPS], else a ValueError naming it."""
+    fps = float(fps)
+    if not (math.isfinite(fps) and 0 < fps <= MAX_FPS):
+        raise ValueError(f"{name} must be a frame rate in (0, {MAX_FPS:g}] frames/s, got {fps:g}")
     return fps
+
+
+def default_fps(flight: FlightRecord, fps: float | None) -> float:
+    """fps (checked: check_fps), or 1 / control step (real time: 33.33 for 0.03 s) when None."""
+    return check_fps(1.0 / flight.control_step_s if fps is None else fps)
 
 
 @contextmanager
