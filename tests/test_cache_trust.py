@@ -167,3 +167,21 @@ def test_a_dangling_symbolic_link_as_the_lock_is_refused_and_creates_nothing(tmp
     assert _call(path, notes)() == "compiled"
     assert not target.exists()
     assert any(n.startswith("refusing the compile lock: ") and "is a symbolic link" in n for n in notes)
+
+
+def test_the_cache_is_pruned_to_its_size_limit_least_recently_used_first(tmp_path, monkeypatch):
+    folder = tmp_path / "compiled"
+    folder.mkdir(mode=0o700)
+    old = [folder / f"sac_loss-{i:032x}.bin" for i in range(4)]
+    for i, p in enumerate(old):
+        p.write_bytes(b"x" * 1000)
+        os.utime(p, ns=(10**18 + i, 10**18 + i))  # old[0] the least recently used
+    (folder / "notes.txt").write_bytes(b"y" * 5000)  # not a compiled file: never pruned
+    monkeypatch.setattr(aot, "CACHE_MAX_BYTES", 2500)
+    notes: list[str] = []
+    path = folder / f"aero_step-{'f' * 32}.bin"
+    assert _call(path, notes)() == "compiled"
+    assert sorted(p.name for p in folder.iterdir()) == sorted(
+        ["notes.txt", old[2].name, old[3].name, path.name]
+    )
+    assert notes[-1].startswith(f"removed 2 least recently used compiled files from {folder}")

@@ -143,7 +143,43 @@ def load_or_compile(
             _save(fn, path)
         except OSError as e:
             note(f"could not save the compiled {what} ({e}); the next run compiles it again")
+            return fn
+        with contextlib.suppress(OSError):  # a file another process pruned meanwhile
+            prune_cache(path, note)
         return fn
+
+
+CACHE_MAX_BYTES = 256 * 2**20
+"""The most the compiled files of one cache folder may take [bytes] (a SAC loss is about 2.5 MB, an aero
+kernel less); beyond it the least recently used go (prune_cache)."""
+
+CACHED_FILE = re.compile(r"[a-z_]+-[0-9a-f]{32}\.bin")
+"""The names of the compiled files (`NAME-DIGEST.bin`): pruning deletes no other file."""
+
+
+def prune_cache(kept: Path, note: Callable[[str], None]) -> list[str]:
+    """Delete the least recently used compiled files (by modification time, which a load refreshes) beside
+    `kept` until they take at most CACHE_MAX_BYTES, never `kept` itself nor a file not of CACHED_FILE's name
+    or a link; says so in one line where it deleted any. Returns their names."""
+    entries = [
+        e
+        for e in os.scandir(kept.parent)
+        if CACHED_FILE.fullmatch(e.name) and e.is_file(follow_symlinks=False)
+    ]
+    files = sorted((e.stat(follow_symlinks=False).st_mtime_ns, e.stat(follow_symlinks=False).st_size, e.name)
+                   for e in entries)  # fmt: skip
+    total, removed = sum(size for _, size, _ in files), []
+    for _, size, name in files:  # oldest first
+        if total <= CACHE_MAX_BYTES:
+            break
+        if name != kept.name:
+            (kept.parent / name).unlink(missing_ok=True)
+            total -= size
+            removed.append(name)
+    if removed:
+        note(f"removed {len(removed)} least recently used compiled files from {kept.parent} to keep it under "
+             f"{CACHE_MAX_BYTES / 2**20:g} MiB (CACHE_MAX_BYTES)")  # fmt: skip
+    return removed
 
 
 def _refused(path: Path, why: str, note: Callable[[str], None], what: str) -> Path:
@@ -173,6 +209,8 @@ def _load_checked(path: Path, check: Callable[[Callable], bool], note: Callable[
     if not check(fn):
         note(f"the compiled {what} {path} differs from the plain one; compiling it again")
         return None, path
+    with contextlib.suppress(OSError):
+        os.utime(path)  # used now: the last to be pruned
     return fn, path
 
 
