@@ -165,6 +165,8 @@ def output_folder(text: str) -> str:
 
 
 def start_ned(text: str):
+    """An argparse type: a NED start offset x,y,z [m], each component finite and inside the task's crash box
+    (|x| < heli_mj.rules.CRASH_POSITION_M)."""
     import numpy as np
 
     try:
@@ -173,6 +175,13 @@ def start_ned(text: str):
         raise argparse.ArgumentTypeError(f"expected x,y,z in metres like 0,0,1, got {text!r}") from None
     if values.shape != (3,) or not np.all(np.isfinite(values)):
         raise argparse.ArgumentTypeError(f"expected three finite numbers x,y,z, got {text!r}")
+    from heli_mj.rules import CRASH_POSITION_M
+
+    if np.any(np.abs(values) >= CRASH_POSITION_M):  # a start there is a crash at t = 0
+        raise argparse.ArgumentTypeError(
+            f"expected x,y,z each within +-{CRASH_POSITION_M:g} m of the set-point (beyond is the task's crash "
+            f"box), got {text!r}"
+        )
     return values
 
 

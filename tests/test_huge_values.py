@@ -33,3 +33,11 @@ def test_render_refuses_a_huge_frame_rate_before_flying(capsys, tmp_path):
     assert not out.exists()
     with pytest.raises(ValueError, match="fps must be a frame rate"):
         check_fps(float("inf"))
+
+
+@pytest.mark.parametrize("start", ["1e300,0,0", "0,-2,0", "0,0,2.5"])
+def test_a_start_outside_the_crash_box_is_one_line(capsys, tmp_path, start):
+    out = tmp_path / "x.rrd"
+    rc, err, _ = heli(capsys, "record", "--start", start, "--out", str(out))
+    assert rc == 2 and len(err) == 1 and "each within +-2 m of the set-point" in err[0] and start in err[0]
+    assert not out.exists()
