@@ -108,6 +108,8 @@ def run(args: argparse.Namespace) -> int:
         written = cause_of(e, OSError)
         if written is None:
             raise
+        if written.filename is None:  # a failed write() names no file: name the folder the trials write
+            raise OSError(written.errno, written.strerror, str(out)) from None
         raise written from None  # main's one line, exit 1
     done = [t for t in study.trials if t.state.name == "COMPLETE"]
     print(f"study {args.study!r} in {shown_url(args.storage)}: {len(done)} complete trials")

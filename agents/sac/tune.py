@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import errno
 import logging
+import os
 import random
 import sys
 import threading
@@ -77,6 +79,9 @@ def _open_rdb(url: str, heartbeat_s: int) -> optuna.storages.RDBStorage:
             sqlalchemy.exc.OperationalError,
             sqlalchemy.exc.ProgrammingError,
         ) as e:
+            full = disk_full(e, url)
+            if full is not None:
+                raise full from None
             if attempt == STORAGE_ATTEMPTS - 1:
                 raise StorageError(
                     f"--storage {shown_url(url)}: {type(e).__name__}: {_first_line(e)}"
@@ -85,6 +90,16 @@ def _open_rdb(url: str, heartbeat_s: int) -> optuna.storages.RDBStorage:
         except (sqlalchemy.exc.SQLAlchemyError, ValueError) as e:
             raise StorageError(f"--storage {shown_url(url)}: {type(e).__name__}: {_first_line(e)}") from None
     raise AssertionError("unreachable")
+
+
+def disk_full(error: BaseException, url: str | None) -> OSError | None:
+    """SQLite's "database or disk is full" as the OSError of a full disk naming the database file (the
+    command line's one line for a failed write, exit 1: not the user's mistake), or None for any other
+    error."""
+    if "disk is full" not in _first_line(error):
+        return None
+    path = url.removeprefix("sqlite:///") if url and url.startswith("sqlite:///") else url
+    return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), path)
 
 
 def _first_line(e: BaseException) -> str:
@@ -194,6 +209,9 @@ def tune(study_name: str, storage: optuna.storages.BaseStorage, trials: int, out
         failed = cause_of(e, sqlalchemy.exc.SQLAlchemyError) or cause_of(e, optuna.exceptions.OptunaError)
         if failed is None:
             raise
+        full = disk_full(failed, getattr(storage, "url", None))
+        if full is not None:
+            raise full from None
         raise StorageError(f"{type(failed).__name__}: {(str(failed).splitlines() or [''])[0]}") from None
 
 
