@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from collections.abc import Callable
 
@@ -54,8 +55,20 @@ def choose_gl_backend() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """`heli ARGS`: the exit status (0 done, 1 a failure of the machine such as a full disk, 2 the user's
-    mistake, 130 interrupted); every error is one line on stderr."""
-    return run_command(build_parser, argv)
+    mistake, 130 interrupted); every error is one line on stderr. Run as the `heli` command (argv None), a
+    Ctrl-C once the command is done ends the process at once (quiet_exit)."""
+    try:
+        return run_command(build_parser, argv)
+    finally:
+        if argv is None:
+            quiet_exit()
+
+
+def quiet_exit() -> None:
+    """From here on a Ctrl-C ends the process at once with status 130, as an interrupt does, instead of
+    interrupting the interpreter's exit (joining worker threads, atexit handlers) with an "Exception
+    ignored" traceback."""
+    signal.signal(signal.SIGINT, lambda signum, frame: os._exit(130))
 
 
 def run_command(build: Callable[[], argparse.ArgumentParser], argv: list[str] | None = None) -> int:
