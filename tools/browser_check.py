@@ -40,7 +40,7 @@ import numpy as np
 
 from heli_mj.files import write_atomic
 from tools.pixels import MIN_CHANGED_FRACTION, MIN_PIXEL_STD, THREE_D_REGION, compare, png_pixels
-from tools.serving import BrowserCheckError, rerun_cli, serve_files, serve_web_viewer
+from tools.serving import BrowserCheckError, rerun_cli, rerun_env, serve_files, serve_web_viewer
 from tools.viewer_state import parse_viewer_state, set_time_request
 
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
@@ -52,8 +52,26 @@ CHROMIUM_ARGS = (
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
     "--ignore-gpu-blocklist",
+    # no network but 127.0.0.1: every other host name fails in Chromium's own resolver, so neither a page (the
+    # web viewer's fonts, version check and analytics) nor a background service asks a DNS server; and those
+    # services off (updates, sync, safe browsing, autofill's server, domain reliability, metrics, pings)
+    "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-default-apps",
+    "--disable-domain-reliability",
+    "--disable-client-side-phishing-detection",
+    "--disable-breakpad",
+    "--metrics-recording-only",
+    "--no-pings",
+    "--dns-prefetch-disable",
+    "--disable-features=AutofillServerCommunication,OptimizationHints,MediaRouter,Translate,"
+    "CertificateTransparencyComponentUpdater,DialMediaRouteProvider",
 )
-"""Chromium flags: software rendering (SwiftShader) for WebGL, as on a machine without a GPU."""
+"""Chromium flags: software rendering (SwiftShader) for WebGL, as on a machine without a GPU, and no request
+off the machine."""
 
 
 @dataclass(frozen=True)
@@ -123,6 +141,13 @@ def chromium_executable() -> Path | None:
         if found:
             return Path(found)
     return None
+
+
+def launch_chromium(pw):
+    """Headless Chromium (chromium_executable) with CHROMIUM_ARGS, from a Playwright instance."""
+    return pw.chromium.launch(
+        executable_path=str(chromium_executable()), headless=True, args=list(CHROMIUM_ARGS)
+    )
 
 
 def check_problem() -> str | None:
@@ -270,7 +295,7 @@ def rrd_flight_count(rrd: Path) -> int:
     if cli is None:
         raise BrowserCheckError("no Rerun CLI beside this Python or on PATH")
     r = subprocess.run([str(cli), "rrd", "stats", str(rrd)], capture_output=True, text=True, timeout=300,
-                       env=dict(os.environ, RUST_LOG="off"))  # fmt: skip
+                       env=rerun_env("off"))  # fmt: skip
     if r.returncode != 0:
         raise BrowserCheckError(f"{rrd} is not a recording the Rerun CLI can read")
     found = {int(m) for m in re.findall(r"^/flight_(\d+)/", r.stdout, flags=re.MULTILINE)}
@@ -325,8 +350,7 @@ def check_recording(
     files = {"recording.rrd": rrd, "empty.rrd": Path(empty_rrd)}
     try:
         with serve_web_viewer() as viewer, serve_files(files) as port, sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=str(chromium_executable()), headless=True,
-                                         args=list(CHROMIUM_ARGS))  # fmt: skip
+            browser = launch_chromium(pw)
             try:
                 url = f"http://127.0.0.1:{port}/"
                 empty = open_in_viewer(browser, viewer, url + "empty.rrd", empty_png, timeline=None, size=size,

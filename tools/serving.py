@@ -25,6 +25,13 @@ class BrowserCheckError(RuntimeError):
     """The browser check cannot run here, or the viewer never showed the recording (a one-line message)."""
 
 
+def rerun_env(log_level: str) -> dict[str, str]:
+    """The environment of a Rerun CLI process: its log at log_level and its analytics off (rerun 0.41's
+    analytics pipeline starts only where $CI is unset, re_analytics' Pipeline::new; `rerun analytics disable`
+    would change the user's own config), so that it sends nothing to tel.rerun.io."""
+    return dict(os.environ, RUST_LOG=log_level, CI="1")
+
+
 def rerun_cli() -> Path | None:
     """The `rerun` CLI of the rerun-sdk package beside this Python, else on PATH."""
     beside = Path(sys.executable).with_name("rerun")
@@ -86,7 +93,7 @@ def serve_web_viewer(timeout_s: float = 60.0) -> Iterator[int]:
         raise BrowserCheckError("no Rerun CLI beside this Python or on PATH")
     web, grpc = free_port(), free_port()
     cmd = [str(cli), "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web), "--port", str(grpc)]
-    env = dict(os.environ, RUST_LOG="warn")
+    env = rerun_env("warn")
     # Its own process group: .venv/bin/rerun is a Python wrapper that starts the real binary as a child,
     # and both must go when the check ends.
     proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
