@@ -11,6 +11,9 @@ import math
 import os
 from pathlib import Path
 
+from heli_mj.rules import MAX_DURATION_S as MAX_DURATION_S  # the episode bound's home; heli/args.py names it
+from heli_mj.rules import checked_time_limit
+
 SEEDS_PER_BASE = 1000
 """Seed stride of the 27-start evaluation: start i of base seed s is seeded s * SEEDS_PER_BASE + i."""
 MAX_SEED = (2**32 - 1 - 26) // SEEDS_PER_BASE
@@ -19,8 +22,6 @@ with seed * 1000 + i, so a base seed above 4,294,967 would overflow on the last 
 MAX_SEEDS = 100
 """Most base seeds one many-seed evaluation flies (each adds 27 helicopters to the batch; `heli robust` 27 per
 airframe)."""
-MAX_DURATION_S = 3600.0
-"""Longest episode a user may ask for [s] (one simulated hour, 120,000 control steps per start)."""
 
 
 def check_seed(seed: int, name: str = "--seed") -> int:
@@ -81,8 +82,9 @@ def check_float(value: float, name: str, low: float, high: float = math.inf, low
 
 
 def check_duration(duration_s: float, name: str = "--duration") -> float:
-    """An episode length in (0, MAX_DURATION_S] seconds."""
-    return check_float(duration_s, name, 0.0, MAX_DURATION_S)
+    """An episode length in (0, MAX_DURATION_S] seconds (heli_mj.rules's rule, which the environments apply to
+    their time limit)."""
+    return checked_time_limit(duration_s, name)
 
 
 def _nearest_existing(path: Path) -> Path:

@@ -31,3 +31,16 @@ class CheckpointError(ValueError):
 class StorageError(Exception):
     """An Optuna storage that cannot be opened or reached, or that fails mid-study: reported in one line
     (the URL's password hidden)."""
+
+
+class TrainingInterrupted(KeyboardInterrupt):
+    """Training stopped at a signal (SIGINT or SIGTERM) after saving its checkpoint; `signum` says which (the
+    command line exits 128 + signum: 130 for Ctrl-C, 143 for SIGTERM)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+class TrainingDiverged(Exception):
+    """A training whose losses or weights became NaN or infinite: stopped, its last checkpoint kept."""

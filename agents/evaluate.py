@@ -9,7 +9,7 @@ import numpy as np
 from tqdm import tqdm
 
 import heli_mj
-from agents.checks import SEEDS_PER_BASE, check_seed
+from agents.checks import SEEDS_PER_BASE, check_duration, check_seed
 from agents.controllers import OpenedController, open_controller
 from agents.metrics import episode_metrics, many_summary, margin_text, summarize
 from heli_mj.batched import MAX_HELICOPTERS as MAX_BATCH  # episodes flown in one batched environment
@@ -55,7 +55,7 @@ def evaluate(
         (the `heli eval` JSON document, the flights or an empty list).
 
     Raises:
-        ValueError: unknown task or controller.
+        ValueError: unknown task or controller, a duration outside (0, 3600] s, a start beyond the crash bound.
     """
     if task not in heli_mj.TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {', '.join(heli_mj.TASKS)}")
@@ -63,6 +63,8 @@ def evaluate(
     base_seeds = [check_seed(s, "seed") for s in (seed if many else [seed])]
     if not base_seeds:
         raise ValueError("give at least one seed")
+    if duration_s is not None:  # a NaN never ended an episode, -1 scored 0/27
+        duration_s = check_duration(duration_s, "duration_s")
     if isinstance(controller, str):  # a policy file read once; it flies in the mode it learnt
         controller = open_controller(controller)
         task_kwargs = {**controller.task_options, **(task_kwargs or {})}

@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import importlib.util
+import json
+import signal
 import sys
 
-from agents.errors import cause_of
+from agents.errors import CheckpointError, TrainingDiverged, cause_of
 from heli.args import UserError, add_config_flags, show_progress
 
 
@@ -24,26 +26,28 @@ def add_parser(add) -> None:
         "table 4.1: actor 128x128, critic 256x256, batch 2048, lr 3e-3, gamma 0.99, "
         "tau 5e-3, temperature 3 e^(-0.009 i), log-std in [-20, 1], gains action mode). Every preset value can be "
         "overridden by its flag. The run folder gets config.json, log/, returns.csv, evals.jsonl, curve.png, "
-        "policy_best.pt, policy_last.pt, checkpoint.pt, replay/ and summary.json. Ctrl-C saves and exits; "
-        "--resume DIR continues.",
+        "policy_best.pt, policy_last.pt, checkpoint.pt, replay/ and summary.json. Ctrl-C or SIGTERM saves and "
+        "exits; --resume DIR continues.",
     )
     tr.add_argument("--out", metavar="DIR", help="run folder (default runs/sac_TASK_PRESET_seedN)")
     tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
+    tr.add_argument(
+        "--print-config",
+        action="store_true",
+        help="print the resolved configuration (what the run writes to config.json) as JSON, then exit",
+    )
     add_config_flags(tr)
     tr.set_defaults(func=run)
 
 
-RESUME_MAY_CHANGE = ("frames", "threads")
-"""The settings `heli train --resume` takes: the new total of frames, and torch's threads (how fast, not what
-it computes); every other flag would be a different run, and is refused."""
-
-
 def _resumed_run(args: argparse.Namespace):
-    """(config, checkpoint state, run folder) of --resume DIR, --frames and --threads applied."""
+    """(config, checkpoint state, run folder) of --resume DIR, the flags resume may change applied
+    (agents.sac.checkpoint.RESUME_MAY_CHANGE), the memory checked again."""
     from pathlib import Path
 
+    from agents.sac.checkpoint import RESUME_MAY_CHANGE, load_run
     from agents.sac.config import flag, settings
-    from agents.sac.train import load_run
+    from agents.sac.preflight import check_memory
 
     given = [
         flag(f.name)
@@ -53,24 +57,42 @@ def _resumed_run(args: argparse.Namespace):
     given += ["--out"] if args.out is not None else []  # the run continues in its own folder
     if given:
         raise UserError(
-            f"--resume continues the run as it was set up: {', '.join(given)} cannot change (only --frames and "
-            "--threads may); start a new run with --out, or --init-from it"
+            f"--resume continues the run as it was set up: {', '.join(given)} cannot change (only --frames, "
+            "--threads, --stop-on-success and --stop-settle may); start a new run with --out, or --init-from it"
         )
     run = Path(args.resume)
-    cfg, state = load_run(run)  # a CheckpointError is main's one line
-    done = state["counters"]["frames"]
-    if args.threads is not None:
-        cfg = dataclasses.replace(cfg, threads=args.threads)
-    if args.frames is None:
-        if cfg.frames <= done:
-            raise UserError(f"the run in {run} is complete ({done} frames); ask for more with --frames")
-        return cfg, state, run
-    if args.frames <= done:
-        raise UserError(f"--frames {args.frames}: the run in {run} already has {done} frames; ask for more")
     try:
-        return dataclasses.replace(cfg, frames=args.frames), state, run
+        cfg, state = load_run(run)  # a CheckpointError is main's one line
+        changes = {k: getattr(args, k) for k in RESUME_MAY_CHANGE if getattr(args, k) is not None}
+        cfg = dataclasses.replace(cfg, **changes)
+        check_memory(cfg)
+    except CheckpointError:
+        raise
     except ValueError as e:
         raise UserError(str(e)) from None
+    _check_more_to_do(cfg, state, run, frames_given=args.frames is not None)
+    return cfg, state, run
+
+
+def _check_more_to_do(cfg, state: dict, run, frames_given: bool) -> None:
+    """Refuse a resume that would train no further, in one line saying why: the run is complete, --frames is
+    not above its frames, or it stopped at its first 27/27 and still stops there."""
+    from agents.sac.config import flag
+    from agents.sac.train import stops_on_success
+
+    done = state["counters"]["frames"]
+    if cfg.frames <= done:
+        if frames_given:
+            raise UserError(
+                f"--frames {cfg.frames}: the run in {run} already has {done} frames; ask for more"
+            )
+        raise UserError(f"the run in {run} is complete ({done} frames); ask for more with --frames")
+    first = state.get("first_success")
+    if stops_on_success(cfg, first, state["best"]):
+        raise UserError(
+            f"the run in {run} stopped on success ({flag('stop_on_success')}: {first['summary']['success']}/"
+            f"{first['summary']['total']} at {first['frames']:,} frames); train on with --resume {run} {flag('no_stop_on_success')}"
+        )
 
 
 def _new_run(args: argparse.Namespace):
@@ -99,6 +121,9 @@ def run(args: argparse.Namespace) -> int:
     from heli_mj.files import write_failure
 
     cfg, state, out = _resumed_run(args) if args.resume else _new_run(args)
+    if args.print_config:  # what _prepare_folder writes to config.json, byte for byte
+        sys.stdout.write(json.dumps(cfg.to_json(), indent=2) + "\n")
+        return 0
     if cfg.logger == "tensorboard" and importlib.util.find_spec("tensorboard") is None:
         raise UserError(
             "--logger tensorboard needs the tensorboard package: .venv/bin/pip install tensorboard"
@@ -109,25 +134,30 @@ def run(args: argparse.Namespace) -> int:
               f"{cfg.frames_per_batch:,} frames (--frames-per-batch)", file=sys.stderr)  # fmt: skip
     from agents.sac.io import FolderInUse
 
-    def interrupted() -> int:
+    def interrupted(e: BaseException) -> int:
         saved = (
             f"the last checkpoint is in {out} (continue with --resume {out})"
             if (out / "checkpoint.pt").is_file()
             else "before its first checkpoint: nothing to resume"
         )
-        print(f"heli train: interrupted; {saved}", file=sys.stderr)
-        return 130
+        signum = getattr(e, "signum", signal.SIGINT)
+        what = "interrupted" if signum == signal.SIGINT else f"stopped by {signal.Signals(signum).name}"
+        print(f"heli train: {what}; {saved}", file=sys.stderr)
+        return 128 + signum
 
     try:
         summary = train(cfg, out, resume=state, progress=show_progress(args))
     except FolderInUse as e:
         raise UserError(f"{e}; wait for it to finish, or pick another --out") from None
-    except KeyboardInterrupt:
-        return interrupted()
+    except KeyboardInterrupt as e:
+        return interrupted(e)
     except RuntimeError as e:  # a second Ctrl-C inside TorchRL's update, which wraps it in its own error
         if cause_of(e, KeyboardInterrupt) is None:
             raise
-        return interrupted()
+        return interrupted(cause_of(e, KeyboardInterrupt))
+    except TrainingDiverged as e:
+        print(f"heli train: error: {e}", file=sys.stderr)
+        return 1
     except ValueError as e:
         raise UserError(str(e)) from None
     except OSError as e:  # a full disk, a folder that became unwritable: every file is written atomically

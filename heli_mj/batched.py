@@ -37,6 +37,24 @@ HELI_XML = MODELS_DIR / "heli.xml"
 MAX_HELICOPTERS = 2160
 """Most helicopters one batched model holds here (4 seeds of the robustness benchmark, 80 of `heli eval`):
 one MuJoCo model of some 5,000 no longer allocates. Evaluations fly more in chunks of this size."""
+
+
+def check_helicopters(n: int, name: str = "n") -> int:
+    """A count of helicopters for one batched model: an integer in 1 .. MAX_HELICOPTERS (the one bound, for
+    the library and the command line alike).
+
+    Raises:
+        ValueError: anything else, naming `name`.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_HELICOPTERS:
+        raise ValueError(
+            f"{name} must be at most {MAX_HELICOPTERS} (one batched MuJoCo model), got {n!r}"
+            if isinstance(n, (int, np.integer)) and n > MAX_HELICOPTERS
+            else f"{name} must be a count of helicopters in 1..{MAX_HELICOPTERS}, got {n!r}"
+        )
+    return int(n)
+
+
 # A helicopter whose aero wrench exceeds this (N, N m) or is not finite is cut off (wrench zeroed, flagged
 # as a warning, so it counts as crashed) before MuJoCo's own check (|qacc| > 1e10) resets the whole model.
 _WRENCH_LIMIT = 1e9
@@ -181,7 +199,7 @@ class BatchedHelicopter:
         visual: bool = False,
         aero_kernel: Callable[[BatchedHelicopter], Callable | None] | None = None,
     ):
-        self.n = int(n)
+        self.n = check_helicopters(n)
         self.params = params if params is not None else aero.HeliParams()
         self.model = build_model(self.n, xml_path, visual)
         self.data = mujoco.MjData(self.model)
@@ -351,4 +369,4 @@ class BatchedHelicopter:
         )
 
 
-__all__ = ["HELI_XML", "MAX_HELICOPTERS", "BatchedHelicopter", "build_model"]
+__all__ = ["HELI_XML", "MAX_HELICOPTERS", "BatchedHelicopter", "build_model", "check_helicopters"]

@@ -18,7 +18,7 @@ import numpy as np
 
 import aero
 from heli_mj import rules
-from heli_mj.batched import BatchedHelicopter
+from heli_mj.batched import BatchedHelicopter, check_helicopters
 from heli_mj.sensors import MEASURED
 from heli_mj.task_state import TaskState
 from heli_mj.tasks import make_task
@@ -174,7 +174,11 @@ class BatchedEnvironment:
         self.x_trim, self.u_trim = self.definition.x_trim, self.definition.u_trim
         self.n_sub_steps = round(rules.CONTROL_TIMESTEP_S / self.physics.timestep)
         self.control_timestep_s = self.physics.timestep * self.n_sub_steps
-        limit = self.definition.steps * rules.CONTROL_TIMESTEP_S if time_limit is None else float(time_limit)
+        limit = (
+            self.definition.steps * rules.CONTROL_TIMESTEP_S
+            if time_limit is None
+            else rules.checked_time_limit(time_limit, unlimited=True)
+        )
         self.step_limit = rules.step_limit(limit, self.control_timestep_s)
         self.start = _start_offsets(start, n)
         self.wind = self.definition.wind
@@ -347,11 +351,14 @@ class BatchedEnvironment:
 
 
 def seed_list_of(seeds: int | Sequence[int], n: int | None) -> list[int]:
-    """N seeds from a list (whose length must match n if given) or from a base seed and n."""
+    """N seeds from a list (whose length must match n if given) or from a base seed and n; N at most
+    MAX_HELICOPTERS (checked before the list is made)."""
     if isinstance(seeds, (int, np.integer)):
         if n is None:
             raise ValueError("give n with a base seed, or a list of seeds")
-        return [rules.checked_seed(int(seeds) + i) for i in range(int(n))]
+        return [rules.checked_seed(int(seeds) + i) for i in range(check_helicopters(n))]
+    if hasattr(seeds, "__len__"):
+        check_helicopters(len(seeds), "seeds")
     seed_list = [rules.checked_seed(s) for s in seeds]
     if n is not None and len(seed_list) != n:
         raise ValueError(f"{len(seed_list)} seeds given for n={n}")
@@ -364,9 +371,7 @@ def _start_offsets(start: np.ndarray | None, n: int) -> np.ndarray | None:
     """(n, 3) fixed NED start offsets [m] from None, (3,) or (n, 3)."""
     if start is None:
         return None
-    s = np.asarray(start, dtype=float)
-    if s.shape not in ((3,), (n, 3)) or not np.all(np.isfinite(s)):
-        raise ValueError(f"start must be a finite NED offset (3,) or ({n}, 3) in m, got shape {s.shape}")
+    s = rules.checked_start(start, shapes=((3,), (n, 3)))
     return np.broadcast_to(s, (n, 3)).copy()
 
 

@@ -59,6 +59,7 @@ def _environment(name: str, time_limit, random, environment_kwargs, task_kwargs)
     if time_limit is not None:
         kwargs["time_limit"] = time_limit
     kwargs.setdefault("time_limit", task.definition.steps * rules.CONTROL_TIMESTEP_S)
+    kwargs["time_limit"] = rules.checked_time_limit(kwargs["time_limit"], unlimited=True)
     kwargs.setdefault("control_timestep", rules.CONTROL_TIMESTEP_S)
     return HelicopterEnvironment(physics, task, **kwargs)
 

@@ -340,6 +340,51 @@ def track_reference(time_s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]
     return pos, vel
 
 
+MAX_DURATION_S = 3600.0
+"""Longest episode one may ask for [s] (one simulated hour, 120,000 control steps per start)."""
+
+
+def checked_time_limit(time_limit_s: float, name: str = "time_limit", unlimited: bool = False) -> float:
+    """An episode length [s] in (0, MAX_DURATION_S] (or infinite, dm_control's episode without a limit, if
+    `unlimited`): a NaN would never end an episode, a negative one end it before its first step.
+
+    Raises:
+        ValueError: anything else, naming `name`.
+    """
+    try:
+        value = float(time_limit_s)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {time_limit_s!r}") from None
+    if not (0.0 < value <= MAX_DURATION_S or (unlimited and value == math.inf)):  # False for NaN
+        where = f"(0, {MAX_DURATION_S:g}]" + (" or inf (no limit)" if unlimited else "")
+        raise ValueError(
+            f"{name} must be a {'' if unlimited else 'finite '}number in {where}, got {time_limit_s!r}"
+        )
+    return value
+
+
+def checked_start(start, name: str = "start", shapes: tuple[tuple[int, ...], ...] = ((3,),)) -> np.ndarray:
+    """A fixed NED start offset [m] (an array of one of `shapes`, (3,) by default), each component within
+    +-CRASH_POSITION_M: a start beyond it is a crash before the first step.
+
+    Raises:
+        ValueError: another shape, a non-number, or a component that is not finite or beyond the crash bound.
+    """
+    try:
+        s = np.asarray(start, dtype=float)
+    except (TypeError, ValueError):
+        s = np.zeros(0)
+    if s.shape not in shapes:
+        raise ValueError(f"{name} must be a NED offset (x, y, z) in m of shape {' or '.join(map(str, shapes))}, "
+                         f"got shape {s.shape}")  # fmt: skip
+    if not np.all(np.abs(s) <= CRASH_POSITION_M):  # False for NaN
+        raise ValueError(
+            f"{name} must be finite and within +-{CRASH_POSITION_M:g} m of the set-point in each NED component "
+            f"(beyond is a crash at once), got {np.array2string(s, threshold=6)}"
+        )
+    return s
+
+
 def step_limit(time_limit_s: float, control_timestep_s: float) -> float:
     """Control steps after which an episode is truncated, counted as dm_control's Environment counts them."""
     return float(time_limit_s) / float(control_timestep_s)

@@ -96,12 +96,7 @@ class TaskDefinition:
         if not isinstance(reward, str) or reward not in rules.REWARDS:
             raise ValueError(f"reward must be one of {', '.join(rules.REWARDS)}, got {reward!r}")
         if start is not None:
-            try:
-                start = np.asarray(start, dtype=float)
-            except (TypeError, ValueError):
-                start = np.zeros(0)
-            if start.shape != (3,) or not np.all(np.isfinite(start)):
-                raise ValueError(f"start must be a finite NED offset (x, y, z) in m, got {start!r}")
+            start = rules.checked_start(start)
         self.start_jitter_m = _validated_jitter(start_jitter)
         self.name = name
         self.steps = int(steps)

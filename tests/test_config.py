@@ -29,7 +29,7 @@ def test_train_flags_are_the_config_fields():
     assert set(in_groups) == {f.name for f in settings()}
     assert all(in_groups[name][0] == flag(name) for name in in_groups)
     others = {a.dest for a in train._actions} - set(in_groups)
-    assert others == {"help", "no_progress", "out", "resume"}
+    assert others == {"help", "no_progress", "out", "resume", "print_config"}
 
 
 def test_every_field_is_documented_and_grouped():

@@ -107,10 +107,10 @@ def test_resume_cuts_every_log_back_to_the_checkpoint(run):
 
 
 def test_resumed_buffer_holds_the_checkpoint_frames(run):
+    from agents.sac.checkpoint import load_run
     from agents.sac.config import TrainConfig
     from agents.sac.replay import load_replay
     from agents.sac.sac import make_replay_buffer
-    from agents.sac.train import load_run
 
     cfg, state = load_run(run)
     buffer = make_replay_buffer(TrainConfig.from_json(state["config"]))
@@ -138,14 +138,15 @@ def run(run_600, tmp_path) -> Path:
 @pytest.mark.parametrize(
     "extra, named",
     [(["--preset", "paper", "--lr", "0.5", "--task", "track"], "--preset, --task, --lr"),
-     (["--out", "elsewhere"], "--out"), (["--no-stop-on-success"], "--stop-on-success")],
+     (["--out", "elsewhere"], "--out"), (["--seed", "3", "--envs", "2"], "--seed, --envs")],
 )  # fmt: skip
 def test_resume_refuses_the_flags_it_cannot_apply_in_one_line(capsys, tmp_path, extra, named):
     """--resume DIR --preset paper --lr 0.5 --task track used to exit 0 and ignore all three."""
     rc, lines, _ = heli(capsys, "train", "--resume", str(tmp_path), *extra)
     assert rc == 2 and len(lines) == 1
     assert lines[0] == (f"heli train: error: --resume continues the run as it was set up: {named} cannot change "
-                        "(only --frames and --threads may); start a new run with --out, or --init-from it")  # fmt: skip
+                        "(only --frames, --threads, --stop-on-success and --stop-settle may); start a new run with --out, "
+                        "or --init-from it")  # fmt: skip
 
 
 def test_policy_best_is_the_checkpoints_best_after_a_kill_between_them(run):

@@ -76,6 +76,8 @@ CASES = [
     # no run without an end (they ran until killed)
     (["robust", "--count", "100000000"], "--count: expected an integer in 1..1000"),
     (["train", "--envs", "10000000", "--out", "DIR/run"], "--envs must be at most 2160"),
+    (["train", "--threads", "100000", "--out", "DIR/run"], "--threads must be at most 256, got 100000"),
+    (["train", "--workers", "100000", "--out", "DIR/run"], "--workers must be at most 64, got 100000"),
     # sizes this machine cannot hold, refused before anything is built (they were torch allocation errors)
     (["train", "--buffer-size", "10000000000000", "--out", "DIR/run"], "GiB of memory; this machine has"),
     (["train", "--actor-hidden", "1000000000", "--out", "DIR/run"], "GiB of memory; this machine has"),

@@ -25,7 +25,7 @@ from agents.sac.parse import (
 )
 from agents.sac.presets import PRESETS
 from heli_mj import TASKS
-from heli_mj.batched import MAX_HELICOPTERS
+from heli_mj.batched import check_helicopters
 from heli_mj.rules import ACTION_MODES, REWARDS
 
 GROUPS = {
@@ -48,6 +48,12 @@ CHOICES = {
 TASK_CHOICES = {"action_mode": ACTION_MODES, "reward": REWARDS}
 """The allowed values of the fields that are the task's (heli_mj.rules owns them; the task constructor checks
 them, see check_task): offered as the flags' choices, not checked by validate."""
+
+MAX_THREADS = 256
+"""Most torch threads a run may ask for (each is an OS thread; torch itself does not refuse 100,000)."""
+MAX_WORKERS = 64
+"""Most collector processes a run may ask for (each a Python process holding torch and an environment, some
+300 MB: more would not fit this kind of machine, and 100,000 grew memory without end)."""
 
 DEAD_FIELDS = ("extra",)
 """Fields that earlier versions wrote to config.json and that no longer exist (`extra`, an always-empty
@@ -265,10 +271,10 @@ class TrainConfig:
             check_int(getattr(self, name), flag(name), 0)
         if self.eval_workers not in (0, 1) or isinstance(self.eval_workers, bool):
             raise ValueError(f"{flag('eval_workers')} must be 0 or 1, got {self.eval_workers!r}")
-        if self.envs > MAX_HELICOPTERS:
-            raise ValueError(
-                f"{flag('envs')} must be at most {MAX_HELICOPTERS} (one batched MuJoCo model), got {self.envs}"
-            )
+        check_helicopters(self.envs, flag("envs"))
+        for name, most in (("threads", MAX_THREADS), ("workers", MAX_WORKERS)):
+            if getattr(self, name) > most:
+                raise ValueError(f"{flag(name)} must be at most {most}, got {getattr(self, name)}")
         if self.buffer_size < self.frames_per_batch:
             raise ValueError(
                 f"--buffer-size ({self.buffer_size}) must hold at least one collection "

@@ -47,10 +47,11 @@ def evaluate_actor(
 
 
 def _start_worker() -> None:
-    """A worker's start: Ctrl-C is the training process's to handle (it finishes its iteration and records
-    the evaluation), the worker ends with the training process however that ends (a kill too), one torch
-    thread, TorchRL's INFO lines held back."""
+    """A worker's start: Ctrl-C and SIGTERM are the training process's to handle (it finishes its iteration
+    and records the evaluation; a SIGTERM sent to the whole group reaches the worker too), the worker ends with the training process however that ends (a kill
+    too), one torch thread, TorchRL's INFO lines held back."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     parent = multiprocessing.parent_process()
     if parent is not None:
         threading.Thread(target=_exit_with, args=(parent.sentinel,), daemon=True).start()

@@ -2,18 +2,16 @@
 
 A run folder holds: config.json, log/ (TorchRL CSV or TensorBoard logger), returns.csv (episode returns
 per iteration), evals.jsonl (every 27-start evaluation), curve.png, policy_best.pt and policy_last.pt
-(policy files for `heli eval --controller sac:PATH`), checkpoint.pt and replay/ (what --resume needs),
-and summary.json.
+(policy files for `heli eval --controller sac:PATH`), checkpoint.pt and replay/ (what --resume needs;
+agents.sac.checkpoint), and summary.json.
 """
 
 from __future__ import annotations
 
 import contextlib
 import copy
-import io
 import json
 import logging
-import signal
 import time
 from concurrent.futures import Future
 from dataclasses import dataclass, field
@@ -24,12 +22,14 @@ import torch
 import tqdm
 from torchrl.record.loggers import get_logger
 
-from agents.errors import CheckpointError
+from agents.errors import CheckpointError, TrainingInterrupted
+from agents.sac.checkpoint import TRAIN_FORMAT, network_mismatch, save_checkpoint, warm_start
 from agents.sac.evaluator import Evaluations
+from agents.sac.guards import GracefulInterrupt, check_finite
 from agents.sac.io import folder_lock, remove_temporaries
 from agents.sac.logs import RETURNS_HEADER, cut_back, read_returns, returns_row
-from agents.sac.policy import read_checkpoint, save_policy
-from agents.sac.replay import check_replay, load_replay, prune_replay, replay_name, save_replay
+from agents.sac.policy import save_policy
+from agents.sac.replay import load_replay
 from agents.sac.sac import (
     TrainConfig,
     make_agent,
@@ -46,9 +46,6 @@ from agents.sac.sac import (
     thesis_alpha,
 )
 from heli_mj.files import write_atomic, write_json
-
-TRAIN_FORMAT = "heli-mj-train/2"
-"""Checkpoint format; 2 records the replay file (name, size, SHA-256) it goes with."""
 
 
 def _policy_config(cfg: TrainConfig, env, obs_keys: list[str]) -> dict:
@@ -71,95 +68,12 @@ def _score(summary: dict) -> tuple:
     return (summary["success"], -(settle if settle is not None else 1e9))
 
 
-def _save_checkpoint(out: Path, state: dict, replay_buffer, previous: dict | None) -> dict:
-    """Write the replay file, then checkpoint.pt that records it (both atomic), then drop older replay files.
-
-    A failure at any point (a full disk) leaves the previous checkpoint and its replay file as they were.
-    Returns the replay record now in checkpoint.pt.
-    """
-    frames = state["counters"]["frames"]
-    record = previous
-    if previous is None or previous["file"] != replay_name(frames):
-        record = save_replay(replay_buffer, out, frames)
-    buf = io.BytesIO()
-    torch.save({**state, "replay": record}, buf)
-    try:
-        write_atomic(out / "checkpoint.pt", buf.getvalue())
-    except BaseException:
-        if record is not previous:
-            (out / record["file"]).unlink(missing_ok=True)
-        raise
-    prune_replay(out, keep=record["file"])
-    return record
-
-
 def _close_logger(logger) -> None:
     """Close the TorchRL CSV logger's files now: after a failed write (a full disk) closing flushes again and
     fails; here that is ignored (the error is already being reported), not printed at exit by __del__."""
     for f in getattr(getattr(logger, "experiment", None), "files", {}).values():
         with contextlib.suppress(OSError):
             f.close()
-
-
-def load_run(run_dir: Path, with_replay: bool = True) -> tuple[TrainConfig, dict]:
-    """The config and training checkpoint of a run folder (for --resume), its replay file checked unless
-    not `with_replay` (a warm start takes the networks only).
-
-    Raises:
-        CheckpointError: not a run folder, a corrupt checkpoint, or a missing or damaged replay buffer.
-    """
-    try:
-        cfg = TrainConfig.from_json(json.loads((run_dir / "config.json").read_text()))
-    except (OSError, ValueError, TypeError, KeyError) as e:
-        raise CheckpointError(f"{run_dir} is not a heli train run folder (config.json: {e})") from None
-    state = read_checkpoint(run_dir / "checkpoint.pt")
-    if not isinstance(state, dict) or not str(state.get("format", "")).startswith("heli-mj-train/"):
-        raise CheckpointError(f"{run_dir / 'checkpoint.pt'} is not a heli train checkpoint")
-    if state["format"] != TRAIN_FORMAT:
-        raise CheckpointError(
-            f"{run_dir / 'checkpoint.pt'} was written by another heli-mj version ({state['format']}, this one "
-            f"reads {TRAIN_FORMAT}); start a new run"
-        )
-    if with_replay:
-        check_replay(run_dir, state["replay"])
-    return cfg, state
-
-
-def _warm_start(loss, run_dir: Path) -> None:
-    """Load the networks and temperature of run_dir's checkpoint into loss (--init-from).
-
-    Raises:
-        CheckpointError: not a run folder, or networks of other sizes (observations, actions, layers).
-    """
-    _, state = load_run(run_dir, with_replay=False)
-    ours, theirs = loss.state_dict(), state.get("loss", {})
-    shape = {k: tuple(getattr(v, "shape", ())) for k, v in theirs.items()}
-    differ = sorted(set(shape) ^ set(ours)) + [
-        k for k in ours if k in shape and shape[k] != tuple(ours[k].shape)
-    ]
-    if differ:
-        raise CheckpointError(
-            f"--init-from {run_dir}: its networks do not fit this run's (observations, actions or layer sizes "
-            f"differ, first at {differ[0]})"
-        )
-    loss.load_state_dict(theirs)
-
-
-class _GracefulInterrupt:
-    """Turns the first Ctrl-C into a request the loop honours at the end of an iteration (a second one
-    interrupts at once), so that a checkpoint is never written from a half-done update."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self._previous = signal.signal(signal.SIGINT, self._handle)
-
-    def _handle(self, signum, frame) -> None:
-        if self.requested:
-            raise KeyboardInterrupt
-        self.requested = True
-
-    def restore(self) -> None:
-        signal.signal(signal.SIGINT, self._previous)
 
 
 @dataclass
@@ -194,7 +108,7 @@ class _Run:
 def _build(cfg: TrainConfig, out: Path, resume: dict | None) -> _Run:
     """Environment (its task constructor checks action mode and reward), agent, loss, optimiser, replay
     buffer: all built, and a resumed run's state loaded, before anything is written."""
-    counters = {"frames": 0, "iteration": 0, "updates": 0, "wall_s": 0.0}
+    counters = {"frames": 0, "iteration": 0, "updates": 0, "wall_s": 0.0, "next_eval_frames": cfg.eval_every}
     if resume is not None:
         counters.update(resume["counters"])
     if cfg.frames - counters["frames"] <= 0:
@@ -210,17 +124,38 @@ def _build(cfg: TrainConfig, out: Path, resume: dict | None) -> _Run:
     run = _Run(cfg, out, counters, env, policy_cfg, actor, actor_net, loss, optimizer, update,
                make_replay_buffer(cfg))  # fmt: skip
     if resume is None and cfg.init_from is not None:
-        _warm_start(loss, Path(cfg.init_from))
+        warm_start(loss, Path(cfg.init_from))
     if resume is not None:
-        loss.load_state_dict(resume["loss"])
-        optimizer.load_state_dict(resume["optimizer"])
-        torch.set_rng_state(resume["torch_rng"])
-        run.best = resume["best"]
-        run.first_success = resume.get("first_success")
-        run.best_actor = resume.get("best_actor")  # None in checkpoints of before 2026-12-19
-        run.replay_record = resume["replay"]
-        load_replay(run.replay_buffer, out, run.replay_record)
+        _restore(run, resume)
     return run
+
+
+def _restore(run: _Run, resume: dict) -> None:
+    """Load a resumed run's networks, optimiser, random state, best evaluation and replay buffer into run.
+
+    Raises:
+        CheckpointError: networks or an optimiser of other sizes than the config builds.
+    """
+    first = network_mismatch(run.loss.state_dict(), resume["loss"])
+    if first is not None:
+        raise CheckpointError(
+            f"{run.out / 'checkpoint.pt'}: its networks do not fit its config (layer sizes differ, first at "
+            f"{first}); cannot resume"
+        )
+    try:
+        run.loss.load_state_dict(resume["loss"])
+        run.optimizer.load_state_dict(resume["optimizer"])
+        torch.set_rng_state(resume["torch_rng"])
+    except (KeyError, ValueError, RuntimeError, TypeError) as e:
+        raise CheckpointError(
+            f"{run.out / 'checkpoint.pt'}: its networks or optimiser do not load ({str(e).splitlines()[0][:200]}); "
+            "cannot resume"
+        ) from None
+    run.best = resume["best"]
+    run.first_success = resume.get("first_success")
+    run.best_actor = resume.get("best_actor")
+    run.replay_record = resume["replay"]
+    load_replay(run.replay_buffer, run.out, run.replay_record)
 
 
 def _prepare_folder(run: _Run, resumed: bool) -> None:
@@ -251,7 +186,7 @@ def _save(run: _Run) -> None:
         "first_success": run.first_success,
         "best_actor": run.best_actor,
     }
-    run.replay_record = _save_checkpoint(run.out, state, run.replay_buffer, run.replay_record)
+    run.replay_record = save_checkpoint(run.out, state, run.replay_buffer, run.replay_record)
 
 
 def _learn(run: _Run, num_updates: int) -> dict:
@@ -265,7 +200,9 @@ def _learn(run: _Run, num_updates: int) -> dict:
     for batch in sample_batches(run.replay_buffer, run.cfg, num_updates):
         loss_td = run.update(batch)
         run.counters["updates"] += 1
-    return {f"train/{k}": loss_td[k].item() for k in ("loss_actor", "loss_qvalue", "alpha", "entropy")}
+    metrics = {f"train/{k}": loss_td[k].item() for k in ("loss_actor", "loss_qvalue", "alpha", "entropy")}
+    check_finite(run.loss, metrics, run.counters["frames"], run.out / "checkpoint.pt")
+    return metrics
 
 
 def _log_episodes(run: _Run, batch) -> dict:
@@ -329,6 +266,21 @@ def _record_evaluation(run: _Run, pending: _Pending) -> dict:
     return s
 
 
+def _evaluate_due(run: _Run, evaluations: Evaluations) -> _Pending | None:
+    """On resume: the evaluation of the checkpoint's weights if it was due when the checkpoint was written (an
+    evaluation recorded in the iteration that started the next one, which a kill then cut short), started as
+    the killed run started it (recorded at once without a worker, else an iteration later); otherwise None."""
+    counters = run.counters
+    if counters["frames"] < counters["next_eval_frames"] or (_stops(run)):
+        return None
+    counters["next_eval_frames"] += run.cfg.eval_every
+    pending = _start_evaluation(run, evaluations)
+    if evaluations.in_background:
+        return pending
+    _record_evaluation(run, pending)
+    return None
+
+
 def _write_best(run: _Run) -> None:
     """policy_best.pt from the best evaluation's weights (run.best_actor, which the checkpoint holds)."""
     net = copy.deepcopy(run.actor_net)
@@ -336,14 +288,19 @@ def _write_best(run: _Run) -> None:
     save_policy(run.out / "policy_best.pt", net, run.policy_cfg)
 
 
-def _stops(cfg: TrainConfig, run: _Run) -> bool:
-    """--stop-on-success: a 27/27 evaluation was reached (with --stop-settle, the best one settles in time)."""
-    if run.first_success is None:
+def stops_on_success(cfg: TrainConfig, first_success: dict | None, best: dict) -> bool:
+    """--stop-on-success: a 27/27 evaluation was reached (with --stop-settle, the best one settles in time);
+    first_success and best as a run (and its checkpoint) holds them."""
+    if not cfg.stop_on_success or first_success is None:
         return False
     if cfg.stop_settle is None:
         return True
-    settle = run.best["summary"]["max_settle_time_s"]
-    return run.best["summary"]["success"] == run.best["summary"]["total"] and settle <= cfg.stop_settle
+    settle = best["summary"]["max_settle_time_s"]
+    return best["summary"]["success"] == best["summary"]["total"] and settle <= cfg.stop_settle
+
+
+def _stops(run: _Run) -> bool:
+    return stops_on_success(run.cfg, run.first_success, run.best)
 
 
 def _finish(run: _Run) -> dict:
@@ -372,13 +329,17 @@ def train(cfg: TrainConfig, out_dir: str | Path, resume: dict | None = None, pro
 
     Each iteration collects frames_per_batch frames, runs its update phase, logs the episodes that ended
     and, every eval_every frames, evaluates from the 27 starts and checkpoints.
-    Ctrl-C (SIGINT) finishes the current iteration, saves a checkpoint and raises KeyboardInterrupt.
+    Ctrl-C (SIGINT) or SIGTERM finishes the current iteration, saves a checkpoint and raises
+    TrainingInterrupted (a KeyboardInterrupt naming the signal). A resumed run first evaluates the checkpoint's
+    weights if their evaluation was due (a kill cut it short), so evals.jsonl has no gap.
     TorchRL's INFO log lines (its storage's initialisation) are held back while it runs; its warnings pass.
     The run folder is locked while it runs (`agents.sac.io.folder_lock`): a second process on it is refused.
 
     Raises:
         FolderInUse: another process is training in out_dir.
         ValueError: a new run (no resume) in a folder that already holds one.
+        TrainingDiverged: a loss or weight became NaN or infinite (the last checkpoint is kept).
+        CheckpointError: a resumed state whose networks do not fit its config.
     """
     torchrl_log = logging.getLogger("torchrl")
     level = torchrl_log.level
@@ -413,11 +374,11 @@ def _train_with(evaluations: Evaluations, cfg: TrainConfig, out_dir: str | Path,
         total=cfg.frames, initial=counters["frames"], desc=out.name, unit="frame", disable=not progress
     )
     num_updates = cfg.updates_per_collection
-    next_eval = (counters["frames"] // cfg.eval_every + 1) * cfg.eval_every
     run.start_wall = time.perf_counter() - counters["wall_s"]
     last_return, last_eval = float("nan"), "-"
-    pending: _Pending | None = None  # an evaluation started in a worker, recorded an iteration later
-    interrupt = _GracefulInterrupt()
+    # an evaluation started in a worker, recorded an iteration later; on resume, the one a kill cut short
+    pending = _evaluate_due(run, evaluations) if resume is not None else None
+    interrupt = GracefulInterrupt()
     try:
         for batch in collector:
             collector.update_policy_weights_()
@@ -429,14 +390,14 @@ def _train_with(evaluations: Evaluations, cfg: TrainConfig, out_dir: str | Path,
             counters["wall_s"] = time.perf_counter() - run.start_wall
             metrics["time/frames_per_s"] = counters["frames"] / max(counters["wall_s"], 1e-9)
             metrics["time/wall_s"] = counters["wall_s"]
-            due = counters["frames"] >= next_eval or counters["frames"] >= cfg.frames
+            due = counters["frames"] >= counters["next_eval_frames"] or counters["frames"] >= cfg.frames
             recorded = []  # (frames evaluated, summary)
             if pending is not None:  # started an iteration ago
                 recorded.append((pending.frames, _record_evaluation(run, pending)))
                 pending = None
-            stopping = cfg.stop_on_success and _stops(cfg, run)
+            stopping = _stops(run)
             if due and not stopping:
-                next_eval += cfg.eval_every
+                counters["next_eval_frames"] += cfg.eval_every
                 pending = _start_evaluation(run, evaluations)
                 if not evaluations.in_background or counters["frames"] >= cfg.frames:
                     recorded.append((pending.frames, _record_evaluation(run, pending)))
@@ -450,13 +411,13 @@ def _train_with(evaluations: Evaluations, cfg: TrainConfig, out_dir: str | Path,
                 last_eval = f"{s['success']}/{s['total']}"
             pbar.update(batch.numel())
             pbar.set_postfix(ret=f"{last_return:.0f}", eval=last_eval, upd=counters["updates"])
-            if stopping or (cfg.stop_on_success and _stops(cfg, run)):
+            if stopping or _stops(run):
                 break
             if interrupt.requested:
                 if pending is not None:  # a few seconds at most: the evaluation is not lost
                     _record_evaluation(run, pending)
                 _save(run)
-                raise KeyboardInterrupt
+                raise TrainingInterrupted(interrupt.signum)
     finally:
         interrupt.restore()
         pbar.close()

@@ -20,7 +20,7 @@ import optuna
 import sqlalchemy.exc
 
 from agents.checks import check_output_file
-from agents.errors import StorageError, cause_of
+from agents.errors import StorageError, TrainingDiverged, cause_of
 from agents.sac.config import TrainConfig
 from agents.sac.train import train
 
@@ -207,6 +207,9 @@ def _optimize(study_name: str, storage: optuna.storages.BaseStorage, trials: int
         except (KeyboardInterrupt, OSError):  # the CLI reports these in one line
             quiet.interrupted = True
             raise
+        except TrainingDiverged as e:  # a learning rate too high: this trial ends, the study goes on
+            trial.set_user_attr("diverged", str(e))
+            raise optuna.TrialPruned(str(e)) from None
         trial.set_user_attr("first_27_of_27", summary["first_27_of_27"])
         return objective_values(summary)
 
