@@ -59,8 +59,8 @@ def read_train_checkpoint(path: str | Path) -> dict:
     body, trailer = data[:-_TRAILER_BYTES], data[-_TRAILER_BYTES:]
     if not trailer.startswith(DIGEST_PREFIX):
         raise CheckpointError(
-            f"{path} is damaged or was written by another heli-mj version (no SHA-256 trailer; this one reads "
-            f"{TRAIN_FORMAT}); cannot resume"
+            f"cannot read checkpoint {path}: damaged, or written by another heli-mj version (no SHA-256 trailer; "
+            f"this one reads {TRAIN_FORMAT}); cannot resume"
         )
     if hashlib.sha256(body).hexdigest().encode() != trailer[len(DIGEST_PREFIX) : -1]:
         raise CheckpointError(
