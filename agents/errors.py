@@ -36,3 +36,16 @@ class StorageError(Exception):
 class UnsafePath(ValueError):
     """A file or folder that may have been planted or redirected by someone else: a symbolic link where heli
     writes its own file, or a cached file another user owns or may write (agents.sac.trust)."""
+
+
+class TrainingInterrupted(KeyboardInterrupt):
+    """Training stopped at a signal (SIGINT or SIGTERM) after saving its checkpoint; `signum` says which (the
+    command line exits 128 + signum: 130 for Ctrl-C, 143 for SIGTERM)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+class TrainingDiverged(Exception):
+    """A training whose losses or weights became NaN or infinite: stopped, its last checkpoint kept."""

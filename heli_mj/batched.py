@@ -38,6 +38,24 @@ from heli_mj.physics import (
 MAX_HELICOPTERS = 2160
 """Most helicopters one batched model holds here (4 seeds of the robustness benchmark, 80 of `heli eval`):
 one MuJoCo model of some 5,000 no longer allocates. Evaluations fly more in chunks of this size."""
+
+
+def check_helicopters(n: int, name: str = "n") -> int:
+    """A count of helicopters for one batched model: an integer in 1 .. MAX_HELICOPTERS (the one bound, for
+    the library and the command line alike).
+
+    Raises:
+        ValueError: anything else, naming `name`.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_HELICOPTERS:
+        raise ValueError(
+            f"{name} must be at most {MAX_HELICOPTERS} (one batched MuJoCo model), got {n!r}"
+            if isinstance(n, (int, np.integer)) and n > MAX_HELICOPTERS
+            else f"{name} must be a count of helicopters in 1..{MAX_HELICOPTERS}, got {n!r}"
+        )
+    return int(n)
+
+
 # A helicopter whose aero wrench exceeds this (N, N m) or is not finite is cut off (wrench zeroed, flagged
 # as a warning, so it counts as crashed) before MuJoCo's own check (|qacc| > 1e10) resets the whole model.
 WRENCH_LIMIT = 1e9
@@ -190,7 +208,7 @@ class BatchedHelicopter:
         aero_kernel: Callable[[BatchedHelicopter], Callable | None] | None = None,
         airframe: Airframe | None = None,
     ):
-        self.n = int(n)
+        self.n = check_helicopters(n)
         if params is None:
             params = airframe.params if airframe is not None else aero.HeliParams()
         self.params = params
@@ -362,4 +380,4 @@ class BatchedHelicopter:
         )
 
 
-__all__ = ["HELI_XML", "MAX_HELICOPTERS", "BatchedHelicopter", "build_model"]
+__all__ = ["HELI_XML", "MAX_HELICOPTERS", "BatchedHelicopter", "build_model", "check_helicopters"]
