@@ -18,6 +18,7 @@ import numpy as np
 import scipy.linalg
 
 import aero
+from aero.airframe_file import read_default
 from aero.state import EULER, POSITION_NED, STATE_SIZE, VELOCITY_B
 from agents.errors import CheckpointError, ControllerError
 from agents.names import controller_choices
@@ -259,8 +260,11 @@ class OpenedController:
     task_options: dict
 
 
-def open_controller(spec: str) -> OpenedController:
+def open_controller(spec: str, any_airframe: bool = False) -> OpenedController:
     """The controller "trim", "lqr", "sac:PATH" (or a shipped policy's name) or "onnx:PATH" (`heli export`).
+
+    A policy file flies only the base airframe it was trained for (its config's `airframe` record; a file
+    without one was trained on the default airframe), unless `any_airframe`.
 
     Raises:
         ControllerError: for an unknown name.
@@ -280,7 +284,9 @@ def open_controller(spec: str) -> OpenedController:
     else:
         raise ControllerError(f"unknown controller {spec!r}; choose {controller_choices()}")
     mode = policy.action_mode if policy.action_mode in rules.ACTION_MODES else None
-    return OpenedController(spec, lambda env: _fitted(policy, env), {"action_mode": mode} if mode else {})
+    return OpenedController(
+        spec, lambda env: _fitted(policy, env, any_airframe), {"action_mode": mode} if mode else {}
+    )
 
 
 def _lqr(definition: TaskDefinition, kind: type[LQRController] = LQRController, **extra) -> LQRController:
@@ -299,12 +305,20 @@ def _oracle(env) -> OracleLQRController:
     return _lqr(env.definition, OracleLQRController, truth=env.truth, command_trim=env.definition.u_trim)
 
 
-def _fitted(policy, env):
-    """The policy, if it fits env's task (the one fit check: TaskDefinition.policy_misfit)."""
+def _fitted(policy, env, any_airframe: bool = False):
+    """The policy, if it fits env's task (the one fit check: TaskDefinition.policy_misfit) and its base
+    airframe is the one the policy was trained for (unless any_airframe)."""
+    path = policy.name.split(":", 1)[1]  # the name is "sac:PATH" or "onnx:PATH"
     misfit = env.definition.policy_misfit(policy.action_size, policy.keys, policy.observation_size)
     if misfit:
-        path = policy.name.split(":", 1)[1]  # the name is "sac:PATH" or "onnx:PATH"
         raise CheckpointError(f"{path} ({policy.action_mode} actions) {misfit}")
+    trained = getattr(policy, "airframe", None) or read_default().record()
+    flown = env.definition.airframe
+    if trained.get("digest") != flown.digest and not any_airframe:
+        raise CheckpointError(
+            f"{path} was trained for airframe {trained.get('name')} ({trained.get('digest')}), not "
+            f"{flown.label}; give --any-airframe to fly it there anyway"
+        )
     return policy
 
 

@@ -16,6 +16,7 @@ from heli_mj.batched import MAX_HELICOPTERS as MAX_BATCH  # episodes flown in on
 from heli_mj.batched_env import BatchedEnvironment
 from heli_mj.flight import FlightRecord, fly, fly_batched
 from heli_mj.starts import START_POINTS_NED
+from heli_mj.tasks import base_airframe
 
 
 def evaluate(
@@ -78,9 +79,11 @@ def evaluate(
         )
     episodes = [episode_metrics(flight) for flight in flights]
     duration = max((f.duration_s for f in flights), default=0.0)  # the longest episode flown [s]
+    options = task_kwargs or {}
+    airframe = base_airframe(options.get("airframe"), options.get("params")).record()
     if not many:
         doc = {"task": task, "controller": name, "seed": seed, "duration_s": duration, "episodes": episodes,
-               "summary": summarize(episodes)}  # fmt: skip
+               "summary": summarize(episodes), "airframe": airframe}  # fmt: skip
         return doc, flights if keep_flights else []
     for i, episode in enumerate(episodes):
         episode["seed"] = base_seeds[i // len(starts)]
@@ -93,13 +96,17 @@ def evaluate(
         "episodes": episodes,
         "per_seed": per_seed(episodes, base_seeds),
         "summary": many_summary(episodes),
+        "airframe": airframe,
     }
     return doc, flights if keep_flights else []
 
 
 def _plain(options: dict) -> dict:
     """Task options as JSON values (a model instance by its text)."""
-    return {k: v if isinstance(v, (int, float, str, bool)) else str(v) for k, v in options.items()}
+    return {
+        k: v if isinstance(v, (int, float, str, bool)) else getattr(v, "label", None) or str(v)
+        for k, v in options.items()
+    }
 
 
 def per_seed(episodes: list[dict], seeds: Sequence[int]) -> list[dict]:

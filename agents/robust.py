@@ -11,13 +11,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-import aero
 from agents.controllers import open_controller
 from agents.evaluate import cell, fly_many, per_seed
 from agents.metrics import episode_metrics, many_summary, margin_text
 from heli_mj.airframe import DEFAULT_SPREAD, describe, draw_airframe, validated_spread
 from heli_mj.starts import START_POINTS_NED
-from heli_mj.tasks import ALL_FACTORS, BENCHMARK_FACTORS
+from heli_mj.tasks import ALL_FACTORS, BENCHMARK_FACTORS, base_airframe
 
 DEFAULT_COUNT = 20
 """Airframes in the published benchmark (x 27 starts = 540 episodes)."""
@@ -33,6 +32,8 @@ def robust(
     spread: float = DEFAULT_SPREAD,
     factors: str = ALL_FACTORS,
     progress: bool = True,
+    airframe=None,
+    any_airframe: bool = False,
 ) -> dict:
     """Fly `count` airframes drawn with `spread` from RandomState(seed), each from the 27 starts of `hover`.
 
@@ -45,6 +46,8 @@ def robust(
             episode with its `seed`, `per_seed`).
         spread: airframe spread in [0, 0.9] (each scaled parameter within +-spread of nominal).
         factors: "all" or one of BENCHMARK_FACTORS (only that factor on; the others nominal).
+        airframe: the base airframe the airframes are drawn around (the task option `airframe`: a name, a
+            file, an Airframe; None: the default). any_airframe: let a policy fly another airframe than its own.
 
     Returns:
         The JSON document: controller, seed, count, spread, factors, episodes (heli eval's, plus the
@@ -65,9 +68,11 @@ def robust(
     options: dict = {}
     for factor in on:  # the airframes are drawn below, one per group of 27 starts, with `spread`
         options.update({k: v for k, v in BENCHMARK_FACTORS[factor].items() if k != "airframe_spread"})
-    opened = open_controller(controller)  # a policy file read once; it flies in the mode it learnt
+    opened = open_controller(controller, any_airframe)  # a policy file read once; in the mode it learnt
     options.update(opened.task_options)
-    nominal = aero.HeliParams()
+    base = base_airframe(airframe)
+    options["airframe"] = base
+    nominal = base.params
     airframes = []  # per seed, `count` airframes (None: nominal)
     for b in seeds:
         random = np.random.RandomState(b)
@@ -94,7 +99,8 @@ def robust(
         "count": count,
         "spread": spread,
         "factors": factors,
-        "task_options": {k: str(v) for k, v in options.items()},
+        "task_options": {k: getattr(v, "label", None) or str(v) for k, v in options.items()},
+        "airframe": base.record(),
         "episodes": episodes,
         "summary": many_summary(episodes),
     }

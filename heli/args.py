@@ -176,6 +176,47 @@ def start_ned(text: str):
     return values
 
 
+def airframe_value(text: str) -> str:
+    """An argparse type: a shipped airframe's name or an airframe file, checked (the file's mistake in one
+    line naming its field); the text itself is kept (the task option `airframe`)."""
+    from aero.airframe_file import AirframeError, read_airframe
+
+    try:
+        read_airframe(text)
+    except AirframeError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return text
+
+
+def airframe_flags(p: argparse.ArgumentParser, policies: bool = True) -> None:
+    """--airframe NAME|FILE (the base airframe: body, trim, aero and the LQR's design) and, where a policy
+    file may fly, --any-airframe (fly one on an airframe it was not trained for)."""
+    from aero.airframe_file import DEFAULT_AIRFRAME, shipped_airframes
+
+    p.add_argument(
+        "--airframe", type=airframe_value, metavar="NAME|FILE",
+        help=f"the helicopter: a shipped airframe ({', '.join(shipped_airframes())}) or an airframe file "
+        f"(docs/airframes.md; default {DEFAULT_AIRFRAME})",
+    )  # fmt: skip
+    if policies:
+        p.add_argument(
+            "--any-airframe", action="store_true",
+            help="let a policy file fly an airframe other than the one it was trained for",
+        )  # fmt: skip
+
+
+def airframe_options(args: argparse.Namespace) -> dict:
+    """The task options of --airframe: {"airframe": ...} where it is given, else none."""
+    return {"airframe": args.airframe} if getattr(args, "airframe", None) else {}
+
+
+def opened_controller(args: argparse.Namespace):
+    """--controller opened once (a policy file read), refusing another airframe unless --any-airframe."""
+    from agents.controllers import open_controller
+
+    return open_controller(args.controller, any_airframe=getattr(args, "any_airframe", False))
+
+
 def flights_of(args: argparse.Namespace) -> list:
     """Fly the controller on the task from --start (or all 27 starts); one-line errors for bad input."""
     import heli_mj
@@ -185,8 +226,10 @@ def flights_of(args: argparse.Namespace) -> list:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
     starts = None if args.start is None else [args.start]
     try:
-        _, flights = evaluate(args.controller, args.task, seed=args.seed, duration_s=args.duration,
-                              keep_flights=True, starts=starts, progress=show_progress(args))  # fmt: skip
+        opened = opened_controller(args)
+        task_kwargs = {**opened.task_options, **airframe_options(args)}
+        _, flights = evaluate(opened, args.task, seed=args.seed, duration_s=args.duration, keep_flights=True,
+                              starts=starts, progress=show_progress(args), task_kwargs=task_kwargs)  # fmt: skip
     except ValueError as e:
         raise UserError(str(e)) from None
     return flights
@@ -215,6 +258,7 @@ def flight_args(p: argparse.ArgumentParser, start_help: str) -> None:
     p.add_argument(
         "--duration", type=duration_s, metavar="S", help="episode length in seconds (default: the task's)"
     )
+    airframe_flags(p)
 
 
 def argparse_type(parse):

@@ -6,9 +6,12 @@ import argparse
 
 from heli.args import (
     UserError,
+    airframe_flags,
+    airframe_options,
     argparse_type,
     controller_flag,
     duration_s,
+    opened_controller,
     output_file,
     report,
     seed_flags,
@@ -45,6 +48,7 @@ def add_parser(add) -> None:
         help='more task arguments as a JSON object, e.g. \'{"start_jitter": 0.1}\' or \'{"wind": "gusty"}\' '
         "(docs/environment.md describes every task option)",
     )  # fmt: skip
+    airframe_flags(ev)
     ev.add_argument("--json", metavar="FILE", type=output_file(), help="write the results as JSON")
     ev.add_argument(
         "--sequential",
@@ -61,14 +65,16 @@ def run(args: argparse.Namespace) -> int:
 
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
-    task_kwargs = dict(args.task_options or {})
+    task_kwargs = {**airframe_options(args), **(args.task_options or {})}
     if "start" in task_kwargs:
         raise UserError("--task-options: 'start' is not an option here (heli eval flies the 27 starts)")
     if args.action_mode:
         task_kwargs["action_mode"] = args.action_mode
     try:
+        controller = opened_controller(args)  # a policy file read once; it flies in the mode it learnt
+        task_kwargs = {**controller.task_options, **task_kwargs}
         doc, _ = evaluate(
-            args.controller, args.task, seed=args.seeds or args.seed, duration_s=args.duration,
+            controller, args.task, seed=args.seeds or args.seed, duration_s=args.duration,
             task_kwargs=task_kwargs or None, batched=not args.sequential, progress=show_progress(args),
         )  # fmt: skip
     except ValueError as e:  # a task option

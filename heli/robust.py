@@ -6,6 +6,7 @@ import argparse
 
 from heli.args import (
     UserError,
+    airframe_flags,
     controller_flag,
     int_at_least,
     output_file,
@@ -43,6 +44,7 @@ def add_parser(add) -> None:
         choices=[ALL_FACTORS, *BENCHMARK_FACTORS],
         help="which models are on (default all)",
     )
+    airframe_flags(rob)
     rob.add_argument("--json", metavar="FILE", type=output_file(), help="write the results as JSON")
     rob.set_defaults(func=run)
 
@@ -56,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         doc = robust(args.controller, count=args.count, seed=args.seeds or args.seed, spread=args.spread,
-                     factors=args.factors, progress=show_progress(args))  # fmt: skip
+                     factors=args.factors, progress=show_progress(args), airframe=args.airframe,
+                     any_airframe=args.any_airframe)  # fmt: skip
     except ValueError as e:
         raise UserError(str(e).splitlines()[0]) from None
     return report(format_robust(doc), doc, args.json)

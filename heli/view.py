@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from heli.args import UserError, flight_args
+from heli.args import UserError, airframe_options, flight_args, opened_controller
 
 
 def add_parser(add) -> None:
@@ -24,7 +24,6 @@ def add_parser(add) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import heli_mj
-    from agents.controllers import open_controller
     from viz.viewer import view, viewer_problem
 
     problem = viewer_problem()
@@ -32,8 +31,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(problem)
     if args.task not in heli_mj.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
-    opened = open_controller(args.controller)  # a policy flies in the action mode it learnt
-    task_kwargs = {**opened.task_options, "random": args.seed}
+    opened = opened_controller(args)  # a policy flies in the action mode it learnt
+    task_kwargs = {**opened.task_options, "random": args.seed, **airframe_options(args)}
     if args.start is not None:
         task_kwargs["start"] = args.start
     env_kwargs = None if args.duration is None else {"time_limit": args.duration}

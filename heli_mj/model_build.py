@@ -11,6 +11,8 @@ template is kept. For the Evolution-EX the compiled model is models/scene.xml's 
 from __future__ import annotations
 
 import functools
+from importlib.resources import files
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -19,9 +21,13 @@ from dm_control.mujoco import wrapper
 from aero.airframe_file import Airframe, read_default
 from aero.state import EULER
 from heli_mj.frames import mujoco_quat_from_euler
-from heli_mj.physics import BODY, MODELS_DIR, SCENE_XML
 
+MODELS_DIR = Path(str(files("heli_mj.models")))
+"""models/ of the repository: the package data `heli_mj.models` (pyproject.toml maps the folder)."""
+SCENE_XML = MODELS_DIR / "scene.xml"
 HELI_XML = MODELS_DIR / "heli.xml"
+BODY = "heli"
+"""The helicopter's free body in models/heli.xml."""
 HOVER_KEY = "hover"
 """The keyframe that holds the hover trim (models/heli.xml)."""
 FLYBAR_BELOW_DISC_M = 0.05
@@ -121,7 +127,10 @@ def body_of(model: mujoco.MjModel) -> tuple[float, np.ndarray]:
 
 
 __all__ = [
+    "BODY",
     "HELI_XML",
+    "MODELS_DIR",
+    "SCENE_XML",
     "apply_airframe",
     "body_of",
     "heli_spec",

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-from importlib.resources import files
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -22,12 +20,14 @@ from heli_mj.frames import (
     mujoco_from_state,
     state_from_mujoco,
 )
+from heli_mj.model_build import (  # MODELS_DIR and SCENE_XML re-exported: their home is model_build
+    BODY,
+    MODELS_DIR,  # noqa: F401
+    SCENE_XML,  # noqa: F401
+    resolve,
+    scene_physics_model,
+)
 
-MODELS_DIR = Path(str(files("heli_mj.models")))
-"""models/ of the repository: the package data `heli_mj.models` (pyproject.toml maps the folder)."""
-SCENE_XML = MODELS_DIR / "scene.xml"
-BODY = "heli"
-"""The helicopter's free body in models/heli.xml."""
 ROOT_JOINT = "root"
 """Its free joint."""
 SETPOINT_SITE = "setpoint"
@@ -139,8 +139,6 @@ class Physics(engine.Physics):
     def from_airframe(cls, airframe=None) -> Physics:
         """The helicopter scene with this base airframe (an aero.airframe_file.Airframe; None: the default):
         models/scene.xml with the airframe written in by heli_mj.model_build, and its aero parameters."""
-        from heli_mj.model_build import resolve, scene_physics_model
-
         airframe = resolve(airframe)
         physics = cls.from_model(scene_physics_model(airframe))
         physics.params = physics.base_params = airframe.params

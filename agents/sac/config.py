@@ -104,6 +104,12 @@ class TrainConfig:
         "them together (default: --task alone)",
         metavar="T,T",
     )
+    airframe: str = _setting(
+        "evolution_ex",
+        "env",
+        "the base airframe to train on: a shipped airframe's name or an airframe file (docs/airframes.md)",
+        metavar="NAME|FILE",
+    )
     action_mode: str = _setting("direct", "env", "action mode of the task")
     reward: str = _setting("tolerance", "env", "training reward (see docs/environment.md)")
     reward_scale: float = _setting(

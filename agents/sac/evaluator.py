@@ -36,7 +36,8 @@ def evaluate_actor(
     )
     docs = {
         task: evaluate(policy, task, seed=cfg.seed, progress=progress,
-                       task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward})[0]
+                       task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward,
+                                    "airframe": cfg.airframe})[0]
         for task in cfg.tasks or (cfg.task,)
     }  # fmt: skip
     if len(docs) == 1:

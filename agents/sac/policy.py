@@ -70,6 +70,7 @@ class SACPolicy:
     action_mode: str | None = None
     action_size: int = 0
     observation_size: int = 0
+    airframe: dict | None = None  # {"name", "digest"} of the base airframe trained on (None: the default)
 
     @torch.no_grad()
     def act(self, observation: dict) -> np.ndarray:
@@ -135,4 +136,11 @@ def load_policy(path: str | Path) -> SACPolicy:
         raise CheckpointError(f"{path} is not a heli-mj policy file (expected format {POLICY_FORMAT})")
     net, cfg = _policy_net(path, doc)
     return SACPolicy(net, cfg["obs_keys"], cfg["obs_scale"], name=f"sac:{path}", action_mode=cfg.get("action_mode"),
-                     action_size=int(cfg["action_dim"]), observation_size=int(cfg["obs_dim"]))  # fmt: skip
+                     action_size=int(cfg["action_dim"]), observation_size=int(cfg["obs_dim"]),
+                     airframe=_airframe_record(cfg.get("airframe")))  # fmt: skip
+
+
+def _airframe_record(record) -> dict | None:
+    """A policy config's airframe record {"name", "digest"}, or None (none, or not of that shape)."""
+    ok = isinstance(record, dict) and all(isinstance(record.get(k), str) for k in ("name", "digest"))
+    return {"name": record["name"], "digest": record["digest"]} if ok else None

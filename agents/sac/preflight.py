@@ -64,7 +64,13 @@ def check_task(cfg: TrainConfig) -> None:
 
     try:
         heli_mj.load(
-            cfg.task, task_kwargs={"action_mode": cfg.action_mode, "reward": cfg.reward, **cfg.task_options}
+            cfg.task,
+            task_kwargs={
+                "action_mode": cfg.action_mode,
+                "reward": cfg.reward,
+                "airframe": cfg.airframe,
+                **cfg.task_options,
+            },
         )
     except TypeError as e:  # a task option the task constructor does not take
         raise ValueError(f"{flag('task_options')}: {e}") from None

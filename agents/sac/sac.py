@@ -98,7 +98,7 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
         from agents.sac.torchrl_env import BatchedHelicopterEnv, MixedHelicopterEnv
 
         common = dict(privileged=cfg.privileged_critic, action_mode=cfg.action_mode, reward=cfg.reward,
-                      reference=bool(cfg.tasks))  # fmt: skip
+                      reference=bool(cfg.tasks), airframe=cfg.airframe)  # fmt: skip
         n_models = cfg.envs - cfg.nominal_envs
         groups = [BatchedHelicopterEnv(cfg.task, seeds=seed, n=n_models, **common, **cfg.task_options)]
         tasks = cfg.tasks or (cfg.task,)
@@ -113,7 +113,12 @@ def make_environment(cfg: TrainConfig, seed: int) -> TransformedEnv:
         base = groups[0] if len(groups) == 1 else MixedHelicopterEnv(groups)
     else:
         base = DMControlEnv(
-            "helicopter", cfg.task, action_mode=cfg.action_mode, reward=cfg.reward, **cfg.task_options
+            "helicopter",
+            cfg.task,
+            action_mode=cfg.action_mode,
+            reward=cfg.reward,
+            airframe=cfg.airframe,
+            **cfg.task_options,
         )
     keys = observation_keys(base, cfg)
     sizes = [base.observation_spec[k].shape[-1] for k in keys]

@@ -46,6 +46,7 @@ from agents.sac.sac import (
     thesis_alpha,
 )
 from heli_mj.files import write_atomic, write_json
+from heli_mj.tasks import base_airframe
 
 TRAIN_FORMAT = "heli-mj-train/2"
 """Checkpoint format; 2 records the replay file (name, size, SHA-256) it goes with."""
@@ -62,6 +63,9 @@ def _policy_config(cfg: TrainConfig, env, obs_keys: list[str]) -> dict:
         "task": cfg.task,
         "reward": cfg.reward,
         "seed": cfg.seed,
+        "airframe": base_airframe(
+            cfg.airframe
+        ).record(),  # name and digest: a policy flies this airframe only
     }
 
 
