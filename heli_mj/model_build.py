@@ -2,7 +2,7 @@
 
 An airframe file (aero/airframe_file.py) is the one home of its numbers; the MJCF is the template that
 holds what no airframe changes (options, materials, cameras, lights, actuators, skids). `apply_airframe`
-writes the airframe into a spec that holds the `heli` body: its mass and principal inertia, the hub sites,
+writes the airframe into a spec that holds the `heli` body: gravity, its mass and principal inertia, the hub sites,
 the rotor discs and blades (radius, chord, blade root, height), the tail boom and fin (to the tail hub),
 the fuselage (size and position) and the `hover` keyframe (the airframe's trim). Everything else of the
 template is kept. For the Evolution-EX the compiled model is models/scene.xml's (tests/test_model_build.py).
@@ -37,9 +37,10 @@ FIN_AHEAD_OF_TAIL_M = 0.1
 
 
 def apply_airframe(spec: mujoco.MjSpec, airframe: Airframe) -> mujoco.MjSpec:
-    """Write the airframe's mass, inertia, hub positions, rotor, tail and fuselage geometry and hover trim
+    """Write the airframe's gravity, mass, inertia, hub positions, rotor, tail and fuselage geometry and hover trim
     into a spec holding models/heli.xml's elements (the helicopter alone, or the scene); returns the spec."""
     p, g = airframe.params, airframe.geometry
+    spec.option.gravity = [0.0, 0.0, -p.gravity_mps2]  # MuJoCo applies gravity; aero does not
     body = spec.body(BODY)
     body.mass = p.mass_kg
     body.inertia = [p.ixx_kgm2, p.iyy_kgm2, p.izz_kgm2]

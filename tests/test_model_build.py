@@ -78,6 +78,7 @@ def test_action_zero_holds_a_hover_on_every_airframe_both_hosts(options):
     assert np.abs(drift[9:12]).max() < HOLD_M and np.abs(drift[6:9]).max() < HOLD_RAD, drift
     mass, inertia = body_of(env.physics.model.ptr)
     params = env.physics.params
+    assert env.physics.model.opt.gravity[2] == -params.gravity_mps2
     assert mass == params.mass_kg and inertia.tolist() == list(params.inertia_diag_kgm2)
     batched = BatchedEnvironment("hover", seeds=0, n=2, start=np.zeros(3), **options)
     batched.reset()
