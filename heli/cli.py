@@ -12,11 +12,11 @@ import sys
 from collections.abc import Callable
 
 from agents.errors import CheckpointError, ControllerError
-from heli import demo, export, plot, record, render, report, robust, train, tune, view
+from heli import airframe, demo, export, plot, record, render, report, robust, train, tune, view
 from heli import eval as evaluate_command
 from heli.args import Parser, UserError, version
 
-COMMANDS = (evaluate_command, robust, export, train, record, view, render, plot, tune, demo, report)
+COMMANDS = (evaluate_command, robust, export, train, record, view, render, plot, tune, demo, report, airframe)
 """The subcommand modules, in the order `heli --help` lists them."""
 
 
