@@ -13,6 +13,7 @@ nav:
   - Viewing flights: viewing.md
   - Results: results.md
   - How each preset was found: history.md
+  - Your own helicopter: airframes.md
   - Model: MODEL.md
   - Design: DESIGN.md
   - API reference: api.md

@@ -51,3 +51,9 @@ def test_train_minute(tmp_path):
     out = run_example("train_minute.py", "--frames", "2048", "--out", str(tmp_path / "run"))
     assert re.search(r"trained 2048 frames; the policy hovers from \d+/27 starts", out), out
     assert (tmp_path / "run" / "policy_last.pt").is_file()
+
+
+def test_own_airframe_from_the_xcell(tmp_path):
+    out = run_example("own_airframe.py", "--out", str(tmp_path / "my_xcell.toml"))
+    assert "airframe my_xcell" in out and "hover trim: collective 0.1490 rad" in out
+    assert "lqr on my_xcell" in out and "hover: 27/27 starts" in out
