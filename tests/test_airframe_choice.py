@@ -75,3 +75,13 @@ def test_a_policy_refuses_an_airframe_it_was_not_trained_for(heavier, capsys):
     assert f"trained for airframe evolution_ex ({ex.digest}), not heavier_ex ({mine.digest})" in err
     assert "--any-airframe" in err
     assert main([*args, "--duration", "0.3", "--any-airframe"]) == 0
+
+
+def test_heli_robust_draws_its_airframes_around_the_chosen_base():
+    from agents.robust import robust
+
+    doc = robust("lqr", count=1, factors="airframes", airframe="xcell60", progress=False)
+    assert doc["airframe"]["name"] == "xcell60"
+    base = read_airframe("xcell60").params.mass_kg
+    masses = {e["airframe"]["mass_kg"] for e in doc["episodes"]}
+    assert len(masses) == 1 and 0.8 * base <= masses.pop() <= 1.2 * base
