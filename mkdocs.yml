@@ -15,6 +15,7 @@ nav:
   - From flight logs to a model: identification.md
   - Results: results.md
   - How each preset was found: history.md
+  - Your own helicopter: airframes.md
   - Model: MODEL.md
   - Design: DESIGN.md
   - API reference: api.md

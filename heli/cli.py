@@ -13,11 +13,25 @@ import sys
 from collections.abc import Callable
 
 from agents.errors import CheckpointError, ControllerError, UnsafePath
-from heli import demo, export, identify, plot, record, render, report, robust, train, tune, view
+from heli import airframe, demo, export, identify, plot, record, render, report, robust, train, tune, view
 from heli import eval as evaluate_command
 from heli.args import Parser, UserError, version
 
-COMMANDS = (evaluate_command, robust, identify, export, train, record, view, render, plot, tune, demo, report)
+COMMANDS = (
+    evaluate_command,
+    robust,
+    identify,
+    export,
+    train,
+    record,
+    view,
+    render,
+    plot,
+    tune,
+    demo,
+    report,
+    airframe,
+)
 """The subcommand modules, in the order `heli --help` lists them."""
 
 

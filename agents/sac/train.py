@@ -48,6 +48,7 @@ from agents.sac.sac import (
 )
 from agents.sac.trust import refuse_links
 from heli_mj.files import write_atomic, write_json
+from heli_mj.tasks import base_airframe
 
 
 def _policy_config(cfg: TrainConfig, env, obs_keys: list[str]) -> dict:
@@ -61,6 +62,9 @@ def _policy_config(cfg: TrainConfig, env, obs_keys: list[str]) -> dict:
         "task": cfg.task,
         "reward": cfg.reward,
         "seed": cfg.seed,
+        "airframe": base_airframe(
+            cfg.airframe
+        ).record(),  # name and digest: a policy flies this airframe only
     }
 
 
