@@ -11,9 +11,6 @@ import math
 import os
 from pathlib import Path
 
-from heli_mj.rules import MAX_DURATION_S as MAX_DURATION_S  # the episode bound's home; heli/args.py names it
-from heli_mj.rules import checked_time_limit
-
 SEEDS_PER_BASE = 1000
 """Seed stride of the 27-start evaluation: start i of base seed s is seeded s * SEEDS_PER_BASE + i."""
 MAX_SEED = (2**32 - 1 - 26) // SEEDS_PER_BASE
@@ -107,6 +104,8 @@ def check_float(value: float, name: str, low: float, high: float = math.inf, low
 def check_duration(duration_s: float, name: str = "--duration") -> float:
     """An episode length in (0, MAX_DURATION_S] seconds (heli_mj.rules's rule, which the environments apply to
     their time limit)."""
+    from heli_mj.rules import checked_time_limit  # not at the top: heli's parsers import this module
+
     return checked_time_limit(duration_s, name)
 
 

@@ -105,7 +105,8 @@ def announce(what: str, seeds: list[int], episodes: int) -> None:
 
 
 def duration_s(text: str) -> float:
-    from agents.checks import MAX_DURATION_S, check_duration
+    from agents.checks import check_duration
+    from heli_mj.rules import MAX_DURATION_S
 
     try:
         return check_duration(text)

@@ -10,9 +10,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.checks import MAX_DURATION_S, check_float
+from agents.checks import check_float
 from heli.args import Parser, UserError, argparse_type, output_file, seconds_up_to
 from heli.cli import run_command
+from heli_mj.rules import MAX_DURATION_S
 
 PROG = "python -m tools.check_recording"
 
