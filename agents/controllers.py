@@ -35,7 +35,7 @@ LQI_INTEGRATE_WITHIN_M = 0.3
 anti-windup): under LQR a steady 4.5 m/s wind holds the helicopter 0.11 m off; the 27 starts are up to 1.7 m off."""
 LQI_INTEGRAL_WEIGHTS = np.array([10.0, 10.0, 10.0, 2.0])
 """LQI's weights on the integral of the position error (x, y, z, per (m s)^2) and of the heading (per
-(rad s)^2). Chosen on seed 0 of hover, track and the benchmark with each factor alone (docs/results.md,
+(rad s)^2). Chosen on seed 0 of hover, track and the benchmark with each factor alone (docs/history.md,
 "LQI"): stronger integrals remove a gust's offset sooner but follow the sensors' noise (the typical
 sensors alone: 150/540 at 40, 296 at 10, 350 at 5); weaker ones lose track (22/27 at 5)."""
 

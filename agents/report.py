@@ -1,4 +1,5 @@
-"""The result tables of the README and docs/results.md, rendered from the evaluation JSONs in `results/`.
+"""The result tables of the README and docs/results.md, rendered from the JSONs in `results/` (the
+evaluations here, the benchmarks' speed in agents/bench_tables.py).
 
 `heli report` writes each table between its markers (`<!-- report:NAME -->` and `<!-- /report -->`) in the
 README and docs/results.md; `heli report --check` (and tests/test_report.py) fails where a table differs
@@ -14,6 +15,7 @@ import re
 from pathlib import Path
 from typing import NamedTuple
 
+from agents import bench_tables
 from agents.evaluate import cell
 from agents.metrics import SUCCESS_RADIUS_M, SUCCESS_YAW_DEG, many_summary
 from agents.names import BUILT_IN
@@ -162,7 +164,7 @@ def factors(results: Path = RESULTS) -> str:
     return "\n".join(lines)
 
 
-TABLES = {"headline": headline, "evaluations": evaluations, "factors": factors}
+TABLES = {"headline": headline, "evaluations": evaluations, "factors": factors, **bench_tables.TABLES}
 """Marker name -> the function rendering its table."""
 
 

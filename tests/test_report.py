@@ -87,3 +87,17 @@ def test_compare_finds_the_episodes_another_float_path_flies_otherwise(tmp_path)
     assert rows["eval/lqr_hover.json"]["max_relative_difference"] == pytest.approx(0.5)
     assert rows["eval/lqr_track.json"] == {"file": "eval/lqr_track.json", "missing": True}
     assert "missing in" in report.format_comparison(list(rows.values()), other)
+
+
+def test_the_results_page_is_a_reference_not_a_notebook():
+    """docs/results.md: the current figures, each table with its command, no dated diary sections; results/
+    keeps only what a table is rendered from (the evaluations, fly.sh, the benchmarks' JSONs the tables read)."""
+    text = (report.ROOT / "docs" / "results.md").read_text()
+    assert len(text.splitlines()) <= 340
+    assert not re.findall(r"^#+ .*\b20\d\d-\d\d-\d\d", text, flags=re.M)  # no dated sections
+    assert "steal" not in text.replace("steal 0 %", "")
+    from agents import bench_tables
+
+    read = {getattr(bench_tables, name) for name in ("SOLVE", "SOLVE_BUSY", "UPDATE", "SIM")}
+    assert {str(p.relative_to(report.RESULTS)) for p in (report.RESULTS / "bench").iterdir()} == read
+    assert {p.name for p in report.RESULTS.iterdir()} == {"bench", "eval", "robust", "flight", "fly.sh"}
