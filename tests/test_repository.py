@@ -121,3 +121,16 @@ def test_the_command_chooses_egl_before_anything_imports_mujoco():
     assert r.returncode == 2 and r.stderr.strip().splitlines() == [
         "heli eval: error: unknown task 'nope'; choose one of hover, hover_wind, recover, track"
     ], r.stderr
+
+
+def test_the_changelog_is_versioned_and_its_newest_version_is_the_package_s():
+    """CHANGELOG.md in Keep a Changelog's form: `## [X.Y.Z] - YYYY-MM-DD` entries, newest first, each with
+    Added/Changed/Deprecated/Removed/Fixed/Security sections only; the newest is pyproject.toml's version."""
+    text = (ROOT / "CHANGELOG.md").read_text()
+    versions = re.findall(r"^## \[(\d+\.\d+\.\d+)\] - \d{4}-\d\d-\d\d$", text, flags=re.M)
+    assert versions and len(versions) == len(re.findall(r"^## ", text, flags=re.M))
+    assert versions == sorted(versions, key=lambda v: tuple(map(int, v.split("."))), reverse=True)
+    version = re.search(r'^version = "([^"]+)"$', (ROOT / "pyproject.toml").read_text(), flags=re.M)[1]
+    assert versions[0] == version
+    kinds = set(re.findall(r"^### (.+)$", text, flags=re.M))
+    assert kinds <= {"Added", "Changed", "Deprecated", "Removed", "Fixed", "Security"}, kinds
