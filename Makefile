@@ -63,7 +63,8 @@ wheel-check: setup
 bench: setup
 	$(BIN)/python -m benchmarks sim --json runs/bench_sim.json
 
-# The shipped controllers over seeds 0-9 into results/eval/ (docs/results.md; the table: python -m agents.report).
+# The shipped controllers over seeds 0-9 into results/eval/ and results/robust/ (docs/results.md; then heli report
+# renders its tables).
 results: setup
 	results/fly.sh
 

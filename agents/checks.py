@@ -1,8 +1,8 @@
 """Checks of the values a user hands in (command-line flags, config fields, output paths).
 
 Each check raises ValueError with one line that names the bad value, so the CLI can print it as it is.
-The argparse wrappers in heli/cli.py and TrainConfig's own validation both call these, so each rule
-lives here once.
+The argparse types in heli/args.py and TrainConfig's own validation (agents/sac/config.py) both call these,
+so each rule lives here once.
 """
 
 from __future__ import annotations

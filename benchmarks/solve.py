@@ -42,7 +42,7 @@ def _milestones(evals_path: Path, launch_unix_s: float, good_settle_s: float) ->
         for m in MILESTONES:
             if reached[m] and out[f"{m}_frames"] is None:
                 out[f"{m}_frames"] = int(row["frames"])
-                out[f"{m}_updates"] = row.get("updates")  # (rows of before 2026-12-22 lack it)
+                out[f"{m}_updates"] = row.get("updates")  # (older rows lack it)
                 out[f"{m}_s"] = float(row["unix_time_s"] - launch_unix_s)
                 out[f"{m}_max_settle_s"] = float(s["max_settle_time_s"])
     return out

@@ -135,7 +135,7 @@ def test_every_import_follows_the_layering_table() -> None:
                 if top not in sys.stdlib_module_names and top != "__future__" and top not in may:
                     wrong.append(f"{package}/{path.name} imports {name}")
     assert wrong == []
-    # and the check sees such an import: viz importing agents, as it did before 2026-12-19
+    # and the check sees such an import: viz importing agents, as it once did
     assert "agents.evaluate" in imported_modules_of_text("from agents.evaluate import evaluate\n")
 
 
@@ -208,3 +208,16 @@ def test_the_command_modules_import_nothing_heavy_at_their_top() -> None:
     code = f"import sys, heli.cli; print(','.join(m for m in {heavy!r} if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "", f"import heli.cli loaded {out.stdout.strip()}"
+
+
+def test_the_docs_list_the_packages_of_the_layering_table() -> None:
+    """docs/index.md's package list and docs/DESIGN.md's layout table name the first-party packages of
+    PACKAGES, no more and no fewer, in its order (lowest layer first)."""
+    index = re.findall(r"^- `([\w.]+)`: ", (ROOT / "docs/index.md").read_text(), flags=re.M)
+    assert tuple(index) == PACKAGES, index
+    rows = re.findall(r"^\| `([\w/]+)/` \|", (ROOT / "docs/DESIGN.md").read_text(), flags=re.M)
+    design = [r.replace("/", ".") for r in rows if r.replace("/", ".") in PACKAGES or "." not in r]
+    assert tuple(p for p in design if p in PACKAGES) == PACKAGES, design
+    packaged = re.search(r"^packages = \[(.*)\]$", (ROOT / "pyproject.toml").read_text(), flags=re.M)[1]
+    wheel = {p.strip().strip('"') for p in packaged.split(",")}
+    assert wheel >= set(PACKAGES) - {"benchmarks", "tools"} and not wheel & {"benchmarks", "tools"}

@@ -134,3 +134,11 @@ def test_the_changelog_is_versioned_and_its_newest_version_is_the_package_s():
     assert versions[0] == version
     kinds = set(re.findall(r"^### (.+)$", text, flags=re.M))
     assert kinds <= {"Added", "Changed", "Deprecated", "Removed", "Fixed", "Security"}, kinds
+
+
+def test_no_diary_dates_in_code():
+    """Code says what is, not when it changed: a date in a .py file is history, which lives in git and in
+    CHANGELOG.md."""
+    dated = [f"{_rel(f)}:{n}" for f in _files(".py") for n, line in enumerate(f.read_text().splitlines(), 1)
+             if re.search(r"\b20\d\d-[01]\d-[0-3]\d\b", line)]  # fmt: skip
+    assert dated == []

@@ -27,8 +27,8 @@ def build_actor_net(obs_dim: int, action_dim: int, hidden: tuple[int, ...]) -> t
     """The actor MLP: obs_dim -> hidden (ReLU) -> 2 * action_dim (loc and scale parameters).
 
     Plain torch layers, so that flying a policy imports no TorchRL (2 s); the same layers, names and
-    initialisation as TorchRL's `MLP(num_cells=hidden, activation_class=ReLU)`, which built it until
-    2026-12-20 (a test holds them equal), so older policy files load and a seed trains as before."""
+    initialisation as TorchRL's `MLP(num_cells=hidden, activation_class=ReLU)`, which built it in version 0.1.0's
+    first policies (a test holds them equal), so older policy files load and a seed trains as before."""
     layers: list[torch.nn.Module] = []
     for size in hidden:
         layers += [torch.nn.Linear(obs_dim, size), torch.nn.ReLU()]

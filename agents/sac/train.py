@@ -217,7 +217,7 @@ def _build(cfg: TrainConfig, out: Path, resume: dict | None) -> _Run:
         torch.set_rng_state(resume["torch_rng"])
         run.best = resume["best"]
         run.first_success = resume.get("first_success")
-        run.best_actor = resume.get("best_actor")  # None in checkpoints of before 2026-12-19
+        run.best_actor = resume.get("best_actor")  # None in checkpoints that predate best_actor
         run.replay_record = resume["replay"]
         load_replay(run.replay_buffer, out, run.replay_record)
     return run
