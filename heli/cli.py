@@ -88,10 +88,10 @@ def run_command(build: Callable[[], argparse.ArgumentParser], argv: list[str] | 
             raise
         print(f"{prog}: error: {message}", file=sys.stderr)
         return 2
-    except OSError as e:  # a full disk or an unwritable file: every output is written atomically
-        from heli_mj.files import write_failure
+    except OSError as e:  # a full disk or an unwritable file (heli_mj.files' WriteError), or a failed read
+        from heli_mj.files import os_failure
 
-        print(f"{prog}: error: {write_failure(e)}", file=sys.stderr)
+        print(f"{prog}: error: {os_failure(e)}", file=sys.stderr)
         return 1
 
 

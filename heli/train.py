@@ -10,6 +10,9 @@ import sys
 from agents.errors import cause_of
 from heli.args import UserError, add_config_flags, show_progress
 
+DEFAULT_OUT = "runs/sac_{task}_{preset}_seed{seed}"
+"""The run folder of a new run without --out (str.format of the config's task, preset and seed)."""
+
 
 def add_parser(add) -> None:
     """Declare `heli train` with add(name, **kwargs), the parent parser's subparser factory."""
@@ -27,7 +30,8 @@ def add_parser(add) -> None:
         "policy_best.pt, policy_last.pt, checkpoint.pt, replay/ and summary.json. Ctrl-C saves and exits; "
         "--resume DIR continues.",
     )
-    tr.add_argument("--out", metavar="DIR", help="run folder (default runs/sac_TASK_PRESET_seedN)")
+    tr.add_argument("--out", metavar="DIR",
+                    help=f"run folder (default {DEFAULT_OUT.format(task='TASK', preset='PRESET', seed='N')})")  # fmt: skip
     tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
     add_config_flags(tr)
     tr.set_defaults(func=run)
@@ -86,7 +90,7 @@ def _new_run(args: argparse.Namespace):
         cfg = preset_config(args.preset or TrainConfig.preset, **overrides)
         check_task(cfg)
         check_memory(cfg)
-        out = Path(args.out or f"runs/sac_{cfg.task}_{cfg.preset}seed_value{cfg.seed}")
+        out = Path(args.out or DEFAULT_OUT.format(task=cfg.task, preset=cfg.preset, seed=cfg.seed))
         check_output_dir(out)
     except ValueError as e:
         raise UserError(str(e)) from None

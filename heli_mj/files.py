@@ -6,6 +6,7 @@ that `viz` and `agents` both use it without `viz` importing `agents`."""
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import shutil
@@ -17,6 +18,21 @@ from typing import BinaryIO
 TEMPORARY_SUFFIX = ".tmp"
 """The temporary files are `.NAME.XXXXXXXX.tmp` beside their target (`.tmp.mp4` for a video, whose writer
 picks its format from the name)."""
+
+
+class WriteError(OSError):
+    """An OSError met while writing a file (a full disk, no permission, a folder that cannot be made), with
+    the errno, reason and file of the failure: what every writer here raises, so that a caller tells a failed
+    write from a failed read (os_failure)."""
+
+
+def as_write_error(e: OSError, path: str | os.PathLike) -> WriteError:
+    """e as a WriteError naming the file (e's own, else path)."""
+    if isinstance(e, WriteError):
+        return e
+    if e.errno is None:  # an OSError with a message only
+        return WriteError(errno.EIO, str(e), str(path))
+    return WriteError(e.errno, e.strerror, e.filename or str(path))
 
 
 def _fsync(path: Path, folder: bool = False) -> None:
@@ -43,7 +59,7 @@ def atomic_path(path: str | os.PathLike, suffix: str = TEMPORARY_SUFFIX) -> Iter
     file): once the block ends it is fsynced, given the usual permissions (0666 less the umask) and
     os.replace'd over path. On any error (a full disk, Ctrl-C) the temporary file is removed, the folders
     this made are removed again, and path keeps its old content; a failed write() that named no file is
-    re-raised naming path."""
+    re-raised naming path. Raises WriteError for any OSError of the block."""
     path = Path(path)
     made = [p for p in path.parents if not p.exists()]  # the folders this write creates, deepest first
     tmp = None
@@ -64,8 +80,8 @@ def atomic_path(path: str | os.PathLike, suffix: str = TEMPORARY_SUFFIX) -> Iter
         for folder in made:  # leave no empty folders behind either
             with contextlib.suppress(OSError):
                 folder.rmdir()
-        if isinstance(e, OSError) and e.filename is None:  # a failed write() names no file: name it
-            raise OSError(e.errno, e.strerror, str(path)) from e
+        if isinstance(e, OSError):  # a write that failed, as a WriteError naming its file
+            raise as_write_error(e, path) from e
         raise
     _fsync(path.parent, folder=True)
 
@@ -102,3 +118,12 @@ def write_failure(e: OSError, folder: str | os.PathLike | None = None) -> str:
     why (disk full, permission, ...)."""
     where = f" {e.filename}" if e.filename else (f" in {folder}" if folder else "")
     return f"cannot write{where}: {e.strerror or e}"
+
+
+def os_failure(e: OSError) -> str:
+    """One line for an OSError that ended a command: a WriteError as write_failure says it; any other
+    (opening or reading a file, a folder that is not there) as "cannot read FILE: why", or its reason alone
+    where it names no file."""
+    if isinstance(e, WriteError):
+        return write_failure(e)
+    return f"cannot read {e.filename}: {e.strerror or e}" if e.filename else str(e.strerror or e)

@@ -126,7 +126,7 @@ def test_write_failure_at_the_end_is_one_line(capsys, tmp_path, monkeypatch):
     import heli_mj.files
 
     def full(path, data):
-        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        raise heli_mj.files.WriteError(errno.ENOSPC, "No space left on device", str(path))
 
     monkeypatch.setattr(heli_mj.files, "write_atomic", full)
     out = tmp_path / "e.json"
@@ -174,3 +174,21 @@ def test_plot_run_skips_a_torn_last_line(capsys, tmp_path):
     rc, lines, _ = heli(capsys, "plot", "--run", str(tmp_path / "run"), "--out", str(tmp_path / "fig"))
     assert rc == 0, lines
     assert (tmp_path / "fig" / "training_curve.png").stat().st_size > 1000
+
+
+def test_a_failed_read_is_not_called_a_write(capsys, tmp_path, monkeypatch):
+    """An OSError of a read (an unreadable returns.csv: no permission) is reported as a read, in one line,
+    exit 1; a failed write says "cannot write" (the test above)."""
+    import agents.sac.logs
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "returns.csv").write_text("")
+
+    def unreadable(path):
+        raise PermissionError(errno.EACCES, "Permission denied", str(path))
+
+    monkeypatch.setattr(agents.sac.logs, "read_returns", unreadable)
+    rc, lines, _ = heli(capsys, "plot", "--run", str(run), "--out", str(tmp_path / "figures"))
+    assert rc == 1
+    assert lines == [f"heli plot: error: cannot read {run / 'returns.csv'}: Permission denied"]

@@ -20,7 +20,7 @@ from torchrl.data import ReplayBuffer
 from agents.errors import CheckpointError
 from agents.sac.io import sha256_file
 from agents.sac.policy import read_checkpoint
-from heli_mj.files import atomic_file
+from heli_mj.files import as_write_error, atomic_file
 
 REPLAY_FORMAT = "heli-mj-replay/1"
 REPLAY_DIR = "replay"
@@ -39,7 +39,7 @@ def save_replay(replay_buffer: ReplayBuffer, run_dir: str | Path, frames: int) -
         {"file": path relative to run_dir, "bytes": size [B], "sha256": hex digest, "rows": stored frames}.
 
     Raises:
-        OSError: the write failed (a full disk, no permission); no file is left behind.
+        WriteError: the write failed (a full disk, no permission); no file is left behind.
     """
     rows = len(replay_buffer)
     data = replay_buffer.storage[:rows].clone().to_dict() if rows else {}
@@ -51,7 +51,7 @@ def save_replay(replay_buffer: ReplayBuffer, run_dir: str | Path, frames: int) -
             torch.save(doc, f)
     except RuntimeError as e:  # torch's zip writer reports a failed write (ENOSPC) as its own RuntimeError
         if isinstance(e.__context__, OSError):
-            raise OSError(e.__context__.errno, e.__context__.strerror, str(path)) from None
+            raise as_write_error(e.__context__, path) from None
         raise
     return {"file": name, "bytes": path.stat().st_size, "sha256": sha256_file(path), "rows": rows}
 
