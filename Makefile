@@ -2,6 +2,9 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
+# The clone's root on the venv's sys.path, so that `python -m benchmarks` and `python -m tools.X` run from any
+# folder of the clone (torchrl's wheel installs a stray namespace folder `benchmarks`, which ours wins over).
+CLONE_PTH := heli_mj_clone.pth
 
 .PHONY: setup postgres chromium xvfb cxx demo test lint docs wheel-check bench results check-recording clean clean-runs
 
@@ -10,6 +13,7 @@ $(BIN)/heli: pyproject.toml constraints.txt
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet --constraint constraints.txt torch==2.13.0
 	$(BIN)/pip install --quiet --constraint constraints.txt -e '.[all,dev,postgresql,docs]'
+	$(BIN)/python -c 'import pathlib, sysconfig; pathlib.Path(sysconfig.get_path("purelib"), "$(CLONE_PTH)").write_text("$(CURDIR)\n")'
 	touch $(BIN)/heli
 
 setup: $(BIN)/heli
@@ -63,7 +67,7 @@ wheel-check: setup
 bench: setup
 	$(BIN)/python -m benchmarks sim --json runs/bench_sim.json
 
-# The shipped controllers over seeds 0-9 into results/eval/ and results/robust/ (docs/results.md; then heli report
+# The shipped controllers over seeds 0-9 into results/eval/ and results/robust/ (docs/results.md; then python -m tools.report
 # renders its tables).
 results: setup
 	results/fly.sh

@@ -12,11 +12,11 @@ import sys
 from collections.abc import Callable
 
 from agents.errors import CheckpointError, ControllerError
-from heli import demo, export, plot, record, render, report, robust, train, tune, view
+from heli import demo, export, plot, record, render, robust, train, tune, view
 from heli import eval as evaluate_command
 from heli.args import Parser, UserError, version
 
-COMMANDS = (evaluate_command, robust, export, train, record, view, render, plot, tune, demo, report)
+COMMANDS = (evaluate_command, robust, export, train, record, view, render, plot, tune, demo)
 """The subcommand modules, in the order `heli --help` lists them."""
 
 
@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
 def run_command(build: Callable[[], argparse.ArgumentParser], argv: list[str] | None = None) -> int:
     """Build the parser (after choosing MuJoCo's GL backend: building it imports heli_mj), parse argv
     (subcommands set `func` and `command`) and run it, each typed error one line: the one error translation
-    of `heli`, `python -m benchmarks` and `python -m tools.check_recording`."""
+    of `heli`, `python -m benchmarks`, `python -m tools.report` and `python -m tools.check_recording`."""
     choose_gl_backend()
     parser = build()
     try:

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Re-fly the shipped controllers' evaluations over seeds 0-9 into results/eval/ and their robustness
-# benchmarks, with all their models and each alone, into results/robust/ (gzipped); `heli report`
+# benchmarks, with all their models and each alone, into results/robust/ (gzipped); `python -m tools.report`
 # renders the tables of the README and docs/results.md from them. About 25 minutes on one core (the
 # factor runs took 22-95 s each here, the oracle's weather the longest).
 # Usage: results/fly.sh [OUT_DIR [CONTROLLER...]]   (default results and every controller of the tables;
@@ -13,9 +13,9 @@ mkdir -p "$out/eval" "$out/robust"
 heli=.venv/bin/heli
 py=.venv/bin/python
 seeds=0-9
-# The controllers and tasks of the tables (agents/report.py) and the perturbed starts of the claims.
-controllers="${*:-$("$py" -c 'from agents.report import CONTROLLERS; print(*CONTROLLERS)')}"
-all_tasks=$("$py" -c 'from agents.report import TASKS; print(*TASKS)')
+# The controllers and tasks of the tables (tools/report.py) and the perturbed starts of the claims.
+controllers="${*:-$("$py" -c 'from tools.report import CONTROLLERS; print(*CONTROLLERS)')}"
+all_tasks=$("$py" -c 'from tools.report import TASKS; print(*TASKS)')
 jitter=$("$py" -c 'import json; from agents.claims import JITTER; print(json.dumps(JITTER))')
 factors=$("$py" -c 'from heli_mj.tasks import BENCHMARK_FACTORS; print(*BENCHMARK_FACTORS)')
 for c in $controllers; do

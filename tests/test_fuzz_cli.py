@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 
 import benchmarks.__main__ as benchmarks_main
 import tools.check_recording
+import tools.report
 from heli.cli import build_parser, run_command
 
 
@@ -33,7 +34,7 @@ WORK = [  # the functions that do each subcommand's work, imported by the CLI wh
     "agents.evaluate.evaluate", "agents.robust.robust", "agents.sac.export.export_onnx", "agents.sac.train.train",
     "agents.sac.tune.tune", "agents.sac.tune.make_storage", "tools.browser_check.check_recording", "viz.viewer.view",
     "viz.figures.plot_training_curve", "benchmarks.sim.bench_sim", "benchmarks.train.bench_train",
-    "benchmarks.solve.bench_solve", "agents.report.write", "agents.report.stale", "heli.demo.demo", "benchmarks.inference.bench_inference",
+    "benchmarks.solve.bench_solve", "tools.report.write", "tools.report.stale", "heli.demo.demo", "benchmarks.inference.bench_inference",
 ]  # fmt: skip
 
 SPECIAL = [
@@ -56,7 +57,8 @@ def _subparsers(parser: argparse.ArgumentParser, prefix: tuple[str, ...] = ()):
 
 
 TOOLS = {"heli": build_parser, "python -m benchmarks": benchmarks_main.build_parser,
-         "python -m tools.check_recording": tools.check_recording.build_parser}  # fmt: skip
+         "python -m tools.check_recording": tools.check_recording.build_parser,
+         "python -m tools.report": tools.report.build_parser}  # fmt: skip
 """Each command line of the checkout: the installed `heli` and the clone's benchmarks and tools."""
 LEAVES = {(prog, *prefix): p for prog, build in TOOLS.items() for prefix, p in _subparsers(build())}
 

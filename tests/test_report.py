@@ -8,12 +8,14 @@ import shutil
 
 import pytest
 
-from agents import report
 from agents.evaluate import evaluate
+from tools import report
 
 
 def test_every_table_is_rendered_from_its_jsons():
-    assert report.stale() == [], "run `heli report` (after `make results`) to regenerate the tables"
+    assert report.stale() == [], (
+        "run `python -m tools.report` (after `make results`) to regenerate the tables"
+    )
     for name in report.TABLES:
         assert any(f"<!-- report:{name} -->" in (report.ROOT / d).read_text() for d in report.DOCUMENTS), name
 
@@ -68,7 +70,7 @@ def test_the_readme_is_a_guide_whose_figures_come_from_the_renderer():
 
 
 def test_compare_finds_the_episodes_another_float_path_flies_otherwise(tmp_path):
-    """`heli report --compare DIR`: results/ beside a re-flown copy, episode by episode."""
+    """`python -m tools.report --compare DIR`: results/ beside a re-flown copy, episode by episode."""
     other = tmp_path / "other"
     shutil.copytree(report.RESULTS, other)
     rows = {r["file"]: r for r in report.compare(other)}
@@ -96,7 +98,7 @@ def test_the_results_page_is_a_reference_not_a_notebook():
     assert len(text.splitlines()) <= 340
     assert not re.findall(r"^#+ .*\b20\d\d-\d\d-\d\d", text, flags=re.M)  # no dated sections
     assert "steal" not in text.replace("steal 0 %", "")
-    from agents import bench_tables
+    from tools import bench_tables
 
     read = {getattr(bench_tables, name) for name in ("SOLVE", "SOLVE_BUSY", "UPDATE", "SIM")}
     assert {str(p.relative_to(report.RESULTS)) for p in (report.RESULTS / "bench").iterdir()} == read

@@ -1,25 +1,30 @@
-"""The result tables of the README and docs/results.md, rendered from the JSONs in `results/` (the
-evaluations here, the benchmarks' speed in agents/bench_tables.py).
+"""`python -m tools.report [--check | --compare DIR]`: the result tables of the README and docs/results.md,
+rendered from the JSONs in `results/` (the evaluations here, the benchmarks' speed in tools/bench_tables.py).
 
-`heli report` writes each table between its markers (`<!-- report:NAME -->` and `<!-- /report -->`) in the
-README and docs/results.md; `heli report --check` (and tests/test_report.py) fails where a table differs
-from what its JSONs say. `make results` re-flies the JSONs (`results/fly.sh`).
+It writes each table between its markers (`<!-- report:NAME -->` and `<!-- /report -->`) in the clone's
+README and docs/results.md; `--check` (and tests/test_report.py) fails where a table differs from what its
+JSONs say. `make results` re-flies the JSONs (`results/fly.sh`). A clone's tool, not in the wheel: it reads
+and writes the clone's documents.
 """
 
 from __future__ import annotations
 
+import argparse
 import gzip
 import hashlib
 import json
 import re
+import sys
 from pathlib import Path
 from typing import NamedTuple
 
-from agents import bench_tables
 from agents.evaluate import cell
 from agents.metrics import SUCCESS_RADIUS_M, SUCCESS_YAW_DEG, many_summary
 from agents.names import BUILT_IN
+from heli.args import Parser
+from heli.cli import run_command
 from heli_mj.tasks import BENCHMARK_FACTORS
+from tools import bench_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"
@@ -32,7 +37,7 @@ TASKS = ("hover", "hover_jitter", "hover_wind", "recover", "track")
 TASK_TITLES = {"hover": "hover", "hover_jitter": "hover, perturbed starts", "hover_wind": "hover_wind",
                "recover": "recover", "track": "track"}  # fmt: skip
 DOCUMENTS = ("README.md", "docs/results.md")
-"""The files whose tables `heli report` writes."""
+"""The files whose tables this writes."""
 _BLOCK = re.compile(r"(<!-- report:(\w+) -->\n)(.*?)(<!-- /report -->)", re.S)
 
 
@@ -239,3 +244,53 @@ def format_comparison(rows: list[dict], other: Path) -> str:
             f"{r['max_relative_difference']:>8.1e}"
         )
     return "\n".join(lines)
+
+
+PROG = "python -m tools.report"
+
+
+def existing_dir(text: str) -> Path:
+    """A folder that exists (argparse type)."""
+    try:
+        found = Path(text).is_dir()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL byte
+        found = False
+    if not found:
+        raise argparse.ArgumentTypeError(f"no folder {text!r}")
+    return Path(text)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of `python -m tools.report`."""
+    parser = Parser(
+        prog=PROG,
+        description="Render the tables between the <!-- report:NAME --> markers of README.md and docs/results.md "
+        "from the JSONs in results/ (make results re-flies the evaluations).",
+    )
+    parser.add_argument("--check", action="store_true",
+                        help="write nothing; exit 1 where a table differs from its JSONs")  # fmt: skip
+    parser.add_argument("--compare", metavar="DIR", type=existing_dir,
+                        help="write nothing; compare results/ episode by episode with DIR, a results/fly.sh DIR "
+                        "run (another CPU, NPY_DISABLE_CPU_FEATURES=X86_V3): successes, outcomes that differ, "
+                        "largest relative difference of a figure")  # fmt: skip
+    parser.set_defaults(func=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the tables (or check them, or compare results/ with another run of the evaluations)."""
+    if args.compare:
+        print(format_comparison(compare(args.compare), args.compare))
+        return 0
+    if args.check:
+        stale_documents = stale()
+        for name in stale_documents:
+            print(f"{name}: its tables differ from results/ (run {PROG})")
+        return 1 if stale_documents else 0
+    changed = write()
+    print("\n".join(f"wrote {name}" for name in changed) or "every table is up to date")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_command(build_parser))
