@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 # folder of the clone (torchrl's wheel installs a stray namespace folder `benchmarks`, which ours wins over).
 CLONE_PTH := heli_mj_clone.pth
 
-.PHONY: setup postgres chromium xvfb cxx demo test lint docs wheel-check bench results check-recording clean clean-runs
+.PHONY: setup postgres chromium xvfb cxx demo test test-fast lint docs wheel-check bench results check-recording clean clean-runs
 
 $(BIN)/heli: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -51,6 +51,11 @@ demo: setup
 # stay on one worker (tests/conftest.py). `.venv/bin/pytest` alone runs it in one process.
 test: setup postgres chromium xvfb cxx
 	$(BIN)/pytest -n auto --maxprocesses 4 --dist loadgroup
+
+# The edit loop: the suite without its slow tests (those that train, compile, or start a browser, a server or a
+# viewer: the `slow` marker, tests/slow.py, whose guard fails a test that does so unmarked).
+test-fast: setup
+	$(BIN)/pytest -m "not slow" -n auto --maxprocesses 4 --dist loadgroup
 
 lint: setup
 	$(BIN)/ruff check .

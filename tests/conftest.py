@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+import slow
 from helpers import HELI
 from helpers import run_heli as _run_heli
 
@@ -64,11 +65,27 @@ def heli_exe() -> str:
     return HELI
 
 
+slow.install()  # a test that trains, compiles, or starts a browser, server or viewer must be marked slow
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    slow.enter(item)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_runtest_teardown(item: pytest.Item) -> None:
+    slow.leave()
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Under pytest-xdist's `--dist loadgroup` (`make test`): the tests of a module that share a module-scoped
-    fixture (a training run, a database server, a subprocess flying beside them) go to one worker, so that
-    the fixture is built once; every other test goes wherever a worker is free."""
+    """The `slow` marker on every test of tests/slow.py's SLOW_MODULES. Under pytest-xdist's `--dist
+    loadgroup` (`make test`): the tests of a module that share a module-scoped fixture (a training run, a
+    database server, a subprocess flying beside them) go to one worker, so that the fixture is built once;
+    every other test goes wherever a worker is free."""
     for item in items:
+        if item.module.__name__ in slow.SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)
         fixtures = getattr(item, "_fixtureinfo", None)
         defs = fixtures.name2fixturedefs.values() if fixtures is not None else ()
         if any(d[-1].scope == "module" for d in defs):
