@@ -16,6 +16,7 @@ from heli_mj.batched import MAX_HELICOPTERS as MAX_BATCH  # episodes flown in on
 from heli_mj.batched_env import BatchedEnvironment
 from heli_mj.flight import FlightRecord, fly, fly_batched
 from heli_mj.starts import START_POINTS_NED
+from heli_mj.tasks import known_task
 
 
 def evaluate(
@@ -57,8 +58,7 @@ def evaluate(
     Raises:
         ValueError: unknown task or controller.
     """
-    if task not in heli_mj.TASKS:
-        raise ValueError(f"unknown task {task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    known_task(task)
     many = not isinstance(seed, (int, np.integer))
     base_seeds = [check_seed(s, "seed") for s in (seed if many else [seed])]
     if not base_seeds:

@@ -8,6 +8,16 @@ import importlib.metadata
 import sys
 
 
+def task_argument(name: str) -> str:
+    """--task's value, if it is a task (heli_mj.tasks.known_task); a UserError naming it otherwise."""
+    from heli_mj.tasks import known_task
+
+    try:
+        return known_task(name)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+
+
 class UserError(Exception):
     """A mistake in the command line or its inputs: reported in one line, exit status 2."""
 
@@ -178,11 +188,9 @@ def start_ned(text: str):
 
 def flights_of(args: argparse.Namespace) -> list:
     """Fly the controller on the task from --start (or all 27 starts); one-line errors for bad input."""
-    import heli_mj
     from agents.evaluate import evaluate
 
-    if args.task not in heli_mj.TASKS:
-        raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    task_argument(args.task)
     starts = None if args.start is None else [args.start]
     try:
         _, flights = evaluate(args.controller, args.task, seed=args.seed, duration_s=args.duration,

@@ -13,6 +13,7 @@ from heli.args import (
     report,
     seed_flags,
     show_progress,
+    task_argument,
     task_flag,
 )
 
@@ -56,11 +57,9 @@ def add_parser(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import heli_mj
     from agents.evaluate import evaluate, format_table
 
-    if args.task not in heli_mj.TASKS:
-        raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    task_argument(args.task)
     task_kwargs = dict(args.task_options or {})
     if "start" in task_kwargs:
         raise UserError("--task-options: 'start' is not an option here (heli eval flies the 27 starts)")

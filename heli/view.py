@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from heli.args import UserError, flight_args
+from heli.args import UserError, flight_args, task_argument
 
 
 def add_parser(add) -> None:
@@ -30,8 +30,7 @@ def run(args: argparse.Namespace) -> int:
     problem = viewer_problem()
     if problem is not None:
         raise UserError(problem)
-    if args.task not in heli_mj.TASKS:
-        raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    task_argument(args.task)
     opened = open_controller(args.controller)  # a policy flies in the action mode it learnt
     task_kwargs = {**opened.task_options, "random": args.seed}
     if args.start is not None:

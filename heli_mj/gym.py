@@ -27,7 +27,7 @@ import numpy as np
 from gymnasium import spaces
 
 import heli_mj
-from heli_mj.tasks import TASKS
+from heli_mj.tasks import TASKS, known_task
 
 ENV_IDS = {task: f"heli_mj/{task.title().replace('_', '')}-v0" for task in heli_mj.TASKS}
 """Gymnasium id of each task: {"hover": "heli_mj/Hover-v0", "hover_wind": "heli_mj/HoverWind-v0", ...}."""
@@ -68,8 +68,7 @@ class HelicopterEnv(gymnasium.Env):
         height: int = 480,
         camera: str = "chase",
     ) -> None:
-        if task not in heli_mj.TASKS:
-            raise ValueError(f"unknown task {task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+        known_task(task)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.dm_env = heli_mj.load(task, task_kwargs=task_kwargs, environment_kwargs=environment_kwargs)

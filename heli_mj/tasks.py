@@ -330,6 +330,17 @@ def _validated_jitter(start_jitter) -> float:
     return value
 
 
+def known_task(name: str) -> str:
+    """name, if it is a task (TASKS); the one check of a task's name.
+
+    Raises:
+        ValueError: naming the unknown task and the tasks there are.
+    """
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; choose one of {', '.join(TASKS)}")
+    return name
+
+
 def make_task(name: str, **options) -> TaskDefinition:
     """The definition of task `name` with options (TASK_OPTIONS: start, action_mode, wind, reward, params,
     actuators, sensors, airframe, start_jitter).
@@ -337,9 +348,7 @@ def make_task(name: str, **options) -> TaskDefinition:
     Raises:
         ValueError: for an unknown task or option, naming it.
     """
-    if name not in TASKS:
-        raise ValueError(f"unknown task {name!r}; choose one of {', '.join(TASKS)}")
-    cls, steps, defaults = TASKS[name]
+    cls, steps, defaults = TASKS[known_task(name)]
     unknown = sorted(set(options) - set(TASK_OPTIONS))
     if unknown:
         raise ValueError(

@@ -15,10 +15,11 @@ import sys
 from collections.abc import Callable, Sequence
 
 SLOW_MODULES = {
-    "test_browser_check", "test_bench_solve", "test_compiled", "test_compiled_aero", "test_examples",
+    "test_browser_check", "test_bench_solve", "test_claims", "test_compiled", "test_compiled_aero", "test_examples",
     "test_resume_checks", "test_train", "test_tune", "test_tune_postgres", "test_tune_workers", "test_viewer",
 }  # fmt: skip
-"""The test modules whose every test trains, compiles, or starts a browser, a server or a viewer."""
+"""The test modules whose every test trains, compiles, or starts a browser, a server or a viewer, and
+test_claims, which flies every shipped claim twice (in-process and on the lowered float path): minutes."""
 
 SLOW_WORK = {
     "agents.sac.train": {"train": "trains SAC"},

@@ -142,3 +142,13 @@ def test_no_diary_dates_in_code():
     dated = [f"{_rel(f)}:{n}" for f in _files(".py") for n, line in enumerate(f.read_text().splitlines(), 1)
              if re.search(r"\b20\d\d-[01]\d-[0-3]\d\b", line)]  # fmt: skip
     assert dated == []
+
+
+def test_one_home_for_the_task_name_check():
+    """ "unknown task ...; choose one of" is said once (heli_mj.tasks.known_task), not by every caller."""
+    homes = [
+        _rel(f)
+        for f in _files(".py")
+        if not _rel(f).startswith("tests/") and "unknown task {" in f.read_text()
+    ]
+    assert homes == ["heli_mj/tasks.py"]

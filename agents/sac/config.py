@@ -24,9 +24,9 @@ from agents.sac.parse import (
     parse_task_list,
 )
 from agents.sac.presets import PRESETS
-from heli_mj import TASKS
 from heli_mj.batched import MAX_HELICOPTERS
 from heli_mj.rules import ACTION_MODES, REWARDS
+from heli_mj.tasks import known_task
 
 GROUPS = {
     "run": "the run as a whole",
@@ -241,8 +241,7 @@ class TrainConfig:
     def _validate_tasks(self) -> None:
         """--task and --tasks: known tasks, and at least one nominal helicopter for each of --tasks."""
         for task in (self.task, *self.tasks):
-            if task not in TASKS:
-                raise ValueError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
+            known_task(task)
         if self.tasks and self.nominal_envs < len(self.tasks):
             raise ValueError(
                 f"{flag('tasks')} splits the {flag('nominal_envs')} helicopters over its {len(self.tasks)} tasks: "
