@@ -24,6 +24,7 @@ def leftovers(run: Path) -> list[Path]:
     return [p for p in run.rglob("*") if p.name.endswith(".tmp") or p.name.endswith(".tmp.mp4")]
 
 
+@pytest.mark.slow
 def test_disk_full_mid_run_keeps_the_last_checkpoint_resumable(tmp_path):
     with small_disk("400k") as disk:
         out = disk / "run"
@@ -49,6 +50,7 @@ def test_disk_full_mid_run_keeps_the_last_checkpoint_resumable(tmp_path):
     assert torch.load(moved / "checkpoint.pt", weights_only=True)["counters"]["frames"] == saved + 300
 
 
+@pytest.mark.slow
 def test_disk_full_at_the_first_checkpoint_is_one_line():
     """Room for the logs and the policy files but not the first replay file: no SIGBUS, no partial file."""
     with small_disk("100k") as disk:

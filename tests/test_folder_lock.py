@@ -16,6 +16,7 @@ from agents.sac.io import LOCK_NAME, FolderInUse, folder_lock
 HOLD = "import sys, time; from agents.sac.io import folder_lock\nwith folder_lock(sys.argv[1]):\n print('held', flush=True); time.sleep(300)"
 
 
+@pytest.mark.slow
 def test_a_second_train_on_a_folder_in_use_is_refused_and_a_dead_holders_lock_is_taken_over(tmp_path, capsys):
     out = tmp_path / "run"
     holder = subprocess.Popen([sys.executable, "-c", HOLD, str(out)], stdout=subprocess.PIPE, text=True)

@@ -84,6 +84,7 @@ def test_import_heli_mj_does_not_import_gymnasium():
     assert out.strip() == "False"
 
 
+@pytest.mark.slow
 def test_stable_baselines3_sac_trains_through_the_adapter():
     from stable_baselines3 import SAC
     from stable_baselines3.common.env_checker import check_env as sb3_check_env

@@ -66,6 +66,7 @@ def test_train_tasks_are_checked_and_split_the_nominal_helicopters():
     assert td["observation"].shape == (9, env.observation_spec["observation"].shape[-1])
 
 
+@pytest.mark.slow
 def test_a_run_on_several_tasks_evaluates_each_and_counts_them_together(capsys, tmp_path):
     import json
 
