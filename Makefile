@@ -2,14 +2,18 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
+# The clone's root on the venv's sys.path, so that `python -m benchmarks` and `python -m tools.X` run from any
+# folder of the clone (torchrl's wheel installs a stray namespace folder `benchmarks`, which ours wins over).
+CLONE_PTH := heli_mj_clone.pth
 
-.PHONY: setup postgres chromium xvfb cxx demo test lint docs wheel-check bench results check-recording clean clean-runs
+.PHONY: setup postgres chromium xvfb cxx demo test test-fast lint docs wheel-check bench results check-recording clean clean-runs
 
 $(BIN)/heli: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet --constraint constraints.txt torch==2.13.0
 	$(BIN)/pip install --quiet --constraint constraints.txt -e '.[all,dev,postgresql,docs,accel]'
+	$(BIN)/python -c 'import pathlib, sysconfig; pathlib.Path(sysconfig.get_path("purelib"), "$(CLONE_PTH)").write_text("$(CURDIR)\n")'
 	touch $(BIN)/heli
 
 setup: $(BIN)/heli
@@ -48,6 +52,11 @@ demo: setup
 test: setup postgres chromium xvfb cxx
 	$(BIN)/pytest -n auto --maxprocesses 4 --dist loadgroup
 
+# The edit loop: the suite without its slow tests (those that train, compile, or start a browser, a server or a
+# viewer: the `slow` marker, tests/slow.py, whose guard fails a test that does so unmarked).
+test-fast: setup
+	$(BIN)/pytest -m "not slow" -n auto --maxprocesses 4 --dist loadgroup
+
 lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
@@ -63,7 +72,8 @@ wheel-check: setup
 bench: setup
 	$(BIN)/python -m benchmarks sim --json runs/bench_sim.json
 
-# The shipped controllers over seeds 0-9 into results/eval/ (docs/results.md; the table: python -m agents.report).
+# The shipped controllers over seeds 0-9 into results/eval/ and results/robust/ (docs/results.md; then python -m tools.report
+# renders its tables).
 results: setup
 	results/fly.sh
 

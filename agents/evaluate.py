@@ -18,7 +18,7 @@ from heli_mj.batched import MAX_HELICOPTERS as MAX_BATCH  # episodes flown in on
 from heli_mj.batched_env import BatchedEnvironment
 from heli_mj.flight import FlightRecord, fly, fly_batched
 from heli_mj.starts import START_POINTS_NED
-from heli_mj.tasks import base_airframe
+from heli_mj.tasks import base_airframe, known_task
 
 
 def evaluate(
@@ -66,8 +66,7 @@ def evaluate(
     Raises:
         ValueError: unknown task or controller, a duration outside (0, 3600] s, a start beyond the crash bound.
     """
-    if task not in heli_mj.TASKS:
-        raise ValueError(f"unknown task {task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    known_task(task)
     many = not isinstance(seed, (int, np.integer))
     base_seeds = [check_seed(s, "seed") for s in (seed if many else [seed])]
     if not base_seeds:

@@ -13,7 +13,7 @@ import sys
 from collections.abc import Callable
 
 from agents.errors import CheckpointError, ControllerError, UnsafePath
-from heli import airframe, demo, export, identify, plot, record, render, report, robust, train, tune, view
+from heli import airframe, demo, export, identify, plot, record, render, robust, train, tune, view
 from heli import eval as evaluate_command
 from heli.args import Parser, UserError, version
 
@@ -29,7 +29,6 @@ COMMANDS = (
     plot,
     tune,
     demo,
-    report,
     airframe,
 )
 """The subcommand modules, in the order `heli --help` lists them."""
@@ -88,7 +87,7 @@ def quiet_exit() -> None:
 def run_command(build: Callable[[], argparse.ArgumentParser], argv: list[str] | None = None) -> int:
     """Build the parser (after choosing MuJoCo's GL backend: building it imports heli_mj), parse argv
     (subcommands set `func` and `command`) and run it, each typed error one line: the one error translation
-    of `heli`, `python -m benchmarks` and `python -m tools.check_recording`."""
+    of `heli`, `python -m benchmarks`, `python -m tools.report` and `python -m tools.check_recording`."""
     choose_gl_backend()
     parser = build()
     try:
@@ -115,10 +114,10 @@ def run_command(build: Callable[[], argparse.ArgumentParser], argv: list[str] | 
             raise
         print(f"{prog}: error: {message}", file=sys.stderr)
         return 2
-    except OSError as e:  # a full disk or an unwritable file: every output is written atomically
-        from heli_mj.files import write_failure
+    except OSError as e:  # a full disk or an unwritable file (heli_mj.files' WriteError), or a failed read
+        from heli_mj.files import os_failure
 
-        print(f"{prog}: error: {write_failure(e)}", file=sys.stderr)
+        print(f"{prog}: error: {os_failure(e)}", file=sys.stderr)
         return 1
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from heli.args import UserError, airframe_options, flight_args, opened_controller
+from heli.args import UserError, airframe_options, flight_args, opened_controller, task_argument
 
 
 def add_parser(add) -> None:
@@ -29,8 +29,7 @@ def run(args: argparse.Namespace) -> int:
     problem = viewer_problem()
     if problem is not None:
         raise UserError(problem)
-    if args.task not in heli_mj.TASKS:
-        raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+    task_argument(args.task)
     opened = opened_controller(args)  # a policy flies in the action mode it learnt
     task_kwargs = {**opened.task_options, "random": args.seed, **airframe_options(args)}
     if args.start is not None:

@@ -38,7 +38,7 @@ except ModuleNotFoundError as e:  # the one line a user needs, not a bare "No mo
     ) from None
 
 import heli_mj
-from heli_mj.tasks import TASKS
+from heli_mj.tasks import TASKS, known_task
 
 ENV_VERSION = 1
 """The ids' version: bumped whenever what an id gives changes (spaces, observation, episode, seeding); the
@@ -91,8 +91,7 @@ class HelicopterEnv(gymnasium.Env):
         height: int = 480,
         camera: str = "chase",
     ) -> None:
-        if task not in heli_mj.TASKS:
-            raise ValueError(f"unknown task {task!r}; choose one of {', '.join(heli_mj.TASKS)}")
+        known_task(task)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.dm_env = heli_mj.load(task, task_kwargs=task_kwargs, environment_kwargs=environment_kwargs)

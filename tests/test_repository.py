@@ -121,3 +121,34 @@ def test_the_command_chooses_egl_before_anything_imports_mujoco():
     assert r.returncode == 2 and r.stderr.strip().splitlines() == [
         "heli eval: error: unknown task 'nope'; choose one of hover, hover_wind, recover, track"
     ], r.stderr
+
+
+def test_the_changelog_is_versioned_and_its_newest_version_is_the_package_s():
+    """CHANGELOG.md in Keep a Changelog's form: `## [X.Y.Z] - YYYY-MM-DD` entries, newest first, each with
+    Added/Changed/Deprecated/Removed/Fixed/Security sections only; the newest is pyproject.toml's version."""
+    text = (ROOT / "CHANGELOG.md").read_text()
+    versions = re.findall(r"^## \[(\d+\.\d+\.\d+)\] - \d{4}-\d\d-\d\d$", text, flags=re.M)
+    assert versions and len(versions) == len(re.findall(r"^## ", text, flags=re.M))
+    assert versions == sorted(versions, key=lambda v: tuple(map(int, v.split("."))), reverse=True)
+    version = re.search(r'^version = "([^"]+)"$', (ROOT / "pyproject.toml").read_text(), flags=re.M)[1]
+    assert versions[0] == version
+    kinds = set(re.findall(r"^### (.+)$", text, flags=re.M))
+    assert kinds <= {"Added", "Changed", "Deprecated", "Removed", "Fixed", "Security"}, kinds
+
+
+def test_no_diary_dates_in_code():
+    """Code says what is, not when it changed: a date in a .py file is history, which lives in git and in
+    CHANGELOG.md."""
+    dated = [f"{_rel(f)}:{n}" for f in _files(".py") for n, line in enumerate(f.read_text().splitlines(), 1)
+             if re.search(r"\b20\d\d-[01]\d-[0-3]\d\b", line)]  # fmt: skip
+    assert dated == []
+
+
+def test_one_home_for_the_task_name_check():
+    """ "unknown task ...; choose one of" is said once (heli_mj.tasks.known_task), not by every caller."""
+    homes = [
+        _rel(f)
+        for f in _files(".py")
+        if not _rel(f).startswith("tests/") and "unknown task {" in f.read_text()
+    ]
+    assert homes == ["heli_mj/tasks.py"]
