@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 SLOW_MODULES = {
     "test_browser_check", "test_bench_solve", "test_claims", "test_compiled", "test_compiled_aero", "test_examples",
     "test_resume_checks", "test_train", "test_tune", "test_tune_postgres", "test_tune_workers", "test_viewer",
+    "test_resume_integrity", "test_stops", "test_device", "test_tune_disk_full", "test_warp_host",
 }  # fmt: skip
 """The test modules whose every test trains, compiles, or starts a browser, a server or a viewer, and
 test_claims, which flies every shipped claim twice (in-process and on the lowered float path): minutes."""
@@ -51,7 +52,7 @@ def slow_command(argv: Sequence[str]) -> str | None:
     """What a subprocess's argv does that only a slow test may (heli train/tune/view, python -m benchmarks
     solve/train, the examples that train, a display, database or browser server), or None."""
     args = [os.path.basename(str(a)) if i == 0 else str(a) for i, a in enumerate(argv)]
-    if not args:
+    if not args or "--help" in args or "--print-config" in args:  # asks, runs nothing
         return None
     if args[0] in _PROGRAMS:
         return _PROGRAMS[args[0]]

@@ -37,7 +37,7 @@ def test_every_way_in_flies_the_same_base_airframe(heavier):
     airframe = read_airframe(heavier)
     single = heli_mj.load("hover", task_kwargs={"airframe": str(heavier)})
     batched = BatchedEnvironment("hover", seeds=0, n=2, airframe=airframe)
-    gym = gymnasium.make("heli_mj/Hover-v0", task_kwargs={"airframe": str(heavier)})
+    gym = gymnasium.make("heli_mj/Hover-v1", task_kwargs={"airframe": str(heavier)})
     for definition in (single.definition, batched.definition, gym.unwrapped.dm_env.task.definition):
         assert definition.airframe == airframe and definition.params.mass_kg == 12.5
     assert single.physics.params.hub_stiffness_nmprad == 300.0

@@ -6,13 +6,12 @@ import json
 import os
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import pytest
 from helpers import run_module
 
 from agents.sac.config import preset_config
-from agents.sac.train import _stops
+from agents.sac.train import stops_on_success
 from benchmarks.solve import _milestones, _over_floor, floor_s, format_solve
 
 
@@ -58,9 +57,8 @@ def test_a_milestone_over_its_floor_is_the_floor_seconds_of_its_updates_and_step
 )  # fmt: skip
 def test_stop_on_success_waits_for_a_good_hover_with_stop_settle(stop_settle, best, stops):
     cfg = preset_config("minute", stop_settle=stop_settle)
-    run = SimpleNamespace(first_success={"frames": 1}, best={"summary": best})
-    assert _stops(cfg, run) is stops
-    assert _stops(cfg, SimpleNamespace(first_success=None, best={"summary": best})) is False
+    assert stops_on_success(cfg, {"frames": 1}, {"summary": best}) is stops
+    assert stops_on_success(cfg, None, {"summary": best}) is False
 
 
 def test_bench_solve_cli_runs_each_seed_as_a_whole_process(tmp_path):

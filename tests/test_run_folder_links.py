@@ -39,6 +39,7 @@ def test_a_dangling_lock_link_creates_nothing(tmp_path):
     assert not target.exists()
 
 
+@pytest.mark.slow
 def test_heli_train_refuses_a_replay_link_in_one_line_and_leaves_its_target(tmp_path):
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()

@@ -238,7 +238,8 @@ def test_setpoint_marker_follows_the_reference(flights):
     with render.FlightScene(64, 48) as scene:
         scene.render(flight, k)
         site = scene.physics.named.data.site_xpos["setpoint"].copy()
-    site0 = Physics.from_scene().named.model.site_pos["setpoint"]
+    scene_physics = Physics.from_scene()  # held: dm_control's named index keeps only a weak reference to it
+    site0 = scene_physics.named.model.site_pos["setpoint"]
     np.testing.assert_allclose(site, site0 + FLIP * flight.setpoint_ned[k], atol=1e-9)
 
 
