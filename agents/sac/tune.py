@@ -29,6 +29,7 @@ from agents.checks import HEARTBEAT_MAX_S, check_output_file
 from agents.errors import StorageError, TrainingDiverged, cause_of
 from agents.sac.config import TrainConfig
 from agents.sac.train import train
+from heli_mj.files import WriteError
 
 NO_SETTLE_PENALTY_S = 10.0
 """The settle-time objective of a trial that never settled everywhere [s] (longer than any episode)."""
@@ -96,14 +97,14 @@ def _open_rdb(url: str, heartbeat_s: int) -> optuna.storages.RDBStorage:
     raise AssertionError("unreachable")
 
 
-def disk_full(error: BaseException, url: str | None) -> OSError | None:
+def disk_full(error: BaseException, url: str | None) -> WriteError | None:
     """SQLite's "database or disk is full" as the OSError of a full disk naming the database file (the
     command line's one line for a failed write, exit 1: not the user's mistake), or None for any other
     error."""
     if "disk is full" not in _first_line(error):
         return None
     path = url.removeprefix("sqlite:///") if url and url.startswith("sqlite:///") else url
-    return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), path)
+    return WriteError(errno.ENOSPC, os.strerror(errno.ENOSPC), path)
 
 
 def _first_line(e: BaseException) -> str:
