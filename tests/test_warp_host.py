@@ -74,7 +74,10 @@ def test_the_warp_host_flies_the_c_host_s_flights(warp_kernels, task):
 def test_per_world_airframes_fly_as_the_c_host_s_per_body_airframes(warp_kernels):
     """The task's airframe spread (each episode its own mass, inertia and aero): the worlds' own model
     fields give the C host's flights at every step, which the spread moves well away from the nominal ones."""
-    c_host, warp = _flown("hover", "mujoco", airframe_spread=0.2), _flown("hover", "warp", airframe_spread=0.2)
+    c_host, warp = (
+        _flown("hover", "mujoco", airframe_spread=0.2),
+        _flown("hover", "warp", airframe_spread=0.2),
+    )
     states_c, states_warp = np.array([f.state for f in c_host]), np.array([f.state for f in warp])
     np.testing.assert_allclose(states_warp, states_c, rtol=0, atol=STATE_ATOL)  # every step of every flight
     nominal = np.array([f.state for f in _flown("hover", "mujoco")])
