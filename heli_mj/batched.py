@@ -340,6 +340,12 @@ class BatchedHelicopter:
 
         Clears their warning flags and recomputes the model (mj_forward), as `Physics.set_state` does.
         """
+        self._write_state(index, state16)
+        mujoco.mj_forward(self.model, self.data)
+
+    def _write_state(self, index: Index, state16: np.ndarray) -> None:
+        """set_state's checks and writes into qpos, qvel and the flapping, before the host recomputes (both
+        hosts share it)."""
         idx = _as_indices(index, self.n)
         x = np.asarray(state16, dtype=float)
         if x.shape not in ((STATE_SIZE,), (len(idx), STATE_SIZE)) or not np.all(np.isfinite(x)):
@@ -348,7 +354,6 @@ class BatchedHelicopter:
         self._qpos[idx], self._qvel[idx] = mujoco_from_state(x, self.setpoint_world)
         self._flap[:, idx] = x[:, FLAPPING].T
         self._warning[idx] = False
-        mujoco.mj_forward(self.model, self.data)
 
     # -- NED/FRD accessors, (N, k) ---------------------------------------------------------------------------
 

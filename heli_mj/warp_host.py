@@ -25,7 +25,6 @@ import numpy as np
 import warp as wp
 
 import aero
-from aero.state import FLAPPING, STATE_SIZE
 from heli_mj.actuators import servo_step
 from heli_mj.airframe import stack_airframes
 from heli_mj.batched import (
@@ -38,7 +37,7 @@ from heli_mj.batched import (
     aero_step,
     build_model,
 )
-from heli_mj.frames import mujoco_from_state, state_from_mujoco
+from heli_mj.frames import state_from_mujoco
 from heli_mj.physics import check_cg_at_origin
 
 if not os.environ.get("HELI_WARP_VERBOSE"):  # no banner and no line per module loaded or compiled
@@ -172,14 +171,7 @@ class WarpHelicopter(BatchedHelicopter):
 
     def set_state(self, index: Index, state16: np.ndarray) -> None:
         """Set the 16-state of docs/MODEL.md of the indexed helicopters (as `BatchedHelicopter.set_state`)."""
-        idx = _as_indices(index, self.n)
-        x = np.asarray(state16, dtype=float)
-        if x.shape not in ((STATE_SIZE,), (len(idx), STATE_SIZE)) or not np.all(np.isfinite(x)):
-            raise ValueError(f"state must be {STATE_SIZE} finite values per helicopter, got shape {x.shape}")
-        x = np.broadcast_to(x, (len(idx), STATE_SIZE))
-        self._qpos[idx], self._qvel[idx] = mujoco_from_state(x, self.setpoint_world)
-        self._flap[:, idx] = x[:, FLAPPING].T
-        self._warning[idx] = False
+        self._write_state(index, state16)
         d = self.warp_data
         if not self._on_cpu:
             d.qpos.assign(self._qpos)
