@@ -133,3 +133,19 @@ def fill(disk: Path, room_bytes: int = 0) -> None:
             f.flush()
     if room_bytes:
         os.truncate(filler, max(0, filler.stat().st_size - room_bytes))
+
+
+def signal_after_first_checkpoint(args: list[str], out, signum: int):
+    """Start a training command in its own process group, wait for its first checkpoint in out (at most
+    300 s), send signum to the whole group a second later, and return (the process, its stderr)."""
+    import time
+
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    deadline = time.time() + 300
+    while not (out / "checkpoint.pt").exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    time.sleep(1.0)
+    os.killpg(proc.pid, signum)
+    _, err = proc.communicate(timeout=300)
+    return proc, err

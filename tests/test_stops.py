@@ -4,13 +4,10 @@ checkpoint kept."""
 
 from __future__ import annotations
 
-import os
 import signal
-import subprocess
-import time
 
 import torch
-from helpers import HELI, one_line_error, run_heli
+from helpers import HELI, one_line_error, run_heli, signal_after_first_checkpoint
 from helpers import TRAIN_TINY as TINY
 
 from agents.sac.checkpoint import load_run
@@ -21,14 +18,9 @@ def test_sigterm_saves_a_checkpoint_and_exits_143(tmp_path):
     out = tmp_path / "run"
     args = [HELI, "train", "--frames", "100000", "--eval-every", "300", "--out", str(out), *TINY,
             "--eval-workers", "1"]  # fmt: skip
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
-    deadline = time.time() + 300
-    while not (out / "checkpoint.pt").exists() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.2)
-    time.sleep(1.0)
-    os.killpg(proc.pid, signal.SIGTERM)  # as systemd sends it: to the evaluation worker too
-    _, err = proc.communicate(timeout=300)
+    proc, err = signal_after_first_checkpoint(
+        args, out, signal.SIGTERM
+    )  # as systemd sends it: to the evaluation worker too
     assert proc.returncode == 143, err[-2000:]
     lines = [ln for ln in err.splitlines() if ln.strip() and "%|" not in ln and "GLFWError" not in ln
              and "warnings.warn(message, GLFWError)" not in ln]  # fmt: skip

@@ -12,7 +12,7 @@ import time
 
 import pytest
 import torch
-from helpers import TRAIN_TINY, heli
+from helpers import TRAIN_TINY, heli, signal_after_first_checkpoint
 
 from agents.sac.config import preset_config
 from agents.sac.logs import RETURNS_HEADER
@@ -82,14 +82,9 @@ def test_interrupted_run_resumes_from_saved_counters(tmp_path, run_heli, heli_ex
         "--eval-workers",
         "1",
     ]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
-    deadline = time.time() + 300
-    while not (out / "checkpoint.pt").exists() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.2)
-    time.sleep(1.0)
-    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C, as a terminal sends it: to the evaluation worker too
-    _, err = proc.communicate(timeout=300)
+    proc, err = signal_after_first_checkpoint(
+        args, out, signal.SIGINT
+    )  # Ctrl-C, as a terminal sends it: to the evaluation worker too
     assert proc.returncode == 130, err[-2000:]
     assert "--resume" in err and "Traceback" not in err
     saved = torch.load(out / "checkpoint.pt", weights_only=True)["counters"]
